@@ -1,0 +1,13 @@
+"""Kessler: multi-debris rendezvous planning with refuelling and collision avoidance.
+
+Units: km, s, km/s and radians throughout.
+"""
+import sys as _sys
+
+from . import _core
+from ._core import astro, tle
+
+_sys.modules[__name__ + ".astro"] = astro
+_sys.modules[__name__ + ".tle"] = tle
+
+__all__ = ["astro", "tle"]

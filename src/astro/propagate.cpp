@@ -1,0 +1,123 @@
+#include "kessler/astro/propagate.hpp"
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace kessler::astro {
+
+void stumpff(double psi, double& c2, double& c3) {
+  if (psi > 1e-6) {
+    const double sp = std::sqrt(psi);
+    c2 = (1.0 - std::cos(sp)) / psi;
+    c3 = (sp - std::sin(sp)) / (sp * psi);
+  } else if (psi < -1e-6) {
+    const double sp = std::sqrt(-psi);
+    c2 = (1.0 - std::cosh(sp)) / psi;
+    c3 = (std::sinh(sp) - sp) / (sp * -psi);
+  } else {
+    // Series: c2 = 1/2 - psi/24 + psi^2/720 - ..., c3 = 1/6 - psi/120 + psi^2/5040 - ...
+    c2 = 0.5 - psi * (1.0 / 24.0 - psi * (1.0 / 720.0 - psi / 40320.0));
+    c3 = 1.0 / 6.0 - psi * (1.0 / 120.0 - psi * (1.0 / 5040.0 - psi / 362880.0));
+  }
+}
+
+PropagateResult propagate(const Vec3& r0, const Vec3& v0, double dt, double mu) {
+  if (!(mu > 0.0)) throw std::domain_error("propagate: mu must be positive, got " + std::to_string(mu));
+  if (!std::isfinite(dt)) throw std::domain_error("propagate: dt must be finite");
+  const double r0m = r0.norm();
+  if (!(r0m > 0.0)) throw std::domain_error("propagate: initial position is zero");
+  PropagateResult out;
+  if (dt == 0.0) {
+    out.r = r0; out.v = v0; out.converged = true;
+    return out;
+  }
+  const double smu = std::sqrt(mu);
+  const double v2 = v0.squaredNorm();
+  const double rdv = r0.dot(v0);
+  const double rdv_s = rdv / smu;
+  const double alpha = 2.0 / r0m - v2 / mu;  // 1/a
+  double t = dt;
+  // F(chi) = sqrt(mu) t - (universal Kepler equation); F decreases monotonically (dF/dchi = -r),
+  // so a bracket on chi plus Newton steps converges for every orbit type.
+  double c2 = 0.5, c3 = 1.0 / 6.0, psi = 0.0, r = r0m;
+  auto kepler_residual = [&](double x, double& rr) {
+    const double ps = x * x * alpha;
+    double cc2, cc3;
+    stumpff(ps, cc2, cc3);
+    psi = ps; c2 = cc2; c3 = cc3;
+    const double x2 = x * x;
+    rr = x2 * cc2 + rdv_s * x * (1.0 - ps * cc3) + r0m * (1.0 - ps * cc2);
+    return smu * t - x2 * x * cc3 - rdv_s * x2 * cc2 - r0m * x * (1.0 - ps * cc3);
+  };
+  double chi, lo, hi;
+  if (alpha * r0m > 1e-9) {
+    // Elliptic: the motion is periodic, so reduce t to [0, period); then chi in [0, 2 pi sqrt(a)].
+    const double period = TWO_PI / (std::sqrt(mu * alpha) * alpha);
+    t = std::fmod(dt, period);
+    if (t < 0.0) t += period;
+    chi = smu * t * alpha;
+    lo = 0.0;
+    hi = TWO_PI / std::sqrt(alpha);
+  } else {
+    if (alpha < 0.0) {
+      const double a = 1.0 / alpha;
+      const double sgn = t > 0 ? 1.0 : -1.0;
+      const double arg = -2.0 * mu * alpha * t / (rdv + sgn * std::sqrt(-mu * a) * (1.0 - r0m * alpha));
+      chi = (arg > 0.0) ? sgn * std::sqrt(-a) * std::log(arg) : sgn * std::sqrt(-a);
+    } else {
+      // Near-parabolic: Barker's solution as the initial guess.
+      const Vec3 h = r0.cross(v0);
+      const double p = h.squaredNorm() / mu;
+      const double s = 0.5 * std::atan(1.0 / (3.0 * std::sqrt(mu / (p * p * p)) * t));
+      const double w = std::atan(std::cbrt(std::tan(s)));
+      chi = std::sqrt(p) * 2.0 / std::tan(2.0 * w);
+    }
+    if (!std::isfinite(chi) || chi * t <= 0.0) chi = t > 0 ? std::sqrt(r0m) : -std::sqrt(r0m);
+    // Grow the far end of the bracket until the residual changes sign.
+    double rr;
+    double far = chi;
+    for (int g = 0; g < 200 && (t > 0 ? kepler_residual(far, rr) > 0.0 : kepler_residual(far, rr) < 0.0); ++g) far *= 2.0;
+    lo = t > 0 ? 0.0 : far;
+    hi = t > 0 ? far : 0.0;
+  }
+  if (!(chi > lo && chi < hi)) chi = 0.5 * (lo + hi);
+  int it = 0;
+  double prev_step = INFINITY;
+  for (; it < 100; ++it) {
+    const double f = kepler_residual(chi, r);
+    if (f > 0.0) lo = chi; else hi = chi;
+    double next = chi + f / r;
+    if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);  // Newton left the bracket: bisect
+    const double step = std::abs(next - chi), scale = 1.0 + std::abs(chi);
+    // Converged at 1e-13, or stalled at the round-off floor (the step stopped shrinking). The
+    // Stumpff values and r of the point just evaluated are then used for f and g: the remaining
+    // step is below the tolerance.
+    if (step <= 1e-13 * scale || hi - lo <= 1e-15 * scale) {
+      out.converged = true;
+      ++it;
+      break;
+    }
+    if (step <= 1e-9 * scale && step >= prev_step) {
+      chi = next;
+      kepler_residual(chi, r);
+      out.converged = true;
+      ++it;
+      break;
+    }
+    chi = next;
+    prev_step = step;
+  }
+  if (!out.converged) kepler_residual(chi, r);
+  const double chi2 = chi * chi;
+  const double f = 1.0 - chi2 / r0m * c2;
+  const double g = t - chi2 * chi / smu * c3;
+  const double gdot = 1.0 - chi2 / r * c2;
+  const double fdot = smu / (r * r0m) * chi * (psi * c3 - 1.0);
+  out.r = f * r0 + g * v0;
+  out.v = fdot * r0 + gdot * v0;
+  out.iterations = it;
+  return out;
+}
+
+}  // namespace kessler::astro
