@@ -1,7 +1,5 @@
 #include "commands.hpp"
 
-#include <cstdlib>
-#include <filesystem>
 
 namespace kessler::cli {
 
@@ -11,7 +9,9 @@ std::vector<Command>& registry() {
 }
 
 void add_all_commands(CLI::App& app) {
-  add_demo(app);
+  add_config(app);
+  add_scenario(app);
+  add_eval(app);
   add_bench(app);
 }
 
@@ -21,18 +21,15 @@ int run_selected(CLI::App& app) {
   return 1;
 }
 
-std::string data_file(const std::string& name) {
-  namespace fs = std::filesystem;
-  if (const char* d = std::getenv("KESSLER_DATA")) return (fs::path(d) / name).string();
-  std::error_code ec;
-  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-  if (!ec) {
-    for (fs::path p = exe.parent_path(); !p.empty() && p != p.root_path(); p = p.parent_path()) {
-      const fs::path cand = p / "data" / name;
-      if (fs::exists(cand)) return cand.string();
-    }
-  }
-  return (fs::path(KESSLER_DATA_DIR) / name).string();
+void ConfigOptions::add(CLI::App* sub) {
+  sub->add_option("--preset", preset, "Configuration preset (paper, coplanar-depot)")->capture_default_str();
+  sub->add_option("--config", file, "TOML configuration file (applied over the preset)");
+}
+
+kessler::Config ConfigOptions::resolve() const {
+  kessler::Config base = kessler::preset(preset);
+  if (file.empty()) return base;
+  return kessler::load_config(file, base);
 }
 
 }  // namespace kessler::cli

@@ -5,6 +5,8 @@
 #include <string>
 #include <vector>
 
+#include "kessler/mission/config.hpp"
+
 namespace kessler::cli {
 
 // Each command registers itself with a callback run after parsing.
@@ -17,11 +19,17 @@ std::vector<Command>& registry();
 void add_all_commands(CLI::App& app);
 int run_selected(CLI::App& app);
 
-void add_demo(CLI::App& app);
+void add_config(CLI::App& app);
+void add_scenario(CLI::App& app);
 void add_bench(CLI::App& app);
+void add_eval(CLI::App& app);
 
-// Path of a bundled data file: $KESSLER_DATA, then data/ next to the executable's parents, then
-// the source tree's data/ recorded at build time.
-std::string data_file(const std::string& name);
+// --preset NAME / --config FILE on a subcommand; resolve() gives the configuration.
+struct ConfigOptions {
+  std::string preset = "paper";
+  std::string file;
+  void add(CLI::App* sub);
+  [[nodiscard]] kessler::Config resolve() const;
+};
 
 }  // namespace kessler::cli

@@ -89,6 +89,11 @@ HohmannPlaneChangeResult hohmann_plane_change(double r1, double r2, double dthet
       x = xn;
     }
   }
+  // With nearly equal radii the total is concave rather than convex (its minimum is then at an
+  // end of the interval), so the ends are compared too.
+  auto total = [&](double xx) { return dv_at(v1, vp, xx) + dv_at(va, v2, dtheta - xx); };
+  if (total(0.0) < total(x)) x = 0.0;
+  if (total(dtheta) < total(x)) x = dtheta;
   out.dtheta1 = x;
   out.dv1 = dv_at(v1, vp, x);
   out.dv2 = dv_at(va, v2, dtheta - x);

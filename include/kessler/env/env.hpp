@@ -1,0 +1,183 @@
+#pragma once
+// The masked decision process of MODEL.md section 7 as a value type: copying an Env copies its
+// whole state, random generator included, so tree search can clone it.
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "kessler/mission/hazard.hpp"
+#include "kessler/mission/scenario.hpp"
+
+namespace kessler {
+
+// Termination reasons; their names (reason_name) are part of the API.
+enum class Reason : unsigned char {
+  none, fuel_exhausted, time_exhausted, collision, invalid_action, no_feasible_action, all_visited, step_limit
+};
+[[nodiscard]] const char* reason_name(Reason r);
+
+enum class ActionKind : unsigned char { visit, refuel, ca_above, ca_below };
+struct Action {
+  ActionKind kind;
+  int debris;  // -1 for refuel
+};
+
+inline constexpr int OBSERVATION_VERSION = 1;
+
+struct StepResult {
+  double reward = 0.0;
+  bool terminated = false;
+  bool truncated = false;
+  Reason reason = Reason::none;
+  double dv = 0.0;        // executed delta-v [km/s]
+  double duration = 0.0;  // executed time [s]
+  bool hazard = false;    // this step drew a hazard (nothing executed)
+};
+
+struct TraceEntry {
+  int action = 0;
+  std::string label;      // DEBRIS_15, REFUEL, CA_BELOW_DEBRIS_37
+  bool executed = false;
+  double dv = 0.0, duration = 0.0;
+  double fuel_after = 0.0;  // fraction of the tank
+  double time_after = 0.0;  // [s]
+  bool hazard = false;
+  double reward = 0.0;
+  Reason reason = Reason::none;
+};
+
+struct PendingHazard {
+  int debris = -1;
+  Zone zone;
+  Detour above, below;
+};
+
+class Env {
+ public:
+  Env(const Config& config, std::shared_ptr<const Catalogue> catalogue);
+  explicit Env(const Config& config);  // loads the catalogue named by the config
+
+  // Starts an episode. The scenario seed fixes the debris sample and epoch, the hazard seed the
+  // collision draws.
+  void reset(std::uint64_t scenario_seed, std::uint64_t hazard_seed);
+  // Hazard seed used by reset(seed) when none is given.
+  [[nodiscard]] static std::uint64_t default_hazard_seed(std::uint64_t scenario_seed);
+
+  StepResult step(int action);
+
+  [[nodiscard]] int n_debris() const { return static_cast<int>(m_scenario.debris.size()); }
+  [[nodiscard]] int n_actions() const { return 3 * n_debris() + 1; }
+  [[nodiscard]] int obs_size() const;
+  [[nodiscard]] Action decode(int action) const;
+  [[nodiscard]] int encode(const Action& a) const;
+  [[nodiscard]] std::string action_label(int action) const;
+
+  // Mask of valid actions (1 = valid), n_actions entries.
+  [[nodiscard]] const std::vector<std::uint8_t>& action_mask() const;
+  [[nodiscard]] bool valid(int action) const { return action_mask()[action] != 0; }
+  [[nodiscard]] int n_valid() const;
+  // Observation (OBSERVATION_VERSION, docs/observation.md), computed on request.
+  void observe(float* out) const;
+  [[nodiscard]] std::vector<float> observation() const;
+
+  // The rendezvous plan to debris j from the current state (no hazard, no execution).
+  [[nodiscard]] TransferPlan transfer(int j) const;
+  // dv [km/s] and duration [s] of the direct transfer to debris j (cached per state).
+  void transfer_cost(int j, double& dv, double& duration) const;
+  // The plan an action would fly from the current state; empty when it has none (a CA without a
+  // pending hazard or detour). Refuel gives the plan to the nearest depot (without the service).
+  [[nodiscard]] std::optional<TransferPlan> action_plan(int action) const;
+  // dv [km/s] and duration [s] an action would execute (Refuel includes the service time);
+  // infinite dv when it has no plan.
+  void action_cost(int action, double& dv, double& duration) const;
+  [[nodiscard]] int nearest_depot(double* dv = nullptr) const;
+
+  [[nodiscard]] bool done() const { return m_done; }
+  [[nodiscard]] Reason reason() const { return m_reason; }
+  [[nodiscard]] double time() const { return m_time; }
+  [[nodiscard]] double fuel() const { return m_fuel; }              // km/s left
+  [[nodiscard]] double fuel_fraction() const { return m_fuel / m_config.dv_max(); }
+  [[nodiscard]] bool refuel_eligible() const { return m_eligible; }
+  [[nodiscard]] int steps() const { return m_steps; }
+  [[nodiscard]] int visited_count() const { return m_n_visited; }
+  [[nodiscard]] bool visited(int j) const { return m_visited[j] != 0; }
+  // The pending hazard on debris j, or nullptr.
+  [[nodiscard]] const PendingHazard* hazard(int j) const {
+    return m_hazard_slot[j] < 0 ? nullptr : &m_pending[m_hazard_slot[j]];
+  }
+  [[nodiscard]] bool any_hazard() const { return !m_pending.empty(); }
+  [[nodiscard]] const std::vector<PendingHazard>& pending_hazards() const { return m_pending; }
+  // Planning copies: a model without hazards (beam search) and quiet copies (no trace).
+  void disable_hazards() { m_config.hazard.probability = 0.0; }
+  // Replaces the hazard stream (a planner's clone must not see the real future draws).
+  void reseed_hazards(std::uint64_t hazard_seed) { m_hazard_seed = hazard_seed; }
+  [[nodiscard]] std::uint64_t hazard_seed() const { return m_hazard_seed; }
+  [[nodiscard]] const CircularOrbit& servicer_orbit() const { return m_orbit; }
+  [[nodiscard]] const Scenario& scenario() const { return m_scenario; }
+  [[nodiscard]] const Config& config() const { return m_config; }
+  [[nodiscard]] const Catalogue& catalogue() const { return *m_catalogue; }
+  [[nodiscard]] const std::vector<TraceEntry>& trace() const { return m_trace; }
+  [[nodiscard]] std::string mission_string() const;
+  // Executed plans in order (for drawing): one per executed action.
+  [[nodiscard]] const std::vector<TransferPlan>& executed_plans() const { return m_executed; }
+  // Mission metrics.
+  [[nodiscard]] double mission_time() const { return m_last_rendezvous_time; }
+  [[nodiscard]] double total_dv() const { return m_total_dv; }
+  [[nodiscard]] int refuels() const { return m_refuels; }
+  [[nodiscard]] int ca_maneuvers() const { return m_ca; }
+  [[nodiscard]] int hazards_drawn() const { return m_hazards_drawn; }
+  [[nodiscard]] int collisions() const { return m_collisions; }
+  [[nodiscard]] const std::vector<double>& refuel_times() const { return m_refuel_times; }
+  // Keep the per-step trace and executed plans (default on; off saves time in training).
+  void set_recording(bool on) { m_record = on; }
+  // Approximate heap + inline bytes of this environment (for the memory target).
+  [[nodiscard]] std::size_t memory_bytes() const;
+
+ private:
+  void invalidate();
+  void ensure_transfers() const;
+  void compute_mask() const;
+  void draw_hazard(int j);
+  void clear_hazards();
+  void finish(StepResult& r, Reason why, double reward);
+  bool collides_with_pending(const TransferPlan& p, int skip) const;
+  void execute(int action, const TransferPlan& plan, double duration, const CircularOrbit& target, StepResult& r);
+  void record(int action, const StepResult& r, bool executed);
+
+  Config m_config;
+  std::shared_ptr<const Catalogue> m_catalogue;
+  Scenario m_scenario;
+  // The random state: draw number a of Visit(j) uses the stream (hazard seed, j, a), so the same
+  // hazard seed gives every strategy the same draws (common random numbers).
+  std::uint64_t m_hazard_seed = 0;
+  std::vector<std::uint16_t> m_attempts;
+  CircularOrbit m_orbit;  // servicer's planning orbit
+  double m_time = 0.0, m_fuel = 0.0;
+  bool m_eligible = false, m_done = true, m_record = true, m_applied = false;
+  Reason m_reason = Reason::none;
+  int m_steps = 0, m_n_visited = 0;
+  std::vector<std::uint8_t> m_visited;
+  std::vector<PendingHazard> m_pending;
+  std::vector<std::int16_t> m_hazard_slot;  // index into m_pending, or -1
+  // statistics
+  double m_last_rendezvous_time = 0.0, m_total_dv = 0.0;
+  int m_refuels = 0, m_ca = 0, m_hazards_drawn = 0, m_collisions = 0;
+  std::vector<double> m_refuel_times;
+  std::vector<TraceEntry> m_trace;
+  std::vector<TransferPlan> m_executed;
+  // caches for the current state
+  struct Cost {
+    double dv, duration;
+  };
+  mutable std::vector<Cost> m_costs;  // direct transfers
+  mutable bool m_costs_ok = false;
+  mutable std::vector<std::uint8_t> m_mask;
+  mutable bool m_mask_ok = false;
+  mutable int m_depot_index = -1;  // nearest depot for the current state
+  mutable double m_depot_dv = 0.0, m_depot_duration = 0.0;
+};
+
+}  // namespace kessler

@@ -1,0 +1,83 @@
+#pragma once
+// The evaluation protocol (MODEL.md section 8): test cases x trials with common random numbers,
+// strategies run in parallel, results written atomically.
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "kessler/plan/planner.hpp"
+
+namespace kessler {
+
+struct StrategyParams {
+  MctsParams mcts;
+  BeamParams beam;
+};
+
+// Strategy names: greedy-greedy, mcts, beam, random; rl-rl, rl-greedy, greedy-rl need a policy
+// (the learning library), so make_planner throws for them with a clear message.
+[[nodiscard]] std::vector<std::string> strategy_names();
+[[nodiscard]] std::unique_ptr<Planner> make_planner(const std::string& strategy, const StrategyParams& p);
+
+// Test-set seeds: scenario seeds 1,000,000 + case (training uses seeds below 1,000,000) and
+// hazard seeds derived from (scenario seed, trial), identical for every strategy.
+inline constexpr std::uint64_t TEST_SEED_BASE = 1000000;
+[[nodiscard]] std::uint64_t test_scenario_seed(int test_case);
+[[nodiscard]] std::uint64_t test_hazard_seed(int test_case, int trial);
+
+struct EpisodeResult {
+  std::string strategy;
+  int test_case = 0, trial = 0;
+  std::uint64_t scenario_seed = 0, hazard_seed = 0;
+  int debris_visited = 0;
+  double mission_time_h = 0.0;
+  double total_dv_kms = 0.0;
+  int collisions = 0, refuels = 0, ca_maneuvers = 0, hazards = 0, decisions = 0;
+  std::vector<double> refuel_times_h;
+  std::string reason;
+  double decision_ms = 0.0;  // mean wall time per decision
+  std::string mission;
+};
+
+// Runs one episode of a strategy.
+[[nodiscard]] EpisodeResult run_episode(const Env& prototype, Planner& planner, const std::string& strategy,
+                                        int test_case, int trial, Env* final_state = nullptr);
+
+struct EvalJob {
+  std::string strategy;
+  int cases = 100;
+  int trials = 10;
+};
+
+struct EvalOptions {
+  int jobs = 1;
+  bool progress = true;
+  StrategyParams params;
+};
+
+// All episodes, in (job, case, trial) order whatever the number of jobs.
+[[nodiscard]] std::vector<EpisodeResult> evaluate(const Config& config, const std::vector<EvalJob>& jobs,
+                                                  const EvalOptions& opt);
+
+struct StrategySummary {
+  std::string strategy;
+  int episodes = 0, cases = 0;
+  double avg = 0, min = 0, max = 0;  // debris visited over all episodes
+  double mean_time_h = 0, mean_dv = 0, mean_collisions = 0, mean_refuels = 0, mean_ca = 0, mean_hazards = 0,
+         mean_decision_ms = 0;
+  struct Case { int test_case; double avg, min, max; };
+  std::vector<Case> per_case;
+};
+[[nodiscard]] std::vector<StrategySummary> summarize(const std::vector<EpisodeResult>& results);
+
+[[nodiscard]] std::string episodes_csv(const std::vector<EpisodeResult>& results);
+[[nodiscard]] std::string summary_csv(const std::vector<StrategySummary>& s);
+[[nodiscard]] std::string summary_markdown(const std::vector<StrategySummary>& s);
+
+// Writes text to path atomically (temporary file in the same folder, then rename).
+void write_atomic(const std::string& path, const std::string& text);
+
+}  // namespace kessler

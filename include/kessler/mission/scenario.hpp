@@ -1,0 +1,59 @@
+#pragma once
+// Scenarios (MODEL.md section 4): a debris sample, the depots and the scenario epoch.
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "kessler/mission/config.hpp"
+#include "kessler/mission/orbit.hpp"
+
+namespace kessler {
+
+// One eligible catalogue object as two-body elements at its own epoch.
+struct CatalogueObject {
+  int norad_id = 0;
+  std::string name;
+  double a = 0, e = 0, i = 0, raan = 0, argp = 0, mean_anomaly = 0;  // km, rad
+  double n = 0;         // mean motion [rad/s]
+  double epoch_jd = 0;  // element epoch
+};
+
+// The filtered catalogue a scenario samples from (immutable; shared by environments and clones).
+struct Catalogue {
+  std::string source;          // path, or "synthetic"
+  std::vector<CatalogueObject> objects;
+  double latest_epoch_jd = 0;  // scenario epochs are this plus a random offset
+  double mean_raan = 0;        // circular mean RAAN of the eligible objects [rad]
+  double mean_plane_i = 0;     // the cloud's mean plane: mean inclination, circular mean RAAN
+  double mean_plane_raan = 0;
+  int records_read = 0;        // before filtering
+};
+
+struct Debris {
+  int index = 0;     // position in the scenario (action index)
+  int norad_id = 0;
+  double e = 0.0;    // catalogue eccentricity (the planning orbit is circular)
+  CircularOrbit orbit;
+};
+
+struct Scenario {
+  std::uint64_t seed = 0;
+  double epoch_jd = 0.0;      // t = 0
+  std::vector<Debris> debris;
+  std::vector<CircularOrbit> depots;
+};
+
+// Bundled data file: $KESSLER_DATA/<name>, else data/<name> beside the executable's folders,
+// else the source tree's data/ recorded at build time.
+[[nodiscard]] std::string data_path(const std::string& name);
+
+// Reads and filters the catalogue named by config.scenario (a synthetic config gives an empty
+// catalogue whose mean plane comes from [synthetic]). Errors name the file.
+[[nodiscard]] std::shared_ptr<const Catalogue> load_catalogue(const Config& config);
+
+// Samples a scenario. Deterministic in (config, catalogue, seed).
+[[nodiscard]] Scenario make_scenario(const Config& config, const Catalogue& catalogue, std::uint64_t seed);
+
+}  // namespace kessler

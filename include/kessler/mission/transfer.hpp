@@ -1,0 +1,77 @@
+#pragma once
+// The transfer model of MODEL.md section 3: node wait, Hohmann with an optimally split plane
+// change, optional radial detour with a coplanar correction Hohmann (section 5), and coplanar
+// phasing with the best k revolutions.
+
+#include <array>
+#include <limits>
+
+#include "kessler/mission/config.hpp"
+#include "kessler/mission/orbit.hpp"
+
+namespace kessler {
+
+struct Burn {
+  double t = 0.0;   // absolute scenario time [s]
+  double dv = 0.0;  // magnitude [km/s]
+  Vec3 position{0, 0, 0};
+};
+
+enum class ArcKind : unsigned char { wait, transfer, correction, phasing };
+
+// A Keplerian coast between two burns, given by its state at t0.
+struct Arc {
+  ArcKind kind = ArcKind::wait;
+  double t0 = 0.0, t1 = 0.0;
+  Vec3 r0{0, 0, 0}, v0{0, 0, 0};
+};
+
+struct TransferPlan {
+  bool feasible = false;      // false when no phasing orbit satisfies the altitude limits
+  double dv = std::numeric_limits<double>::infinity();  // total [km/s]
+  double duration = 0.0;      // t_wait + t_hohmann + t_correction + t_phasing [s]
+  double t_start = 0.0;       // when the plan was made [s]
+  double t_wait = 0.0, t_hohmann = 0.0, t_correction = 0.0, t_phasing = 0.0;
+  double dv_hohmann = 0.0, dv_correction = 0.0, dv_phasing = 0.0;
+  double theta = 0.0;         // angle between the planes [rad]
+  double dtheta1 = 0.0;       // plane change at the first burn [rad]
+  double detour = 0.0;        // radial offset of the Hohmann leg [km] (0: direct)
+  int k = 0;                  // phasing revolutions (0: none needed)
+  bool catch_up = true;
+  double lead = 0.0;          // target's lead on arrival [rad]
+  Vec3 d_depart{1, 0, 0};     // unit departure direction (a node)
+  Vec3 h_transfer{0, 0, 1};   // unit normal of the Hohmann leg
+  double r_depart = 0.0, r_leg = 0.0;  // departure radius, Hohmann-leg arrival radius
+  std::array<Burn, 6> burns{};
+  int n_burns = 0;
+  std::array<Arc, 4> arcs{};
+  int n_arcs = 0;
+
+  [[nodiscard]] double t_end() const { return t_start + duration; }
+  [[nodiscard]] const Arc* arc(ArcKind kind) const;
+  // Position and velocity on the plan at absolute time t (clamped to the plan).
+  [[nodiscard]] Vec3 position(double t) const;
+  // Point of the Hohmann leg at angle nu past departure, with the local RTN axes (columns).
+  void hohmann_point(double nu, Vec3& r, Vec3& R, Vec3& T, Vec3& N) const;
+};
+
+// Plans the rendezvous from circular orbit `from` to circular orbit `to` starting at time t.
+// `detour` [km] raises (positive) or lowers (negative) the Hohmann leg's arrival radius, followed
+// by a coplanar Hohmann back to the target radius.
+[[nodiscard]] TransferPlan plan_transfer(const CircularOrbit& from, const CircularOrbit& to, double t,
+                                         const Config& config, double detour = 0.0);
+
+struct PhasingChoice {
+  bool feasible = false;
+  int k = 0;
+  bool catch_up = true;
+  double dv = 0.0, time = 0.0, cost = std::numeric_limits<double>::infinity();
+};
+// Best phasing for a target leading by `lead` on circular radius r: minimises dv + lambda * time
+// over k = 1..k_max in both families, within the altitude band. Exact (the cost is convex in k, so
+// a descent from the small-lead optimum k* = sqrt(v lead / (3 pi lambda T)) finds the minimum).
+[[nodiscard]] PhasingChoice best_phasing(double r, double lead, const Config& config);
+// Reference implementation: every k of both families (tests and benchmarks only).
+[[nodiscard]] PhasingChoice best_phasing_brute_force(double r, double lead, const Config& config);
+
+}  // namespace kessler

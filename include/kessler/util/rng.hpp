@@ -1,0 +1,66 @@
+#pragma once
+// Small, fast, value-type random generator (xoshiro256**, Blackman & Vigna 2018) seeded by
+// SplitMix64. Its output is fully specified here, so the same seed gives the same stream on every
+// platform and compiler (std:: distributions do not promise that).
+
+#include <cmath>
+#include <cstdint>
+
+namespace kessler {
+
+inline std::uint64_t splitmix64(std::uint64_t& x) {
+  std::uint64_t z = (x += 0x9e3779b97f4a7c15ULL);
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+  return z ^ (z >> 31);
+}
+
+// Mixes a seed with a stream tag, so that related seeds give unrelated streams.
+inline std::uint64_t derive_seed(std::uint64_t seed, std::uint64_t tag) {
+  std::uint64_t x = seed ^ (tag * 0xd1342543de82ef95ULL);
+  splitmix64(x);
+  return splitmix64(x);
+}
+
+class Rng {
+ public:
+  explicit Rng(std::uint64_t seed = 0) { reseed(seed); }
+  void reseed(std::uint64_t seed) {
+    std::uint64_t x = seed;
+    for (auto& w : m_s) w = splitmix64(x);
+  }
+  std::uint64_t next() {
+    const std::uint64_t result = rotl(m_s[1] * 5, 7) * 9;
+    const std::uint64_t t = m_s[1] << 17;
+    m_s[2] ^= m_s[0];
+    m_s[3] ^= m_s[1];
+    m_s[1] ^= m_s[2];
+    m_s[0] ^= m_s[3];
+    m_s[2] ^= t;
+    m_s[3] = rotl(m_s[3], 45);
+    return result;
+  }
+  // Uniform in [0, 1) with 53 random bits.
+  double uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }
+  double uniform(double lo, double hi) { return lo + (hi - lo) * uniform(); }
+  // Uniform integer in [0, n) (Lemire's multiply-shift; negligible bias for small n).
+  std::uint64_t below(std::uint64_t n) {
+    return static_cast<std::uint64_t>((static_cast<unsigned __int128>(next()) * n) >> 64);
+  }
+  bool bernoulli(double p) { return uniform() < p; }
+  // Standard normal by Box-Muller (one value per call, deterministic).
+  double normal() {
+    const double u1 = 1.0 - uniform(), u2 = uniform();
+    return std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);
+  }
+  bool operator==(const Rng& o) const {
+    for (int k = 0; k < 4; ++k) if (m_s[k] != o.m_s[k]) return false;
+    return true;
+  }
+
+ private:
+  static std::uint64_t rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
+  std::uint64_t m_s[4];
+};
+
+}  // namespace kessler

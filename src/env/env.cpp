@@ -1,0 +1,416 @@
+#include "kessler/env/env.hpp"
+
+#include <fmt/core.h>
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "kessler/astro/elements.hpp"
+
+namespace kessler {
+
+using namespace astro;
+
+const char* reason_name(Reason r) {
+  switch (r) {
+    case Reason::none: return "";
+    case Reason::fuel_exhausted: return "fuel_exhausted";
+    case Reason::time_exhausted: return "time_exhausted";
+    case Reason::collision: return "collision";
+    case Reason::invalid_action: return "invalid_action";
+    case Reason::no_feasible_action: return "no_feasible_action";
+    case Reason::all_visited: return "all_visited";
+    case Reason::step_limit: return "step_limit";
+  }
+  return "?";
+}
+
+Env::Env(const Config& config, std::shared_ptr<const Catalogue> catalogue)
+    : m_config(config), m_catalogue(std::move(catalogue)) {
+  validate(m_config);
+  if (!m_catalogue) throw std::invalid_argument("Env: catalogue is null");
+  reset(0, default_hazard_seed(0));
+}
+
+Env::Env(const Config& config) : Env(config, load_catalogue(config)) {}
+
+std::uint64_t Env::default_hazard_seed(std::uint64_t scenario_seed) { return derive_seed(scenario_seed, 0x4A2A4D); }
+
+void Env::reset(std::uint64_t scenario_seed, std::uint64_t hazard_seed) {
+  m_scenario = make_scenario(m_config, *m_catalogue, scenario_seed);
+  const int n = n_debris();
+  m_hazard_seed = hazard_seed;
+  m_attempts.assign(n, 0);
+  m_orbit = m_scenario.depots.front();
+  m_time = 0.0;
+  m_fuel = m_config.dv_max();
+  m_eligible = false;
+  m_done = false;
+  m_reason = Reason::none;
+  m_steps = 0;
+  m_n_visited = 0;
+  m_visited.assign(n, 0);
+  m_pending.clear();
+  m_hazard_slot.assign(n, -1);
+  m_last_rendezvous_time = 0.0;
+  m_total_dv = 0.0;
+  m_refuels = m_ca = m_hazards_drawn = m_collisions = 0;
+  m_refuel_times.clear();
+  m_trace.clear();
+  m_executed.clear();
+  m_costs.assign(n, Cost{0, 0});
+  m_mask.assign(n_actions(), 0);
+  invalidate();
+}
+
+void Env::invalidate() {
+  m_costs_ok = false;
+  m_mask_ok = false;
+  m_depot_index = -1;
+}
+
+Action Env::decode(int action) const {
+  const int n = n_debris();
+  if (action < 0 || action >= n_actions())
+    throw std::out_of_range(fmt::format("Env: action {} outside [0, {})", action, n_actions()));
+  if (action < n) return {ActionKind::visit, action};
+  if (action == n) return {ActionKind::refuel, -1};
+  if (action < 2 * n + 1) return {ActionKind::ca_above, action - n - 1};
+  return {ActionKind::ca_below, action - 2 * n - 1};
+}
+
+int Env::encode(const Action& a) const {
+  const int n = n_debris();
+  switch (a.kind) {
+    case ActionKind::visit: return a.debris;
+    case ActionKind::refuel: return n;
+    case ActionKind::ca_above: return n + 1 + a.debris;
+    case ActionKind::ca_below: return 2 * n + 1 + a.debris;
+  }
+  return -1;
+}
+
+std::string Env::action_label(int action) const {
+  const Action a = decode(action);
+  switch (a.kind) {
+    case ActionKind::visit: return fmt::format("DEBRIS_{}", a.debris);
+    case ActionKind::refuel: return "REFUEL";
+    case ActionKind::ca_above: return fmt::format("CA_ABOVE_DEBRIS_{}", a.debris);
+    case ActionKind::ca_below: return fmt::format("CA_BELOW_DEBRIS_{}", a.debris);
+  }
+  return "?";
+}
+
+void Env::ensure_transfers() const {
+  if (m_costs_ok) return;
+  for (int j = 0; j < n_debris(); ++j) {
+    if (m_visited[j]) { m_costs[j] = Cost{0, 0}; continue; }
+    const TransferPlan p = plan_transfer(m_orbit, m_scenario.debris[j].orbit, m_time, m_config);
+    m_costs[j] = Cost{p.dv, p.duration};
+  }
+  m_costs_ok = true;
+}
+
+TransferPlan Env::transfer(int j) const {
+  if (j < 0 || j >= n_debris()) throw std::out_of_range(fmt::format("Env::transfer: debris {} outside [0, {})", j, n_debris()));
+  return plan_transfer(m_orbit, m_scenario.debris[j].orbit, m_time, m_config);
+}
+
+void Env::transfer_cost(int j, double& dv, double& duration) const {
+  if (j < 0 || j >= n_debris()) throw std::out_of_range(fmt::format("Env::transfer_cost: debris {} outside [0, {})", j, n_debris()));
+  if (m_costs_ok || m_visited[j]) {
+    ensure_transfers();
+    dv = m_costs[j].dv;
+    duration = m_costs[j].duration;
+    return;
+  }
+  const TransferPlan p = plan_transfer(m_orbit, m_scenario.debris[j].orbit, m_time, m_config);
+  dv = p.dv;
+  duration = p.duration;
+}
+
+int Env::nearest_depot(double* dv) const {
+  if (m_depot_index < 0) {
+    double best = INFINITY, best_dur = 0.0;
+    int bi = 0;
+    for (size_t d = 0; d < m_scenario.depots.size(); ++d) {
+      const TransferPlan p = plan_transfer(m_orbit, m_scenario.depots[d], m_time, m_config);
+      if (p.dv < best) { best = p.dv; best_dur = p.duration; bi = static_cast<int>(d); }
+    }
+    m_depot_index = bi;
+    m_depot_dv = best;
+    m_depot_duration = best_dur;
+  }
+  if (dv) *dv = m_depot_dv;
+  return m_depot_index;
+}
+
+std::optional<TransferPlan> Env::action_plan(int action) const {
+  const Action a = decode(action);
+  switch (a.kind) {
+    case ActionKind::visit: return transfer(a.debris);
+    case ActionKind::refuel: {
+      const int d = nearest_depot();
+      return plan_transfer(m_orbit, m_scenario.depots[d], m_time, m_config);
+    }
+    case ActionKind::ca_above:
+    case ActionKind::ca_below: {
+      const PendingHazard* h = hazard(a.debris);
+      if (!h) return std::nullopt;
+      const Detour& d = a.kind == ActionKind::ca_above ? h->above : h->below;
+      if (!d.valid) return std::nullopt;
+      return d.plan;
+    }
+  }
+  return std::nullopt;
+}
+
+void Env::action_cost(int action, double& dv, double& duration) const {
+  const Action a = decode(action);
+  dv = INFINITY;
+  duration = 0.0;
+  switch (a.kind) {
+    case ActionKind::visit: transfer_cost(a.debris, dv, duration); return;
+    case ActionKind::refuel:
+      nearest_depot(&dv);
+      duration = m_depot_duration + m_config.depot.service_time_h * 3600.0;
+      return;
+    case ActionKind::ca_above:
+    case ActionKind::ca_below: {
+      const PendingHazard* h = hazard(a.debris);
+      if (!h) return;
+      const Detour& d = a.kind == ActionKind::ca_above ? h->above : h->below;
+      if (!d.valid) return;
+      dv = d.plan.dv;
+      duration = d.plan.duration;
+      return;
+    }
+  }
+}
+
+void Env::compute_mask() const {
+  const int n = n_debris();
+  std::fill(m_mask.begin(), m_mask.end(), 0);
+  if (m_done) { m_mask_ok = true; return; }
+  const bool inf = m_config.env.mask_infeasible;
+  const double tmax = m_config.t_max();
+  auto feasible = [&](int action) {
+    double dv, dur;
+    action_cost(action, dv, dur);
+    return dv <= m_fuel && m_time + dur <= tmax;
+  };
+  if (inf) ensure_transfers();
+  for (int j = 0; j < n; ++j) {
+    const bool ok = !m_visited[j] && m_hazard_slot[j] < 0;
+    m_mask[j] = ok && (!inf || feasible(j));
+  }
+  m_mask[n] = m_eligible && (!inf || feasible(n));
+  for (const auto& h : m_pending) {
+    const int j = h.debris;
+    m_mask[n + 1 + j] = h.above.valid && (!inf || feasible(n + 1 + j));
+    m_mask[2 * n + 1 + j] = h.below.valid && (!inf || feasible(2 * n + 1 + j));
+  }
+  m_mask_ok = true;
+}
+
+const std::vector<std::uint8_t>& Env::action_mask() const {
+  if (!m_mask_ok) compute_mask();
+  return m_mask;
+}
+
+int Env::n_valid() const {
+  const auto& m = action_mask();
+  return static_cast<int>(std::count(m.begin(), m.end(), 1));
+}
+
+void Env::draw_hazard(int j) {
+  const TransferPlan nominal = transfer(j);
+  Rng rng(derive_seed(m_hazard_seed ^ (0x9E37ULL * static_cast<std::uint64_t>(j + 1)), 0x20E + m_attempts[j]));
+  (void)rng.uniform();  // the Bernoulli draw (see step)
+  PendingHazard h;
+  h.debris = j;
+  h.zone = draw_zone(nominal, m_config, rng);
+  const auto& to = m_scenario.debris[j].orbit;
+  h.above = find_detour(m_orbit, to, m_time, h.zone, true, m_config);
+  h.below = find_detour(m_orbit, to, m_time, h.zone, false, m_config);
+  m_hazard_slot[j] = static_cast<std::int16_t>(m_pending.size());
+  m_pending.push_back(std::move(h));
+  ++m_hazards_drawn;
+  m_mask_ok = false;
+}
+
+void Env::clear_hazards() {
+  for (const auto& h : m_pending) m_hazard_slot[h.debris] = -1;
+  m_pending.clear();
+}
+
+bool Env::collides_with_pending(const TransferPlan& p, int skip) const {
+  const auto& hc = m_config.hazard;
+  const Keepout k{hc.keepout_r_km, hc.keepout_t_km, hc.keepout_n_km};
+  for (const auto& h : m_pending) {
+    if (h.debris == skip) continue;
+    if (closest_approach(p, h.zone, k, hc.sample_step_s).metric <= 1.0) return true;
+  }
+  return false;
+}
+
+void Env::finish(StepResult& r, Reason why, double reward) {
+  r.terminated = true;
+  r.reason = why;
+  r.reward = reward;
+  m_done = true;
+  m_reason = why;
+  m_mask_ok = false;
+}
+
+void Env::record(int action, const StepResult& r, bool executed) {
+  if (!m_record) return;
+  TraceEntry e;
+  e.action = action;
+  e.label = action_label(action);
+  e.executed = executed;
+  e.dv = r.dv;
+  e.duration = r.duration;
+  e.fuel_after = fuel_fraction();
+  e.time_after = m_time;
+  e.hazard = r.hazard;
+  e.reward = r.reward;
+  e.reason = r.reason;
+  m_trace.push_back(std::move(e));
+}
+
+void Env::execute(int action, const TransferPlan& plan, double duration, const CircularOrbit& target, StepResult& r) {
+  const Action a = decode(action);
+  const double dv = plan.dv;
+  m_applied = false;
+  if (!plan.feasible || dv > m_fuel) { finish(r, Reason::fuel_exhausted, -m_config.reward.penalty); return; }
+  if (m_time + duration > m_config.t_max()) { finish(r, Reason::time_exhausted, -m_config.reward.penalty); return; }
+  // A CA detour was verified against its own zone; every other pending zone is checked here.
+  const int own = (a.kind == ActionKind::ca_above || a.kind == ActionKind::ca_below) ? a.debris : -1;
+  if (!m_pending.empty() && collides_with_pending(plan, own)) {
+    ++m_collisions;
+    finish(r, Reason::collision, -m_config.reward.collision);
+    return;
+  }
+  m_applied = true;
+  r.dv = dv;
+  r.duration = duration;
+  m_fuel -= dv;
+  m_time += duration;
+  m_total_dv += dv;
+  m_orbit = target;
+  clear_hazards();
+  invalidate();
+  if (m_record) m_executed.push_back(plan);
+  if (a.kind == ActionKind::refuel) {
+    m_fuel = m_config.dv_max();
+    m_eligible = false;
+    ++m_refuels;
+    m_refuel_times.push_back(m_time);
+    r.reward = 0.0;
+  } else {
+    m_visited[a.debris] = 1;
+    ++m_n_visited;
+    m_eligible = true;
+    m_last_rendezvous_time = m_time;
+    if (a.kind != ActionKind::visit) ++m_ca;
+    r.reward = m_config.reward.visit;
+  }
+  if (m_n_visited == n_debris()) {
+    const double rew = r.reward;
+    finish(r, Reason::all_visited, rew);
+  }
+}
+
+StepResult Env::step(int action) {
+  if (m_done) throw std::logic_error("Env::step: the episode is over; call reset()");
+  const Action a = decode(action);  // throws for an action outside the space
+  StepResult r;
+  ++m_steps;
+  const bool ok = valid(action);
+  bool executed = false;
+  const int n = n_debris();
+  auto invalid = [&] { finish(r, Reason::invalid_action, -m_config.reward.penalty); };
+  if (!ok && m_config.env.checked)
+    throw std::invalid_argument(fmt::format("Env::step: action {} ({}) is masked", action, action_label(action)));
+  if (!ok && m_config.env.enforce_mask) {
+    invalid();
+  } else {
+    switch (a.kind) {
+      case ActionKind::visit: {
+        const int j = a.debris;
+        if (m_visited[j]) { invalid(); break; }
+        if (m_hazard_slot[j] < 0) {
+          // Draw number m_attempts[j] of Visit(j): the same for every strategy.
+          Rng rng(derive_seed(m_hazard_seed ^ (0x9E37ULL * static_cast<std::uint64_t>(j + 1)), 0x20E + m_attempts[j]));
+          const bool drawn = rng.uniform() < m_config.hazard.probability;
+          if (drawn) {
+            draw_hazard(j);
+            ++m_attempts[j];
+            r.hazard = true;
+            break;
+          }
+          ++m_attempts[j];
+        }
+        const TransferPlan p = transfer(j);
+        executed = true;
+        execute(action, p, p.duration, m_scenario.debris[j].orbit, r);
+        break;
+      }
+      case ActionKind::refuel: {
+        if (!m_eligible) { invalid(); break; }
+        const int d = nearest_depot();
+        const TransferPlan p = plan_transfer(m_orbit, m_scenario.depots[d], m_time, m_config);
+        executed = true;
+        execute(action, p, p.duration + m_config.depot.service_time_h * 3600.0, m_scenario.depots[d], r);
+        break;
+      }
+      case ActionKind::ca_above:
+      case ActionKind::ca_below: {
+        const PendingHazard* h = hazard(a.debris);
+        const Detour* d = h ? (a.kind == ActionKind::ca_above ? &h->above : &h->below) : nullptr;
+        if (!d || !d->valid) { invalid(); break; }
+        const TransferPlan p = d->plan;  // copy: executing clears the hazard
+        executed = true;
+        execute(action, p, p.duration, m_scenario.debris[a.debris].orbit, r);
+        break;
+      }
+    }
+  }
+  (void)n;
+  executed = executed && m_applied;
+  if (!m_done && n_valid() == 0) finish(r, Reason::no_feasible_action, r.reward);
+  if (!m_done && m_steps >= m_config.env.max_steps) {
+    r.truncated = true;
+    r.reason = Reason::step_limit;
+    m_done = true;
+    m_reason = Reason::step_limit;
+    m_mask_ok = false;
+  }
+  record(action, r, executed);
+  return r;
+}
+
+std::string Env::mission_string() const {
+  std::string s;
+  for (const auto& e : m_trace) {
+    if (!e.executed) continue;
+    if (!s.empty()) s += " -> ";
+    s += e.label;
+  }
+  return s;
+}
+
+std::size_t Env::memory_bytes() const {
+  std::size_t b = sizeof(Env);
+  b += m_scenario.debris.capacity() * sizeof(Debris) + m_scenario.depots.capacity() * sizeof(CircularOrbit);
+  b += m_attempts.capacity() * sizeof(std::uint16_t) + m_visited.capacity() + m_hazard_slot.capacity() * sizeof(std::int16_t);
+  b += m_pending.capacity() * sizeof(PendingHazard);
+  b += m_refuel_times.capacity() * sizeof(double);
+  b += m_trace.capacity() * sizeof(TraceEntry) + m_executed.capacity() * sizeof(TransferPlan);
+  b += m_costs.capacity() * sizeof(Cost) + m_mask.capacity();
+  return b;
+}
+
+}  // namespace kessler

@@ -1,0 +1,200 @@
+#include "kessler/eval/evaluate.hpp"
+
+#include <fmt/core.h>
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <mutex>
+#include <stdexcept>
+#include <thread>
+
+namespace kessler {
+
+std::vector<std::string> strategy_names() {
+  return {"rl-rl", "rl-greedy", "greedy-rl", "greedy-greedy", "mcts", "beam", "random"};
+}
+
+std::unique_ptr<Planner> make_planner(const std::string& s, const StrategyParams& p) {
+  if (s == "greedy-greedy") return std::make_unique<Mode>(s, std::make_unique<GreedySequence>(), std::make_unique<GreedyCA>());
+  if (s == "mcts") return std::make_unique<Mcts>(p.mcts);
+  if (s == "beam") return std::make_unique<Mode>(s, std::make_unique<BeamSearch>(p.beam), std::make_unique<GreedyCA>());
+  if (s == "random") return std::make_unique<RandomPlanner>();
+  if (s == "rl-rl" || s == "rl-greedy" || s == "greedy-rl")
+    throw std::invalid_argument(fmt::format("strategy '{}' needs a trained policy, and this build has no RL planner yet", s));
+  throw std::invalid_argument(fmt::format("unknown strategy '{}' (known: {})", s, fmt::join(strategy_names(), ", ")));
+}
+
+std::uint64_t test_scenario_seed(int c) { return TEST_SEED_BASE + static_cast<std::uint64_t>(c); }
+std::uint64_t test_hazard_seed(int c, int trial) { return derive_seed(test_scenario_seed(c), 0x7E57 + static_cast<std::uint64_t>(trial)); }
+
+EpisodeResult run_episode(const Env& prototype, Planner& planner, const std::string& strategy, int c, int trial, Env* final_state) {
+  Env env = prototype;
+  EpisodeResult r;
+  r.strategy = strategy;
+  r.test_case = c;
+  r.trial = trial;
+  r.scenario_seed = test_scenario_seed(c);
+  r.hazard_seed = test_hazard_seed(c, trial);
+  env.reset(r.scenario_seed, r.hazard_seed);
+  planner.begin_episode(derive_seed(r.hazard_seed, 0x91A7));
+  double wall = 0.0;
+  while (!env.done()) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const int a = planner.choose(env);
+    wall += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    ++r.decisions;
+    (void)env.step(a);
+  }
+  r.debris_visited = env.visited_count();
+  r.mission_time_h = env.mission_time() / 3600.0;
+  r.total_dv_kms = env.total_dv();
+  r.collisions = env.collisions();
+  r.refuels = env.refuels();
+  for (double t : env.refuel_times()) r.refuel_times_h.push_back(t / 3600.0);
+  r.ca_maneuvers = env.ca_maneuvers();
+  r.hazards = env.hazards_drawn();
+  r.reason = reason_name(env.reason());
+  r.decision_ms = r.decisions > 0 ? wall / r.decisions : 0.0;
+  r.mission = env.mission_string();
+  if (final_state) *final_state = env;
+  return r;
+}
+
+std::vector<EpisodeResult> evaluate(const Config& config, const std::vector<EvalJob>& jobs, const EvalOptions& opt) {
+  const auto cat = load_catalogue(config);
+  const Env prototype(config, cat);
+  struct Item { int job, c, trial; };
+  std::vector<Item> items;
+  for (int j = 0; j < static_cast<int>(jobs.size()); ++j) {
+    (void)make_planner(jobs[j].strategy, opt.params);  // fail early on a bad name
+    for (int c = 0; c < jobs[j].cases; ++c)
+      for (int t = 0; t < jobs[j].trials; ++t) items.push_back({j, c, t});
+  }
+  std::vector<EpisodeResult> out(items.size());
+  std::atomic<size_t> next{0}, done{0};
+  std::mutex print_mutex;
+  const auto start = std::chrono::steady_clock::now();
+  auto report = [&](size_t d) {
+    if (!opt.progress) return;
+    const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const double eta = d > 0 ? el / d * (items.size() - d) : 0.0;
+    const int width = 30, filled = static_cast<int>(width * d / std::max<size_t>(1, items.size()));
+    std::lock_guard<std::mutex> lk(print_mutex);
+    fmt::print(stderr, "\r[{}{}] {}/{} episodes  {:.0f}s elapsed  ETA {:.0f}s ", std::string(filled, '#'),
+               std::string(width - filled, '.'), d, items.size(), el, eta);
+    if (d == items.size()) fmt::print(stderr, "\n");
+  };
+  auto worker = [&] {
+    std::vector<std::unique_ptr<Planner>> planners(jobs.size());
+    while (true) {
+      const size_t k = next.fetch_add(1);
+      if (k >= items.size()) return;
+      const Item& it = items[k];
+      if (!planners[it.job]) planners[it.job] = make_planner(jobs[it.job].strategy, opt.params);
+      out[k] = run_episode(prototype, *planners[it.job], jobs[it.job].strategy, it.c, it.trial);
+      report(done.fetch_add(1) + 1);
+    }
+  };
+  const int nthreads = std::max(1, std::min<int>(opt.jobs, static_cast<int>(items.size())));
+  std::vector<std::thread> pool;
+  for (int t = 1; t < nthreads; ++t) pool.emplace_back(worker);
+  worker();
+  for (auto& t : pool) t.join();
+  return out;
+}
+
+std::vector<StrategySummary> summarize(const std::vector<EpisodeResult>& results) {
+  std::vector<StrategySummary> out;
+  std::map<std::string, size_t> index;
+  std::map<std::pair<std::string, int>, std::vector<int>> per_case;
+  for (const auto& r : results) {
+    if (!index.count(r.strategy)) { index[r.strategy] = out.size(); out.push_back(StrategySummary{}); out.back().strategy = r.strategy; }
+    auto& s = out[index[r.strategy]];
+    if (s.episodes == 0) { s.min = r.debris_visited; s.max = r.debris_visited; }
+    s.episodes += 1;
+    s.avg += r.debris_visited;
+    s.min = std::min<double>(s.min, r.debris_visited);
+    s.max = std::max<double>(s.max, r.debris_visited);
+    s.mean_time_h += r.mission_time_h;
+    s.mean_dv += r.total_dv_kms;
+    s.mean_collisions += r.collisions;
+    s.mean_refuels += r.refuels;
+    s.mean_ca += r.ca_maneuvers;
+    s.mean_hazards += r.hazards;
+    s.mean_decision_ms += r.decision_ms;
+    per_case[{r.strategy, r.test_case}].push_back(r.debris_visited);
+  }
+  for (auto& s : out) {
+    const double n = s.episodes;
+    s.avg /= n; s.mean_time_h /= n; s.mean_dv /= n; s.mean_collisions /= n; s.mean_refuels /= n;
+    s.mean_ca /= n; s.mean_hazards /= n; s.mean_decision_ms /= n;
+  }
+  for (const auto& [key, v] : per_case) {
+    auto& s = out[index[key.first]];
+    double sum = 0;
+    for (int x : v) sum += x;
+    s.per_case.push_back({key.second, sum / v.size(), static_cast<double>(*std::min_element(v.begin(), v.end())),
+                          static_cast<double>(*std::max_element(v.begin(), v.end()))});
+    s.cases += 1;
+  }
+  return out;
+}
+
+std::string episodes_csv(const std::vector<EpisodeResult>& results) {
+  std::string s = "strategy,case,trial,scenario_seed,hazard_seed,debris_visited,mission_time_h,total_dv_kms,collisions,"
+                  "refuels,refuel_times_h,ca_maneuvers,hazards,reason,decisions,decision_ms,mission\n";
+  for (const auto& r : results) {
+    std::vector<std::string> rt;
+    for (double t : r.refuel_times_h) rt.push_back(fmt::format("{:.4f}", t));
+    s += fmt::format("{},{},{},{},{},{},{:.6f},{:.6f},{},{},\"{}\",{},{},{},{},{:.4f},\"{}\"\n", r.strategy, r.test_case, r.trial,
+                     r.scenario_seed, r.hazard_seed, r.debris_visited, r.mission_time_h, r.total_dv_kms, r.collisions,
+                     r.refuels, fmt::join(rt, ";"), r.ca_maneuvers, r.hazards, r.reason, r.decisions, r.decision_ms, r.mission);
+  }
+  return s;
+}
+
+std::string summary_csv(const std::vector<StrategySummary>& ss) {
+  std::string s = "strategy,case,episodes,avg_debris,max_debris,min_debris,mean_mission_time_h,mean_total_dv_kms,"
+                  "mean_collisions,mean_refuels,mean_ca_maneuvers,mean_hazards,mean_decision_ms\n";
+  for (const auto& x : ss) {
+    s += fmt::format("{},all,{},{:.4f},{},{},{:.4f},{:.4f},{:.4f},{:.4f},{:.4f},{:.4f},{:.4f}\n", x.strategy, x.episodes, x.avg,
+                     x.max, x.min, x.mean_time_h, x.mean_dv, x.mean_collisions, x.mean_refuels, x.mean_ca, x.mean_hazards,
+                     x.mean_decision_ms);
+    for (const auto& c : x.per_case)
+      s += fmt::format("{},{},{},{:.4f},{},{},,,,,,,\n", x.strategy, c.test_case, x.episodes / std::max(1, x.cases), c.avg, c.max, c.min);
+  }
+  return s;
+}
+
+std::string summary_markdown(const std::vector<StrategySummary>& ss) {
+  std::string s = "| strategy | episodes | avg debris | max | min | mission time [h] | total dv [km/s] | collisions | refuels | CA | hazards | decision [ms] |\n"
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const auto& x : ss)
+    s += fmt::format("| {} | {} | {:.2f} | {:.0f} | {:.0f} | {:.1f} | {:.3f} | {:.3f} | {:.2f} | {:.2f} | {:.2f} | {:.3f} |\n", x.strategy,
+                     x.episodes, x.avg, x.max, x.min, x.mean_time_h, x.mean_dv, x.mean_collisions, x.mean_refuels, x.mean_ca,
+                     x.mean_hazards, x.mean_decision_ms);
+  return s;
+}
+
+void write_atomic(const std::string& path, const std::string& text) {
+  namespace fs = std::filesystem;
+  const fs::path p(path);
+  if (p.has_parent_path()) fs::create_directories(p.parent_path());
+  const fs::path tmp = p.string() + ".tmp";
+  {
+    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+    if (!f) throw std::runtime_error("cannot write '" + tmp.string() + "'");
+    f << text;
+    f.flush();
+    if (!f) throw std::runtime_error("write failed for '" + tmp.string() + "'");
+  }
+  fs::rename(tmp, p);
+}
+
+}  // namespace kessler

@@ -1,0 +1,242 @@
+#include "kessler/mission/config.hpp"
+
+#include <fmt/core.h>
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+#include <toml++/toml.h>
+
+namespace kessler {
+
+std::vector<ConfigField> config_fields(Config& c) {
+  constexpr double INF = 1e300;
+  auto& s = c.scenario; auto& y = c.synthetic; auto& d = c.depot; auto& b = c.budget;
+  auto& t = c.transfer; auto& h = c.hazard; auto& e = c.env; auto& r = c.reward;
+  return {
+      {"scenario", "source", &s.source, 0, 0, "\"iridium33\" (bundled catalogue), \"synthetic\", or a TLE file path", {}},
+      {"scenario", "n_debris", &s.n_debris, 1, 400, "debris sampled per episode", {}},
+      {"scenario", "min_altitude_km", &s.min_altitude_km, 0, 40000, "catalogue filter: lowest mean altitude a - R", {}},
+      {"scenario", "max_altitude_km", &s.max_altitude_km, 0, 40000, "catalogue filter: highest mean altitude", {}},
+      {"scenario", "exclude_norad", &s.exclude_norad, 0, 999999, "NORAD ids that are never targets", {}},
+      {"scenario", "epoch_offset_max_days", &s.epoch_offset_max_days, 0, 3650, "t0 = latest TLE epoch + U[0, this) days", {}},
+      {"synthetic", "min_altitude_km", &y.min_altitude_km, 100, 40000, "altitude band of generated debris", {}},
+      {"synthetic", "max_altitude_km", &y.max_altitude_km, 100, 40000, "", {}},
+      {"synthetic", "max_eccentricity", &y.max_eccentricity, 0, 0.5, "eccentricity drawn in [0, this)", {}},
+      {"synthetic", "inclination_deg", &y.inclination_deg, 0, 180, "mean inclination", {}},
+      {"synthetic", "inclination_spread_deg", &y.inclination_spread_deg, 0, 90, "standard deviation of inclination", {}},
+      {"synthetic", "raan_deg", &y.raan_deg, 0, 360, "mean RAAN", {}},
+      {"synthetic", "raan_spread_deg", &y.raan_spread_deg, 0, 180, "standard deviation of RAAN", {}},
+      {"depot", "plane", &d.plane, 0, 0, "\"fixed\" (inclination_deg) or \"debris-mean\" (the cloud's mean plane)", {"fixed", "debris-mean"}},
+      {"depot", "altitude_km", &d.altitude_km, 100, 40000, "circular depot altitude, one entry per depot", {}},
+      {"depot", "inclination_deg", &d.inclination_deg, 0, 180, "depot inclination (plane = \"fixed\")", {}},
+      {"depot", "raan_offset_deg", &d.raan_offset_deg, -360, 360, "depot RAAN minus the catalogue's circular mean RAAN", {}},
+      {"depot", "u_deg", &d.u_deg, -360, 360, "depot argument of latitude at t0", {}},
+      {"depot", "service_time_h", &d.service_time_h, 0, 1000, "refuelling service time", {}},
+      {"budget", "dv_max_kms", &b.dv_max_kms, 1e-6, 100, "tank capacity as delta-v", {}},
+      {"budget", "t_max_days", &b.t_max_days, 1e-6, 3650, "mission duration", {}},
+      {"transfer", "k_max", &t.k_max, 1, 100000, "most phasing revolutions", {}},
+      {"transfer", "time_weight", &t.time_weight, 0, 1e6, "phasing cost J = dv + time_weight * (dv_max / T_max) * time", {}},
+      {"transfer", "phasing_min_altitude_km", &t.phasing_min_altitude_km, 0, 40000, "lowest other apsis of a phasing orbit", {}},
+      {"transfer", "phasing_max_altitude_km", &t.phasing_max_altitude_km, 0, 400000, "highest other apsis of a phasing orbit", {}},
+      {"transfer", "phasing_gap_km", &t.phasing_gap_km, 0, 1e5, "arrival gap below which no phasing is flown", {}},
+      {"transfer", "plane_tolerance_rad", &t.plane_tolerance_rad, 0, 0.1, "planes closer than this are coplanar (no node wait)", {}},
+      {"hazard", "probability", &h.probability, 0, 1, "chance that a Visit draws a collision zone", {}},
+      {"hazard", "zone_size_km", &h.zone_size_km, 1e-3, 1000, "edge of the cubic zone", {}},
+      {"hazard", "nu_min_deg", &h.nu_min_deg, 0, 180, "zone position past departure on the Hohmann arc", {}},
+      {"hazard", "nu_max_deg", &h.nu_max_deg, 0, 180, "", {}},
+      {"hazard", "offset_max_km", &h.offset_max_km, 0, 1000, "zone centre radial offset drawn in [-this, this]", {}},
+      {"hazard", "keepout_r_km", &h.keepout_r_km, 1e-3, 1000, "keep-out ellipsoid semi-axis, radial", {}},
+      {"hazard", "keepout_t_km", &h.keepout_t_km, 1e-3, 1000, "keep-out ellipsoid semi-axis, along-track", {}},
+      {"hazard", "keepout_n_km", &h.keepout_n_km, 1e-3, 1000, "keep-out ellipsoid semi-axis, normal", {}},
+      {"hazard", "sample_step_s", &h.sample_step_s, 1e-3, 3600, "trajectory sampling step before refinement", {}},
+      {"hazard", "max_detour_km", &h.max_detour_km, 0, 1000, "largest detour offset tried", {}},
+      {"hazard", "detour_step_km", &h.detour_step_km, 1e-3, 100, "growth step of the detour offset while verifying", {}},
+      {"env", "mask_infeasible", &e.mask_infeasible, 0, 0, "also mask actions beyond the fuel or time left", {}},
+      {"env", "observe_transfers", &e.observe_transfers, 0, 0, "per-debris direct transfer dv and time in the observation", {}},
+      {"env", "max_steps", &e.max_steps, 1, 1000000, "step cap (truncation)", {}},
+      {"env", "checked", &e.checked, 0, 0, "a masked action throws instead of ending the episode", {}},
+      {"env", "enforce_mask", &e.enforce_mask, 0, 0, "false: masked actions are executed (to study ignored hazards)", {}},
+      {"reward", "visit", &r.visit, -INF, INF, "reward per rendezvous", {}},
+      {"reward", "collision", &r.collision, -INF, INF, "cost of a collision", {}},
+      {"reward", "penalty", &r.penalty, -INF, INF, "cost of an infeasible or masked action", {}},
+  };
+}
+
+std::vector<std::string> preset_names() { return {"paper", "coplanar-depot"}; }
+
+Config preset(const std::string& name) {
+  Config c;
+  if (name == "paper") return c;
+  if (name == "coplanar-depot") {
+    c.depot.plane = "debris-mean";
+    return c;
+  }
+  throw ConfigError(fmt::format("unknown preset '{}' (known: {})", name, fmt::join(preset_names(), ", ")));
+}
+
+namespace {
+
+std::string where(const std::string& source, const toml::node& n, const std::string& sec, const std::string& key) {
+  const auto& src = n.source();
+  return fmt::format("{}:{}: [{}] {}", source, src.begin.line, sec, key);
+}
+
+double number_of(const toml::node& n, bool& ok) {
+  ok = true;
+  if (auto v = n.as_floating_point()) return v->get();
+  if (auto v = n.as_integer()) return static_cast<double>(v->get());
+  ok = false;
+  return 0.0;
+}
+
+void check_range(const std::string& at, double x, double lo, double hi) {
+  if (!std::isfinite(x) || x < lo || x > hi)
+    throw ConfigError(fmt::format("{}: value {} is out of range [{}, {}]", at, x, lo, hi));
+}
+
+void assign(const ConfigField& f, const toml::node& n, const std::string& at) {
+  std::visit([&](auto* p) {
+    using T = std::remove_pointer_t<decltype(p)>;
+    if constexpr (std::is_same_v<T, bool>) {
+      auto v = n.as_boolean();
+      if (!v) throw ConfigError(at + ": expected true or false");
+      *p = v->get();
+    } else if constexpr (std::is_same_v<T, int>) {
+      auto v = n.as_integer();
+      if (!v) throw ConfigError(at + ": expected an integer");
+      check_range(at, static_cast<double>(v->get()), f.lo, f.hi);
+      *p = static_cast<int>(v->get());
+    } else if constexpr (std::is_same_v<T, double>) {
+      bool ok;
+      const double x = number_of(n, ok);
+      if (!ok) throw ConfigError(at + ": expected a number");
+      check_range(at, x, f.lo, f.hi);
+      *p = x;
+    } else if constexpr (std::is_same_v<T, std::string>) {
+      auto v = n.as_string();
+      if (!v) throw ConfigError(at + ": expected a string");
+      if (!f.choices.empty() && std::find(f.choices.begin(), f.choices.end(), v->get()) == f.choices.end())
+        throw ConfigError(fmt::format("{}: '{}' is not one of: {}", at, v->get(), fmt::join(f.choices, ", ")));
+      *p = v->get();
+    } else {
+      using E = typename T::value_type;
+      auto arr = n.as_array();
+      if (!arr) throw ConfigError(at + ": expected a list");
+      T out;
+      for (const auto& el : *arr) {
+        if constexpr (std::is_same_v<E, int>) {
+          auto v = el.as_integer();
+          if (!v) throw ConfigError(at + ": list entries must be integers");
+          check_range(at, static_cast<double>(v->get()), f.lo, f.hi);
+          out.push_back(static_cast<int>(v->get()));
+        } else {
+          bool ok;
+          const double x = number_of(el, ok);
+          if (!ok) throw ConfigError(at + ": list entries must be numbers");
+          check_range(at, x, f.lo, f.hi);
+          out.push_back(x);
+        }
+      }
+      *p = std::move(out);
+    }
+  }, f.value);
+}
+
+std::string fmt_double(double x) {
+  std::string s = fmt::format("{}", x);
+  if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
+  return s;
+}
+
+}  // namespace
+
+void validate(const Config& c, const std::string& source) {
+  auto fail = [&](const std::string& m) { throw ConfigError(source + ": " + m); };
+  if (c.scenario.min_altitude_km >= c.scenario.max_altitude_km)
+    fail("[scenario] min_altitude_km must be below max_altitude_km");
+  if (c.synthetic.min_altitude_km >= c.synthetic.max_altitude_km)
+    fail("[synthetic] min_altitude_km must be below max_altitude_km");
+  const auto& d = c.depot;
+  const size_t n = d.altitude_km.size();
+  if (n == 0) fail("[depot] altitude_km needs at least one depot");
+  if (d.raan_offset_deg.size() != n || d.u_deg.size() != n || (d.plane == "fixed" && d.inclination_deg.size() != n))
+    fail(fmt::format("[depot] altitude_km, inclination_deg, raan_offset_deg and u_deg must have one entry per depot ({})", n));
+  if (c.hazard.nu_min_deg > c.hazard.nu_max_deg) fail("[hazard] nu_min_deg must not exceed nu_max_deg");
+  if (c.transfer.phasing_min_altitude_km >= c.transfer.phasing_max_altitude_km)
+    fail("[transfer] phasing_min_altitude_km must be below phasing_max_altitude_km");
+}
+
+Config config_from_toml(const std::string& text, const std::string& source, Config base) {
+  toml::table tbl;
+  try {
+    tbl = toml::parse(text, source);
+  } catch (const toml::parse_error& e) {
+    throw ConfigError(fmt::format("{}:{}: {}", source, e.source().begin.line, e.description()));
+  }
+  Config c = std::move(base);
+  auto fields = config_fields(c);
+  for (const auto& [sec_key, sec_node] : tbl) {
+    const std::string sec(sec_key.str());
+    const bool known_section = std::any_of(fields.begin(), fields.end(), [&](const ConfigField& f) { return f.section == sec; });
+    if (!known_section)
+      throw ConfigError(fmt::format("{}:{}: unknown section [{}]", source, sec_node.source().begin.line, sec));
+    const auto* t = sec_node.as_table();
+    if (!t) throw ConfigError(fmt::format("{}:{}: [{}] must be a table", source, sec_node.source().begin.line, sec));
+    for (const auto& [key, node] : *t) {
+      const std::string k(key.str());
+      auto it = std::find_if(fields.begin(), fields.end(), [&](const ConfigField& f) { return f.section == sec && f.key == k; });
+      const std::string at = where(source, node, sec, k);
+      if (it == fields.end()) throw ConfigError(at + ": unknown key");
+      assign(*it, node, at);
+    }
+  }
+  validate(c, source);
+  return c;
+}
+
+Config load_config(const std::string& path, Config base) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ConfigError("cannot open config file '" + path + "'");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return config_from_toml(ss.str(), path, std::move(base));
+}
+
+std::string config_to_toml(const Config& cc) {
+  Config c = cc;
+  std::string out = "# Kessler mission configuration (units in the key names; see docs/model.md)\n";
+  std::string section;
+  for (const auto& f : config_fields(c)) {
+    if (f.section != section) {
+      section = f.section;
+      out += "\n[" + section + "]\n";
+    }
+    std::string val = std::visit([&](auto* p) -> std::string {
+      using T = std::remove_pointer_t<decltype(p)>;
+      if constexpr (std::is_same_v<T, bool>) return *p ? "true" : "false";
+      else if constexpr (std::is_same_v<T, int>) return std::to_string(*p);
+      else if constexpr (std::is_same_v<T, double>) return fmt_double(*p);
+      else if constexpr (std::is_same_v<T, std::string>) {
+        std::string s = "\"";
+        for (char ch : *p) { if (ch == '"' || ch == '\\') s += '\\'; s += ch; }
+        return s + "\"";
+      } else {
+        std::vector<std::string> parts;
+        for (auto x : *p) {
+          if constexpr (std::is_same_v<typename T::value_type, int>) parts.push_back(std::to_string(x));
+          else parts.push_back(fmt_double(x));
+        }
+        return "[" + fmt::format("{}", fmt::join(parts, ", ")) + "]";
+      }
+    }, f.value);
+    out += fmt::format("{} = {}", f.key, val);
+    if (!f.help.empty()) out += "  # " + f.help;
+    out += "\n";
+  }
+  return out;
+}
+
+}  // namespace kessler

@@ -1,0 +1,157 @@
+#include "kessler/mission/hazard.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "kessler/astro/constants.hpp"
+#include "kessler/astro/propagate.hpp"
+
+namespace kessler {
+
+using namespace astro;
+
+double overlap_metric(const Zone& z, const Keepout& k, const Vec3& x) {
+  const Vec3 d = x - z.centre;
+  const double dr = std::abs(d.dot(z.axis_r)), dt = std::abs(d.dot(z.axis_t)), dn = std::abs(d.dot(z.axis_n));
+  const double er = std::max(0.0, dr - z.half) / k.r;
+  const double et = std::max(0.0, dt - z.half) / k.t;
+  const double en = std::max(0.0, dn - z.half) / k.n;
+  return std::sqrt(er * er + et * et + en * en);
+}
+
+Zone make_zone(const TransferPlan& nominal, double nu, double offset, double size) {
+  Zone z;
+  Vec3 r, R, T, N;
+  nominal.hohmann_point(nu, r, R, T, N);
+  z.axis_r = R; z.axis_t = T; z.axis_n = N;
+  z.centre = r + offset * R;
+  z.half = 0.5 * size;
+  z.nu = nu;
+  z.offset = offset;
+  return z;
+}
+
+Zone draw_zone(const TransferPlan& nominal, const Config& c, Rng& rng) {
+  const auto& h = c.hazard;
+  const double nu = rng.uniform(h.nu_min_deg, h.nu_max_deg) * DEG;
+  const double off = rng.uniform(-h.offset_max_km, h.offset_max_km);
+  return make_zone(nominal, nu, off, h.zone_size_km);
+}
+
+namespace {
+struct ArcEval {
+  Vec3 r, v;
+};
+inline ArcEval at(const Arc& a, double t) {
+  const auto p = propagate(a.r0, a.v0, t - a.t0);
+  return {p.r, p.v};
+}
+}  // namespace
+
+ClosestApproach closest_approach(const Arc& arc, const Zone& z, const Keepout& k, double step, Refine refine) {
+  ClosestApproach best;
+  const double dur = arc.t1 - arc.t0;
+  if (!(dur > 0.0)) return best;
+  // Which samples can be near the zone: the arc's angle to the zone centre, as a time estimate
+  // (angle / mean rate), with a window of +-3 steps; samples outside it are farther than one step
+  // of travel from the zone and can't be the closest (docs/model.md).
+  const double r0n = arc.r0.norm();
+  const Vec3 hvec = arc.r0.cross(arc.v0);
+  const Vec3 e1 = arc.r0 / r0n, e2 = hvec.normalized().cross(e1);
+  double ang = std::atan2(z.centre.dot(e2), z.centre.dot(e1));
+  if (ang < 0) ang += TWO_PI;
+  const double rate = hvec.norm() / (r0n * r0n);  // angular rate at the start
+  const double t_est = ang / rate;
+  const double w = 3.0 * step + 0.05 * t_est;  // eccentricity makes t_est approximate
+  const long long i_lo = std::max(0LL, static_cast<long long>(std::floor((t_est - w) / step)));
+  const long long i_hi = std::min(static_cast<long long>(std::floor(dur / step)), static_cast<long long>(std::ceil((t_est + w) / step)));
+  double best_d2 = 1e300, best_t = arc.t0;
+  auto sample = [&](double t) {
+    const Vec3 x = at(arc, t).r;
+    const double m = overlap_metric(z, k, x);
+    ++best.samples;
+    if (m < best.metric) { best.metric = m; best.t = t; }
+    const double d2 = (x - z.centre).squaredNorm();
+    if (d2 < best_d2) { best_d2 = d2; best_t = t; }
+  };
+  for (long long i = i_lo; i <= i_hi; ++i) sample(arc.t0 + static_cast<double>(i) * step);
+  if (i_hi < i_lo || t_est > dur + w) {
+    // the zone is not within this arc's sweep: an end point is the closest sample
+    sample(arc.t0);
+    sample(arc.t1);
+  }
+  if (refine == Refine::none) return best;
+  // Newton on d/dt |x - c|^2 = 0 from the closest sample, kept within one step of it.
+  double t = best_t;
+  const double lo = std::max(arc.t0, best_t - step), hi = std::min(arc.t1, best_t + step);
+  for (int it = 0; it < 6; ++it) {
+    const ArcEval e = at(arc, t);
+    const Vec3 d = e.r - z.centre;
+    const double rn = e.r.norm();
+    const Vec3 acc = -MU_EARTH / (rn * rn * rn) * e.r;
+    const double g = d.dot(e.v);
+    const double gp = e.v.squaredNorm() + d.dot(acc);
+    if (!(gp > 0)) break;
+    const double tn = std::clamp(t - g / gp, lo, hi);
+    if (std::abs(tn - t) < 1e-6) { t = tn; break; }
+    t = tn;
+  }
+  // Golden section on the metric around it (a box is not a point: its closest time differs by
+  // about the box size over the speed).
+  const Vec3 vv = at(arc, t).v;
+  const double span = 4.0 * (z.half + std::max({k.r, k.t, k.n})) / std::max(1e-9, vv.norm());
+  double a = std::max(lo, t - span), b = std::min(hi, t + span);
+  constexpr double gr = 0.6180339887498949;
+  double x1 = b - gr * (b - a), x2 = a + gr * (b - a);
+  double f1 = overlap_metric(z, k, at(arc, x1).r), f2 = overlap_metric(z, k, at(arc, x2).r);
+  best.samples += 2;
+  for (int it = 0; it < 24 && b - a > 1e-3; ++it) {
+    if (f1 < f2) { b = x2; x2 = x1; f2 = f1; x1 = b - gr * (b - a); f1 = overlap_metric(z, k, at(arc, x1).r); }
+    else { a = x1; x1 = x2; f1 = f2; x2 = a + gr * (b - a); f2 = overlap_metric(z, k, at(arc, x2).r); }
+    ++best.samples;
+  }
+  const double fm = std::min(f1, f2);
+  if (fm < best.metric) { best.metric = fm; best.t = f1 < f2 ? x1 : x2; }
+  const double ft = overlap_metric(z, k, at(arc, t).r);
+  if (ft < best.metric) { best.metric = ft; best.t = t; }
+  return best;
+}
+
+ClosestApproach closest_approach(const TransferPlan& plan, const Zone& z, const Keepout& k, double step, bool include_phasing) {
+  ClosestApproach best;
+  for (int i = 0; i < plan.n_arcs; ++i) {
+    const Arc& a = plan.arcs[i];
+    if (a.kind == ArcKind::wait) continue;
+    if (a.kind == ArcKind::phasing && !include_phasing) continue;
+    const auto c = closest_approach(a, z, k, step);
+    best.samples += c.samples;
+    if (c.metric < best.metric) { best.metric = c.metric; best.t = c.t; }
+  }
+  return best;
+}
+
+Detour find_detour(const CircularOrbit& from, const CircularOrbit& to, double t, const Zone& z, bool above, const Config& c) {
+  const auto& h = c.hazard;
+  const Keepout k{h.keepout_r_km, h.keepout_t_km, h.keepout_n_km};
+  Detour d;
+  // The nominal arc passes the centre at -offset along R; the keep-out must clear the box's face.
+  const double need = above ? z.half + k.r + z.offset : z.half + k.r - z.offset;
+  const double gain = 0.5 * (1.0 - std::cos(z.nu));
+  double mag = std::max(h.detour_step_km, need / std::max(gain, 1e-6));
+  for (; mag <= h.max_detour_km + 1e-12; mag += h.detour_step_km) {
+    const double off = above ? mag : -mag;
+    TransferPlan p = plan_transfer(from, to, t, c, off);
+    if (!p.feasible) continue;
+    const auto ca = closest_approach(p, z, k, h.sample_step_s);
+    if (ca.metric > 1.0) {
+      d.valid = true;
+      d.offset = off;
+      d.plan = p;
+      d.clearance = ca;
+      return d;
+    }
+  }
+  return d;
+}
+
+}  // namespace kessler

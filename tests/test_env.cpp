@@ -1,0 +1,314 @@
+// The decision process of MODEL.md section 7.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+
+#include "kessler/env/vector_env.hpp"
+
+using namespace kessler;
+
+namespace {
+std::shared_ptr<const Catalogue> catalogue() {
+  static auto c = load_catalogue(Config{});
+  return c;
+}
+int first_valid(const Env& e) {
+  for (int a = 0; a < e.n_actions(); ++a) if (e.valid(a)) return a;
+  return -1;
+}
+int random_valid(const Env& e, Rng& rng) {
+  std::vector<int> v;
+  for (int a = 0; a < e.n_actions(); ++a) if (e.valid(a)) v.push_back(a);
+  return v[rng.below(v.size())];
+}
+Config no_hazards() {
+  Config c;
+  c.hazard.probability = 0.0;
+  return c;
+}
+}  // namespace
+
+TEST(Env, ActionSpaceAndInitialMask) {
+  Env e(Config{}, catalogue());
+  e.reset(1, 2);
+  EXPECT_EQ(e.n_debris(), 50);
+  EXPECT_EQ(e.n_actions(), 151);
+  for (int j = 0; j < 50; ++j) EXPECT_TRUE(e.valid(j));
+  EXPECT_FALSE(e.valid(50));  // refuel needs a rendezvous first
+  for (int a = 51; a < 151; ++a) EXPECT_FALSE(e.valid(a));
+  EXPECT_EQ(e.action_label(0), "DEBRIS_0");
+  EXPECT_EQ(e.action_label(50), "REFUEL");
+  EXPECT_EQ(e.action_label(51 + 37), "CA_ABOVE_DEBRIS_37");
+  EXPECT_EQ(e.action_label(101 + 37), "CA_BELOW_DEBRIS_37");
+  EXPECT_THROW((void)e.step(151), std::out_of_range);
+}
+
+TEST(Env, VisitRefuelEligibilityAndTrace) {
+  Env e(no_hazards(), catalogue());
+  e.reset(3, 4);
+  double dv = 1e9, dur = 0;
+  int cheapest = -1;
+  for (int j = 0; j < 50; ++j) {
+    double d, t;
+    e.transfer_cost(j, d, t);
+    if (d < dv) { dv = d; dur = t; cheapest = j; }
+  }
+  const auto r = e.step(cheapest);
+  EXPECT_EQ(r.reward, 1.0);
+  EXPECT_FALSE(r.terminated);
+  EXPECT_NEAR(r.dv, dv, 1e-12);
+  EXPECT_NEAR(e.fuel(), 3.0 - dv, 1e-12);
+  EXPECT_NEAR(e.time(), dur, 1e-9);
+  EXPECT_FALSE(e.valid(cheapest));  // visited
+  EXPECT_TRUE(e.valid(50));  // eligible after a rendezvous
+  double rdv, rdur;
+  e.action_cost(50, rdv, rdur);
+  const auto rr = e.step(50);
+  EXPECT_EQ(rr.reward, 0.0);
+  EXPECT_NEAR(e.fuel(), 3.0, 1e-12);
+  EXPECT_FALSE(e.refuel_eligible());
+  EXPECT_FALSE(e.valid(50));
+  EXPECT_NEAR(rr.duration, rdur, 1e-9);
+  EXPECT_GE(rr.duration, 2.5 * 3600.0);
+  EXPECT_EQ(e.refuels(), 1);
+  EXPECT_EQ(e.mission_string(), "DEBRIS_" + std::to_string(cheapest) + " -> REFUEL");
+  ASSERT_EQ(e.trace().size(), 2u);
+  EXPECT_EQ(e.trace()[0].label, "DEBRIS_" + std::to_string(cheapest));
+  EXPECT_NEAR(e.trace()[1].fuel_after, 1.0, 1e-12);
+}
+
+TEST(Env, MaskedActionEndsOrThrows) {
+  Env e(no_hazards(), catalogue());
+  e.reset(3, 4);
+  const auto r = e.step(50);  // refuel before any rendezvous
+  EXPECT_TRUE(r.terminated);
+  EXPECT_EQ(r.reason, Reason::invalid_action);
+  EXPECT_EQ(r.reward, -1.0);
+  EXPECT_THROW((void)e.step(0), std::logic_error);
+  Config c = no_hazards();
+  c.env.checked = true;
+  Env ch(c, catalogue());
+  ch.reset(3, 4);
+  EXPECT_THROW((void)ch.step(50), std::invalid_argument);
+}
+
+TEST(Env, FuelAndTimeExhaustion) {
+  Config c = no_hazards();
+  c.budget.dv_max_kms = 0.5;  // less than any first transfer from the depot (~1.2 km/s)
+  Env e(c, catalogue());
+  e.reset(3, 4);
+  const double fuel0 = e.fuel();
+  const auto r = e.step(0);
+  EXPECT_EQ(r.reason, Reason::fuel_exhausted);
+  EXPECT_EQ(r.reward, -1.0);
+  EXPECT_EQ(e.fuel(), fuel0);  // not executed
+  EXPECT_EQ(e.visited_count(), 0);
+  Config t = no_hazards();
+  t.budget.t_max_days = 0.05;  // 72 minutes
+  Env et(t, catalogue());
+  et.reset(3, 4);
+  const auto rt = et.step(0);
+  EXPECT_EQ(rt.reason, Reason::time_exhausted);
+  EXPECT_EQ(et.time(), 0.0);
+}
+
+TEST(Env, MaskInfeasibleRemovesUnaffordableActions) {
+  Config c = no_hazards();
+  c.env.mask_infeasible = true;
+  c.budget.dv_max_kms = 1.3;
+  Env e(c, catalogue());
+  e.reset(3, 4);
+  for (int j = 0; j < 50; ++j) {
+    double dv, dur;
+    e.transfer_cost(j, dv, dur);
+    EXPECT_EQ(e.valid(j), dv <= e.fuel() && dur <= c.t_max()) << j;
+  }
+  Config tiny = c;
+  tiny.budget.dv_max_kms = 0.1;
+  Env none(tiny, catalogue());
+  none.reset(3, 4);
+  // no action affordable from the start: reset leaves it running, the first masked step ends it
+  EXPECT_EQ(none.n_valid(), 0);
+}
+
+TEST(Env, HazardFrequencyMatchesProbability) {
+  Env e(Config{}, catalogue());
+  int visits = 0, hazards = 0;
+  for (std::uint64_t s = 0; s < 400; ++s) {
+    e.reset(s, 1000 + s);
+    for (int j = 0; j < 10 && !e.done(); ++j) {
+      if (!e.valid(j)) continue;
+      const auto r = e.step(j);
+      ++visits;
+      if (r.hazard) {
+        ++hazards;
+        EXPECT_EQ(r.reward, 0.0);
+        EXPECT_EQ(r.dv, 0.0);
+        EXPECT_FALSE(e.valid(j));  // visit masked while the hazard is pending
+        EXPECT_TRUE(e.hazard(j) != nullptr);
+        EXPECT_EQ(e.valid(51 + j), e.hazard(j)->above.valid);
+        EXPECT_EQ(e.valid(101 + j), e.hazard(j)->below.valid);
+        break;
+      }
+      if (r.terminated) break;
+    }
+  }
+  // binomial: |k - n p| < 4 sqrt(n p (1 - p))
+  const double p = 0.33, n = visits;
+  EXPECT_LT(std::abs(hazards - n * p), 4.0 * std::sqrt(n * p * (1 - p))) << hazards << " of " << visits;
+  EXPECT_GT(visits, 400);
+}
+
+TEST(Env, DetourExecutesAndClearsHazards) {
+  Env e(Config{}, catalogue());
+  for (std::uint64_t s = 0; s < 50; ++s) {
+    e.reset(s, s);
+    const auto r = e.step(0);
+    if (!r.hazard || !e.valid(51)) continue;
+    double dv, dur;
+    e.action_cost(51, dv, dur);
+    const auto c = e.step(51);
+    if (c.terminated && c.reason != Reason::none) continue;  // out of fuel on the detour
+    EXPECT_EQ(c.reward, 1.0);
+    EXPECT_NEAR(c.dv, dv, 1e-12);
+    EXPECT_TRUE(e.visited(0));
+    EXPECT_FALSE(e.any_hazard());
+    EXPECT_EQ(e.ca_maneuvers(), 1);
+    EXPECT_EQ(e.mission_string(), "CA_ABOVE_DEBRIS_0");
+    return;
+  }
+  FAIL() << "no hazard with a valid detour in 50 seeds";
+}
+
+TEST(Env, IgnoredHazardCollidesWithMasksOff) {
+  Config c;
+  c.hazard.probability = 1.0;
+  c.env.enforce_mask = false;
+  Env e(c, catalogue());
+  e.reset(3, 4);
+  const auto r = e.step(7);
+  ASSERT_TRUE(r.hazard);
+  const auto again = e.step(7);  // fly the nominal transfer through the zone
+  EXPECT_TRUE(again.terminated);
+  EXPECT_EQ(again.reason, Reason::collision);
+  EXPECT_EQ(again.reward, -1.0);
+  EXPECT_EQ(e.collisions(), 1);
+}
+
+TEST(Env, AllVisitedAndTruncation) {
+  Config c = no_hazards();
+  c.scenario.n_debris = 3;
+  c.budget.dv_max_kms = 100.0;
+  c.budget.t_max_days = 100.0;
+  Env e(c, catalogue());
+  e.reset(5, 6);
+  StepResult r;
+  for (int j = 0; j < 3; ++j) r = e.step(j);
+  EXPECT_TRUE(r.terminated);
+  EXPECT_EQ(r.reason, Reason::all_visited);
+  EXPECT_EQ(r.reward, 1.0);
+  Config t = c;
+  t.env.max_steps = 2;
+  Env et(t, catalogue());
+  et.reset(5, 6);
+  (void)et.step(0);
+  const auto rt = et.step(1);
+  EXPECT_TRUE(rt.truncated);
+  EXPECT_FALSE(rt.terminated);
+  EXPECT_EQ(rt.reason, Reason::step_limit);
+}
+
+TEST(Env, DeterminismAndCloneIndependence) {
+  auto run = [](Env& e, std::uint64_t pick_seed) {
+    Rng rng(pick_seed);
+    std::vector<double> out;
+    while (!e.done()) {
+      const auto r = e.step(random_valid(e, rng));
+      out.push_back(r.reward); out.push_back(r.dv); out.push_back(r.duration); out.push_back(r.hazard);
+    }
+    return out;
+  };
+  Config c;
+  c.env.mask_infeasible = true;  // longer episodes
+  Env a(c, catalogue()), b(c, catalogue());
+  a.reset(11, 12);
+  b.reset(11, 12);
+  EXPECT_EQ(run(a, 1), run(b, 1));
+  EXPECT_EQ(a.mission_string(), b.mission_string());
+  // a clone continues exactly like the original, and stepping it leaves the original untouched
+  a.reset(21, 22);
+  (void)a.step(first_valid(a));
+  Env clone = a;
+  const double t0 = a.time();
+  const auto from_clone = run(clone, 3);
+  EXPECT_EQ(a.time(), t0);
+  EXPECT_FALSE(a.done());
+  EXPECT_EQ(run(a, 3), from_clone);
+  // another scenario seed gives another episode
+  Env d(c, catalogue());
+  d.reset(12, 12);
+  b.reset(11, 12);
+  EXPECT_NE(run(b, 1), run(d, 1));
+}
+
+TEST(Env, ObservationFiniteAndWithinScale) {
+  Config c;
+  c.env.mask_infeasible = true;
+  Env e(c, catalogue());
+  Rng rng(77);
+  std::vector<float> o(e.obs_size());
+  EXPECT_EQ(e.obs_size(), 9 + 2 + 50 * 20);
+  int steps = 0;
+  std::uint64_t seed = 0;
+  e.reset(seed, seed);
+  while (steps < 10000) {
+    if (e.done()) { ++seed; e.reset(seed, seed); }
+    if (e.n_valid() == 0) { ++seed; e.reset(seed, seed); continue; }
+    e.observe(o.data());
+    for (size_t k = 0; k < o.size(); ++k) {
+      ASSERT_TRUE(std::isfinite(o[k])) << k;
+      ASSERT_LE(std::abs(o[k]), 1.5f) << k;
+    }
+    (void)e.step(random_valid(e, rng));
+    ++steps;
+  }
+}
+
+TEST(VectorEnv, MatchesSingleEnvsAndThreadsAgree) {
+  Config c;
+  VectorEnv v1(8, c, 100, 1, catalogue()), v2(8, c, 100, 2, catalogue());
+  std::vector<Env> singles;
+  for (int i = 0; i < 8; ++i) {
+    singles.emplace_back(c, catalogue());
+    singles.back().reset(100 + i, Env::default_hazard_seed(100 + i));
+  }
+  Rng rng(4);
+  std::vector<int> act(8);
+  for (int t = 0; t < 200; ++t) {
+    for (int i = 0; i < 8; ++i) {
+      std::vector<int> valid;
+      for (int a = 0; a < v1.n_actions(); ++a) if (v1.masks()[i * v1.n_actions() + a]) valid.push_back(a);
+      act[i] = valid[rng.below(valid.size())];
+    }
+    v1.step(act.data());
+    v2.step(act.data());
+    ASSERT_EQ(0, std::memcmp(v1.observations(), v2.observations(), sizeof(float) * 8 * v1.obs_size()));
+    for (int i = 0; i < 8; ++i) {
+      const auto r = singles[i].step(act[i]);
+      ASSERT_EQ(v1.rewards()[i], static_cast<float>(r.reward));
+      if (r.terminated || r.truncated) {
+        singles[i].reset(v1.seed_of(i), Env::default_hazard_seed(v1.seed_of(i)));
+      }
+    }
+  }
+}
+
+TEST(Env, MemoryPerEnvironment) {
+  Env e(Config{}, catalogue());
+  e.set_recording(false);
+  Rng rng(1);
+  e.reset(1, 1);
+  while (!e.done()) (void)e.step(random_valid(e, rng));
+  EXPECT_LE(e.memory_bytes(), 64u * 1024u);
+}
