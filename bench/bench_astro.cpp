@@ -37,4 +37,4 @@ static void BM_HohmannPlaneChange(benchmark::State& st) {
 }
 BENCHMARK(BM_HohmannPlaneChange);
 
-BENCHMARK_MAIN();
+

@@ -139,10 +139,9 @@ void add_eval(CLI::App& app) {
       if (full) {
         js = {{"greedy-greedy", 100, 10}, {"beam", 100, 10}, {"mcts", 100, 10}, {"random", 100, 10}};
       } else {
-        js = {{"greedy-greedy", 100, 10}, {"beam", 100, 3}, {"mcts", 100, 1}, {"random", 100, 10}};
-        opt.params.mcts.simulations = 100;
+        js = {{"greedy-greedy", 100, 10}, {"beam", 100, 10}, {"mcts", 100, 3}, {"random", 100, 10}};
       }
-      fmt::print("Kessler main job ({}): {}\n", full ? "full protocol" : "default, reduced: beam 3 trials, MCTS 1 trial at 100 simulations; --full for all",
+      fmt::print("Kessler main job ({}): {}\n", full ? "full protocol" : "default: MCTS on 3 trials per case instead of 10; --full for the complete protocol",
                  copt.file.empty() ? "preset " + copt.preset : copt.file);
       return run_eval(copt.resolve(), js, opt, out, true);
     }});

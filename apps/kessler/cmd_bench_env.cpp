@@ -1,0 +1,109 @@
+// Environment and planner figures for kessler bench.
+#include <chrono>
+
+#include "bench_registry.hpp"
+#include "kessler/env/vector_env.hpp"
+#include "kessler/plan/planner.hpp"
+
+namespace kessler::cli {
+
+namespace {
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// Random valid steps per second on one environment, with or without observations.
+double env_steps_per_s(const Config& c, std::shared_ptr<const Catalogue> cat, bool observe, int steps) {
+  Env e(c, cat);
+  e.set_recording(false);
+  Rng rng(1);
+  std::vector<float> obs(e.obs_size());
+  std::uint64_t seed = 0;
+  e.reset(seed, seed);
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int k = 0; k < steps; ++k) {
+    if (e.done() || e.n_valid() == 0) { ++seed; e.reset(seed, seed); }
+    const auto& m = e.action_mask();
+    int nv = 0;
+    for (auto x : m) nv += x;
+    int pick = static_cast<int>(rng.below(nv));
+    int a = 0;
+    for (; a < e.n_actions(); ++a) if (m[a] && pick-- == 0) break;
+    (void)e.step(a);
+    if (observe) e.observe(obs.data());
+  }
+  return steps / seconds_since(t0);
+}
+
+double vector_steps_per_s(const Config& c, std::shared_ptr<const Catalogue> cat, int threads, int iters) {
+  VectorEnv v(16, c, 0, threads, cat, true);
+  Rng rng(2);
+  std::vector<int> act(16);
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int it = 0; it < iters; ++it) {
+    for (int i = 0; i < 16; ++i) {
+      const auto* m = v.masks() + static_cast<size_t>(i) * v.n_actions();
+      int nv = 0;
+      for (int a = 0; a < v.n_actions(); ++a) nv += m[a];
+      int pick = static_cast<int>(rng.below(nv));
+      int a = 0;
+      for (; a < v.n_actions(); ++a) if (m[a] && pick-- == 0) break;
+      act[i] = a;
+    }
+    v.step(act.data());
+  }
+  return 16.0 * iters / seconds_since(t0);
+}
+
+double decision_ms(Planner& p, const Config& c, std::shared_ptr<const Catalogue> cat, int decisions) {
+  Env e(c, cat);
+  double total = 0.0;
+  int n = 0;
+  std::uint64_t seed = 0;
+  e.reset(seed, seed);
+  p.begin_episode(seed);
+  while (n < decisions) {
+    if (e.done() || e.n_valid() == 0) { ++seed; e.reset(seed, seed); p.begin_episode(seed); continue; }
+    const auto t0 = std::chrono::steady_clock::now();
+    const int a = p.choose(e);
+    total += seconds_since(t0) * 1e3;
+    ++n;
+    (void)e.step(a);
+  }
+  return total / n;
+}
+
+struct Register {
+  Register() {
+    bench_sections().push_back([](nlohmann::ordered_json& j, bool quick) {
+      Config c;
+      c.env.mask_infeasible = true;  // longer episodes: representative of a trained policy's steps
+      const auto cat = load_catalogue(c);
+      const int steps = quick ? 5000 : 40000;
+      j["env_step_obs_per_s"] = env_steps_per_s(c, cat, true, steps);
+      Config paper;
+      j["env_step_noobs_per_s"] = env_steps_per_s(paper, cat, false, steps);
+      const Scenario s = make_scenario(paper, *cat, 1);
+      j["transfer_ns"] = time_ns_per_call([&](int n) {
+        for (int k = 0; k < n; ++k) sink(plan_transfer(s.debris[k % 50].orbit, s.debris[(k + 7) % 50].orbit, 1000.0 + k, paper).dv);
+      }, quick ? 20000 : 100000, 5);
+      const int iters = quick ? 200 : 1500;
+      const double one = vector_steps_per_s(c, cat, 1, iters), two = vector_steps_per_s(c, cat, 2, iters);
+      j["vector_env_1thread_steps_per_s"] = one;
+      j["vector_env_2threads_steps_per_s"] = two;
+      j["vector_env_speedup"] = two / one;
+      Env e(paper, cat);
+      e.set_recording(false);
+      j["env_memory_bytes"] = e.memory_bytes();
+      GreedySequence g;
+      j["greedy_decision_us"] = decision_ms(g, paper, cat, quick ? 200 : 2000) * 1e3;
+      Mcts m;
+      j["mcts_decision_ms"] = decision_ms(m, paper, cat, quick ? 5 : 40);
+      BeamSearch b;
+      j["beam_decision_ms"] = decision_ms(b, paper, cat, quick ? 10 : 60);
+    });
+  }
+} g_register;
+}  // namespace
+
+}  // namespace kessler::cli

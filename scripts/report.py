@@ -1,0 +1,132 @@
+#!/usr/bin/env python3
+"""Figures (PNG) of a Kessler evaluation folder: debris visited per test case for each strategy,
+the distribution per strategy, a mission timeline and a 3-D view of one mission.
+
+Usage: report.py DIR   (DIR holds episodes.csv and missions.json from `kessler eval`)
+"""
+import csv
+import json
+import math
+import os
+import sys
+import tempfile
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+
+def save(fig, path):
+    """Atomic PNG write: temporary file in the same folder, then rename."""
+    fd, tmp = tempfile.mkstemp(suffix=".png", dir=os.path.dirname(path) or ".")
+    os.close(fd)
+    fig.savefig(tmp, dpi=110, bbox_inches="tight")
+    os.replace(tmp, path)
+    plt.close(fig)
+    print("wrote", path)
+
+
+def load_episodes(d):
+    path = os.path.join(d, "episodes.csv")
+    if not os.path.exists(path):
+        sys.exit(f"report: {path} not found (run kessler eval --out {d} first)")
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def per_case(rows):
+    out = {}
+    for r in rows:
+        out.setdefault(r["strategy"], {}).setdefault(int(r["case"]), []).append(int(r["debris_visited"]))
+    return out
+
+
+def fig_cases(pc, d):
+    fig, ax = plt.subplots(figsize=(11, 4.5))
+    for s, cases in pc.items():
+        ks = sorted(cases)
+        ax.plot(ks, [np.mean(cases[k]) for k in ks], marker="o", ms=3, lw=1, label=s)
+    ax.set_xlabel("test case")
+    ax.set_ylabel("debris visited (mean over trials)")
+    ax.set_title("Debris visited per test case")
+    ax.legend()
+    ax.grid(alpha=0.3)
+    save(fig, os.path.join(d, "debris_per_case.png"))
+
+
+def fig_distribution(pc, d):
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    names = list(pc)
+    data = [[v for vs in pc[s].values() for v in vs] for s in names]
+    ax.boxplot(data, labels=names, showmeans=True)
+    ax.set_ylabel("debris visited per episode")
+    ax.set_title("Distribution per strategy")
+    ax.grid(alpha=0.3, axis="y")
+    save(fig, os.path.join(d, "distribution.png"))
+
+
+def fig_timeline(m, d):
+    tr = [e for e in m["trace"] if e["executed"]]
+    if not tr:
+        return
+    t = [0.0] + [e["time_after_h"] for e in tr]
+    f = [1.0] + [e["fuel_after"] for e in tr]
+    fig, ax = plt.subplots(figsize=(11, 4.5))
+    ax.step(t, f, where="post", color="k", lw=1.2)
+    colours = {"REFUEL": "tab:green", "CA": "tab:orange", "DEBRIS": "tab:blue"}
+    for e in tr:
+        kind = "REFUEL" if e["label"] == "REFUEL" else ("CA" if e["label"].startswith("CA_") else "DEBRIS")
+        ax.axvline(e["time_after_h"], color=colours[kind], alpha=0.35, lw=1)
+        ax.text(e["time_after_h"], 1.02, e["label"].replace("DEBRIS_", "D"), rotation=90, fontsize=7,
+                color=colours[kind], va="bottom", ha="center")
+    ax.set_xlabel("mission time [h]")
+    ax.set_ylabel("fuel fraction")
+    ax.set_ylim(0, 1.25)
+    ax.set_title(f"Mission timeline: {m['strategy']}, case {m['case']} trial {m['trial']} ({m['reason']})")
+    save(fig, os.path.join(d, f"timeline_{m['strategy']}.png"))
+
+
+def fig_3d(m, d):
+    fig = plt.figure(figsize=(7, 7))
+    ax = fig.add_subplot(projection="3d")
+    u = np.linspace(0, 2 * math.pi, 120)
+    for o in m["debris_orbits"]:
+        a, i, raan = o["a"], o["i"], o["raan"]
+        p = np.array([math.cos(raan), math.sin(raan), 0.0])
+        q = np.array([-math.sin(raan) * math.cos(i), math.cos(raan) * math.cos(i), math.sin(i)])
+        xyz = a * (np.outer(np.cos(u), p) + np.outer(np.sin(u), q))
+        ax.plot(*xyz.T, color="tab:blue" if o["visited"] else "0.7", lw=0.6, alpha=0.8 if o["visited"] else 0.3)
+    for arc in m["arcs"]:
+        a = np.array(arc)
+        if len(a):
+            ax.plot(*a.T, color="tab:red", lw=1.5)
+    r = 6378.137
+    uu, vv = np.mgrid[0:2 * np.pi:30j, 0:np.pi:15j]
+    ax.plot_wireframe(r * np.cos(uu) * np.sin(vv), r * np.sin(uu) * np.sin(vv), r * np.cos(vv), color="0.85", lw=0.3)
+    lim = 7500
+    ax.set_xlim(-lim, lim); ax.set_ylim(-lim, lim); ax.set_zlim(-lim, lim)
+    ax.set_xlabel("x [km]"); ax.set_ylabel("y [km]"); ax.set_zlabel("z [km]")
+    ax.set_title(f"{m['strategy']}: debris orbits (visited in blue) and transfer arcs (red)")
+    save(fig, os.path.join(d, f"orbits3d_{m['strategy']}.png"))
+
+
+def main():
+    if len(sys.argv) != 2:
+        sys.exit(__doc__)
+    d = sys.argv[1]
+    rows = load_episodes(d)
+    pc = per_case(rows)
+    fig_cases(pc, d)
+    fig_distribution(pc, d)
+    mp = os.path.join(d, "missions.json")
+    if os.path.exists(mp):
+        with open(mp) as f:
+            for m in json.load(f):
+                fig_timeline(m, d)
+                fig_3d(m, d)
+
+
+if __name__ == "__main__":
+    main()
