@@ -224,9 +224,13 @@ int Env::n_valid() const {
   return static_cast<int>(std::count(m.begin(), m.end(), 1));
 }
 
+Rng Env::hazard_stream(int j) const {
+  return Rng(derive_seed(m_hazard_seed ^ (0x9E37ULL * static_cast<std::uint64_t>(j + 1)), 0x20E + m_attempts[j]));
+}
+
 void Env::draw_hazard(int j) {
   const TransferPlan nominal = transfer(j);
-  Rng rng(derive_seed(m_hazard_seed ^ (0x9E37ULL * static_cast<std::uint64_t>(j + 1)), 0x20E + m_attempts[j]));
+  Rng rng = hazard_stream(j);
   (void)rng.uniform();  // the Bernoulli draw (see step)
   PendingHazard h;
   h.debris = j;
@@ -343,7 +347,7 @@ StepResult Env::step(int action) {
         if (m_visited[j]) { invalid(); break; }
         if (m_hazard_slot[j] < 0) {
           // Draw number m_attempts[j] of Visit(j): the same for every strategy.
-          Rng rng(derive_seed(m_hazard_seed ^ (0x9E37ULL * static_cast<std::uint64_t>(j + 1)), 0x20E + m_attempts[j]));
+          Rng rng = hazard_stream(j);
           const bool drawn = rng.uniform() < m_config.hazard.probability;
           if (drawn) {
             draw_hazard(j);

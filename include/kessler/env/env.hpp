@@ -140,6 +140,8 @@ class Env {
   void invalidate();
   void ensure_transfers() const;
   void compute_mask() const;
+  // Stream of draw number m_attempts[j] of Visit(j): Bernoulli draw first, then the zone.
+  [[nodiscard]] Rng hazard_stream(int j) const;
   void draw_hazard(int j);
   void clear_hazards();
   void finish(StepResult& r, Reason why, double reward);
