@@ -16,20 +16,15 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 double env_steps_per_s(const Config& c, std::shared_ptr<const Catalogue> cat, bool observe, int steps) {
   Env e(c, cat);
   e.set_recording(false);
-  Rng rng(1);
+  RandomPlanner rnd;
+  rnd.begin_episode(1);
   std::vector<float> obs(e.obs_size());
   std::uint64_t seed = 0;
   e.reset(seed, seed);
   const auto t0 = std::chrono::steady_clock::now();
   for (int k = 0; k < steps; ++k) {
     if (e.done() || e.n_valid() == 0) { ++seed; e.reset(seed, seed); }
-    const auto& m = e.action_mask();
-    int nv = 0;
-    for (auto x : m) nv += x;
-    int pick = static_cast<int>(rng.below(nv));
-    int a = 0;
-    for (; a < e.n_actions(); ++a) if (m[a] && pick-- == 0) break;
-    (void)e.step(a);
+    (void)e.step(rnd.choose(e));
     if (observe) e.observe(obs.data());
   }
   return steps / seconds_since(t0);
@@ -37,19 +32,12 @@ double env_steps_per_s(const Config& c, std::shared_ptr<const Catalogue> cat, bo
 
 double vector_steps_per_s(const Config& c, std::shared_ptr<const Catalogue> cat, int threads, int iters) {
   VectorEnv v(16, c, 0, threads, cat, true);
-  Rng rng(2);
+  RandomPlanner rnd;
+  rnd.begin_episode(2);
   std::vector<int> act(16);
   const auto t0 = std::chrono::steady_clock::now();
   for (int it = 0; it < iters; ++it) {
-    for (int i = 0; i < 16; ++i) {
-      const auto* m = v.masks() + static_cast<size_t>(i) * v.n_actions();
-      int nv = 0;
-      for (int a = 0; a < v.n_actions(); ++a) nv += m[a];
-      int pick = static_cast<int>(rng.below(nv));
-      int a = 0;
-      for (; a < v.n_actions(); ++a) if (m[a] && pick-- == 0) break;
-      act[i] = a;
-    }
+    for (int i = 0; i < 16; ++i) act[i] = rnd.choose(v.env(i));
     v.step(act.data());
   }
   return 16.0 * iters / seconds_since(t0);

@@ -334,7 +334,6 @@ StepResult Env::step(int action) {
   ++m_steps;
   const bool ok = valid(action);
   bool executed = false;
-  const int n = n_debris();
   auto invalid = [&] { finish(r, Reason::invalid_action, -m_config.reward.penalty); };
   if (!ok && m_config.env.checked)
     throw std::invalid_argument(fmt::format("Env::step: action {} ({}) is masked", action, action_label(action)));
@@ -382,7 +381,6 @@ StepResult Env::step(int action) {
       }
     }
   }
-  (void)n;
   executed = executed && m_applied;
   if (!m_done && n_valid() == 0) finish(r, Reason::no_feasible_action, r.reward);
   if (!m_done && m_steps >= m_config.env.max_steps) {

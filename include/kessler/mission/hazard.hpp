@@ -42,8 +42,8 @@ enum class Refine : unsigned char { none, exact };
 // metric). Refine::none returns the samples alone (to show what they miss).
 [[nodiscard]] ClosestApproach closest_approach(const Arc& arc, const Zone& z, const Keepout& k, double step,
                                                Refine refine = Refine::exact);
-// Over every transfer, correction and phasing arc of a plan that ends at or before `t_until`
-// (the pass: by default the Hohmann leg and its correction only).
+// Over the arcs of a plan that make the pass: the Hohmann leg and its correction, plus the
+// phasing arc when include_phasing is set.
 [[nodiscard]] ClosestApproach closest_approach(const TransferPlan& plan, const Zone& z, const Keepout& k, double step,
                                                bool include_phasing = false);
 
