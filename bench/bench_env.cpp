@@ -23,6 +23,20 @@ static void BM_Transfer(benchmark::State& st) {
 }
 BENCHMARK(BM_Transfer);
 
+static void BM_TransferCost(benchmark::State& st) {
+  Config c;
+  const Scenario s = make_scenario(c, *cat(), 1);
+  int k = 0;
+  double dv, dur;
+  for (auto _ : st) {
+    transfer_cost(s.debris[k % 50].orbit, s.debris[(k + 7) % 50].orbit, 1000.0 + k, c, dv, dur);
+    benchmark::DoNotOptimize(dv);
+    benchmark::DoNotOptimize(dur);
+    ++k;
+  }
+}
+BENCHMARK(BM_TransferCost);
+
 static void BM_EnvStep(benchmark::State& st) {
   Config c;
   c.env.mask_infeasible = st.range(0) != 0;

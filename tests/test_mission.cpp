@@ -108,6 +108,26 @@ TEST(Transfer, BestPhasingMatchesBruteForce) {
   }
 }
 
+TEST(Transfer, CostOnlyPathIsBitIdenticalToThePlan) {
+  // transfer_cost skips the arcs and burns; its dv and duration must equal plan_transfer's exactly.
+  const Config c;
+  const auto cat = load_catalogue(c);
+  Rng rng(12);
+  for (std::uint64_t seed = 0; seed < 20; ++seed) {
+    const Scenario s = make_scenario(c, *cat, seed);
+    for (int k = 0; k < 50; ++k) {
+      const auto& a = k % 10 == 0 ? s.depots[0] : s.debris[rng.below(50)].orbit;
+      const auto& b = s.debris[rng.below(50)].orbit;
+      const double t = rng.uniform(0, 6e5);
+      double dv, dur;
+      transfer_cost(a, b, t, c, dv, dur);
+      const TransferPlan p = plan_transfer(a, b, t, c);
+      ASSERT_EQ(dv, p.dv);
+      ASSERT_EQ(dur, p.duration);
+    }
+  }
+}
+
 // Recomposition of the transfer model from the astro primitives for chosen geometries.
 TEST(Transfer, CoplanarIsHohmannPlusPhasing) {
   Config c;

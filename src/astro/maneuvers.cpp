@@ -66,37 +66,54 @@ HohmannPlaneChangeResult hohmann_plane_change(double r1, double r2, double dthet
   const double vp = std::sqrt(mu * (2.0 / r1 - 1.0 / a));  // transfer speed at r1
   const double va = std::sqrt(mu * (2.0 / r2 - 1.0 / a));  // transfer speed at r2
   out.tof = PI * std::sqrt(a * a * a / mu);
-  // J(x) = |dv1(x)| + |dv2(theta - x)|; J is convex on [0, theta] and J'(0) <= 0 <= J'(theta),
-  // so the root of J' is the minimum. Newton on J', kept inside a shrinking bracket.
   const double A1 = v1 * vp, A2 = va * v2;
-  auto dv_at = [](double vx, double vy, double ang) { return combined_burn_dv(vx, vy, ang); };
+  const double e1 = v1 - vp, e2 = va - v2;
+  // Every quantity at a split x comes from one sincos of x/2 and the half-angle of the whole turn
+  // (angle subtraction for (theta - x)/2): burn magnitudes in the accurate half-angle form of
+  // combined_burn_dv, sin and cos of both angles for J'(x) and J''(x).
+  const double sh = std::sin(0.5 * dtheta), ch = std::cos(0.5 * dtheta);
+  struct At { double d1, d2, g, gp; };
+  auto at = [&](double x) {
+    const double sa = std::sin(0.5 * x), ca = std::cos(0.5 * x);
+    const double sb = sh * ca - ch * sa, cb = ch * ca + sh * sa;  // sin, cos of (theta - x) / 2
+    const double s1 = 2.0 * sa * ca, c1 = 1.0 - 2.0 * sa * sa;
+    const double s2 = 2.0 * sb * cb, c2 = 1.0 - 2.0 * sb * sb;
+    At r;
+    r.d1 = std::sqrt(std::max(0.0, e1 * e1 + 4.0 * A1 * sa * sa));
+    r.d2 = std::sqrt(std::max(0.0, e2 * e2 + 4.0 * A2 * sb * sb));
+    r.g = (r.d1 > 0 ? A1 * s1 / r.d1 : 0.0) - (r.d2 > 0 ? A2 * s2 / r.d2 : 0.0);
+    r.gp = (r.d1 > 0 ? (A1 * c1 * r.d1 * r.d1 - A1 * A1 * s1 * s1) / (r.d1 * r.d1 * r.d1) : 0.0) +
+           (r.d2 > 0 ? (A2 * c2 * r.d2 * r.d2 - A2 * A2 * s2 * s2) / (r.d2 * r.d2 * r.d2) : 0.0);
+    return r;
+  };
   double x = 0.0;
+  At cur = at(0.0);
   if (dtheta > 0.0) {
+    // J(x) = |dv1(x)| + |dv2(theta - x)|; J is convex on [0, theta] and J'(0) <= 0 <= J'(theta),
+    // so the root of J' is the minimum. Newton on J', kept inside a shrinking bracket, starting
+    // with most of the turn at the slower of the two burns.
     double lo = 0.0, hi = dtheta;
-    // Start with most of the turn at the slower of the two burns.
     x = dtheta * va / (vp + va);
     for (int it = 0; it < 40; ++it) {
-      const double d1 = dv_at(v1, vp, x), d2 = dv_at(va, v2, dtheta - x);
-      const double s1 = std::sin(x), c1 = std::cos(x);
-      const double s2 = std::sin(dtheta - x), c2 = std::cos(dtheta - x);
-      const double g = (d1 > 0 ? A1 * s1 / d1 : 0.0) - (d2 > 0 ? A2 * s2 / d2 : 0.0);
-      if (g < 0) lo = x; else hi = x;
-      const double gp = (d1 > 0 ? (A1 * c1 * d1 * d1 - A1 * A1 * s1 * s1) / (d1 * d1 * d1) : 0.0) +
-                        (d2 > 0 ? (A2 * c2 * d2 * d2 - A2 * A2 * s2 * s2) / (d2 * d2 * d2) : 0.0);
-      double xn = (gp > 0) ? x - g / gp : 0.5 * (lo + hi);
+      cur = at(x);
+      if (cur.g < 0) lo = x; else hi = x;
+      double xn = (cur.gp > 0) ? x - cur.g / cur.gp : 0.5 * (lo + hi);
       if (!(xn > lo && xn < hi)) xn = 0.5 * (lo + hi);
       if (std::abs(xn - x) < 1e-15 * (1.0 + dtheta) || hi - lo < 1e-15) { x = xn; break; }
       x = xn;
     }
+    cur = at(x);
   }
   // With nearly equal radii the total is concave rather than convex (its minimum is then at an
   // end of the interval), so the ends are compared too.
-  auto total = [&](double xx) { return dv_at(v1, vp, xx) + dv_at(va, v2, dtheta - xx); };
-  if (total(0.0) < total(x)) x = 0.0;
-  if (total(dtheta) < total(x)) x = dtheta;
+  const double j0 = std::abs(e1) + std::sqrt(e2 * e2 + 4.0 * A2 * sh * sh);  // x = 0
+  const double jt = std::sqrt(e1 * e1 + 4.0 * A1 * sh * sh) + std::abs(e2);  // x = theta
+  double d1 = cur.d1, d2 = cur.d2;
+  if (j0 < d1 + d2) { x = 0.0; d1 = std::abs(e1); d2 = std::sqrt(e2 * e2 + 4.0 * A2 * sh * sh); }
+  if (jt < d1 + d2) { x = dtheta; d1 = std::sqrt(e1 * e1 + 4.0 * A1 * sh * sh); d2 = std::abs(e2); }
   out.dtheta1 = x;
-  out.dv1 = dv_at(v1, vp, x);
-  out.dv2 = dv_at(va, v2, dtheta - x);
+  out.dv1 = d1;
+  out.dv2 = d2;
   out.dv_total = out.dv1 + out.dv2;
   return out;
 }

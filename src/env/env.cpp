@@ -106,8 +106,7 @@ void Env::ensure_transfers() const {
   if (m_costs_ok) return;
   for (int j = 0; j < n_debris(); ++j) {
     if (m_visited[j]) { m_costs[j] = Cost{0, 0}; continue; }
-    const TransferPlan p = plan_transfer(m_orbit, m_scenario.debris[j].orbit, m_time, m_config);
-    m_costs[j] = Cost{p.dv, p.duration};
+    kessler::transfer_cost(m_orbit, m_scenario.debris[j].orbit, m_time, m_config, m_costs[j].dv, m_costs[j].duration);
   }
   m_costs_ok = true;
 }
@@ -125,9 +124,7 @@ void Env::transfer_cost(int j, double& dv, double& duration) const {
     duration = m_costs[j].duration;
     return;
   }
-  const TransferPlan p = plan_transfer(m_orbit, m_scenario.debris[j].orbit, m_time, m_config);
-  dv = p.dv;
-  duration = p.duration;
+  kessler::transfer_cost(m_orbit, m_scenario.debris[j].orbit, m_time, m_config, dv, duration);
 }
 
 int Env::nearest_depot(double* dv) const {
@@ -135,8 +132,9 @@ int Env::nearest_depot(double* dv) const {
     double best = INFINITY, best_dur = 0.0;
     int bi = 0;
     for (size_t d = 0; d < m_scenario.depots.size(); ++d) {
-      const TransferPlan p = plan_transfer(m_orbit, m_scenario.depots[d], m_time, m_config);
-      if (p.dv < best) { best = p.dv; best_dur = p.duration; bi = static_cast<int>(d); }
+      double dv_d, dur_d;
+      kessler::transfer_cost(m_orbit, m_scenario.depots[d], m_time, m_config, dv_d, dur_d);
+      if (dv_d < best) { best = dv_d; best_dur = dur_d; bi = static_cast<int>(d); }
     }
     m_depot_index = bi;
     m_depot_dv = best;

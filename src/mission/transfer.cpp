@@ -141,7 +141,11 @@ void TransferPlan::hohmann_point(double nu, Vec3& r, Vec3& R, Vec3& T, Vec3& N) 
   T = N.cross(R);
 }
 
-TransferPlan plan_transfer(const CircularOrbit& from, const CircularOrbit& to, double t, const Config& c, double detour) {
+namespace {
+// The section 3 model. Build = false computes only what dv and duration need (no arcs, burns or
+// transfer-plane normal), with the same arithmetic, so both give bit-identical costs.
+template <bool Build>
+TransferPlan transfer_impl(const CircularOrbit& from, const CircularOrbit& to, double t, const Config& c, double detour) {
   const double mu = MU_EARTH;
   TransferPlan plan;
   plan.t_start = t;
@@ -177,34 +181,38 @@ TransferPlan plan_transfer(const CircularOrbit& from, const CircularOrbit& to, d
   plan.dtheta1 = hp.dtheta1;
   plan.dv_hohmann = hp.dv_total;
   plan.t_hohmann = hp.tof;
-  // Transfer-plane normal: from.h turned about the line of nodes by dtheta1 (towards to.h).
-  if (plan.theta > c.transfer.plane_tolerance_rad) {
-    const double cx = std::cos(hp.dtheta1), sx = std::sin(hp.dtheta1);
-    plan.h_transfer = cx * from.h + sx * nodes.cross(from.h);
-  } else {
-    plan.h_transfer = from.h;
-  }
-  const double vp = std::sqrt(mu * (2.0 / r1 - 1.0 / hp.a_transfer));
   auto& arcs = plan.arcs;
   auto& burns = plan.burns;
   int na = 0, nb = 0;
-  arcs[na++] = Arc{ArcKind::wait, t, t_dep, from.position(t), from.velocity(t)};
-  arcs[na++] = Arc{ArcKind::transfer, t_dep, t_dep + hp.tof, r1 * d_dep, vp * plan.h_transfer.cross(d_dep)};
-  burns[nb++] = Burn{t_dep, hp.dv1, r1 * d_dep};
+  if constexpr (Build) {
+    // Transfer-plane normal: from.h turned about the line of nodes by dtheta1 (towards to.h).
+    if (plan.theta > c.transfer.plane_tolerance_rad) {
+      const double cx = std::cos(hp.dtheta1), sx = std::sin(hp.dtheta1);
+      plan.h_transfer = cx * from.h + sx * nodes.cross(from.h);
+    } else {
+      plan.h_transfer = from.h;
+    }
+    const double vp = std::sqrt(mu * (2.0 / r1 - 1.0 / hp.a_transfer));
+    arcs[na++] = Arc{ArcKind::wait, t, t_dep, from.position(t), from.velocity(t)};
+    arcs[na++] = Arc{ArcKind::transfer, t_dep, t_dep + hp.tof, r1 * d_dep, vp * plan.h_transfer.cross(d_dep)};
+    burns[nb++] = Burn{t_dep, hp.dv1, r1 * d_dep};
+    burns[nb++] = Burn{t_dep + hp.tof, hp.dv2, -r2 * d_dep};
+  }
   double t_arr = t_dep + hp.tof;
-  burns[nb++] = Burn{t_arr, hp.dv2, -r2 * d_dep};
   Vec3 d_arr = -d_dep;
   // Optional correction Hohmann back to the target radius (coplanar, in the target plane).
   if (detour != 0.0) {
     const auto hc = hohmann(r2, to.a);
     plan.dv_correction = hc.dv_total;
     plan.t_correction = hc.tof;
-    const double v_start = std::sqrt(mu * (2.0 / r2 - 1.0 / hc.a_transfer));
-    arcs[na++] = Arc{ArcKind::correction, t_arr, t_arr + hc.tof, r2 * d_arr, v_start * to.h.cross(d_arr)};
-    burns[nb++] = Burn{t_arr, hc.dv1, r2 * d_arr};
+    if constexpr (Build) {
+      const double v_start = std::sqrt(mu * (2.0 / r2 - 1.0 / hc.a_transfer));
+      arcs[na++] = Arc{ArcKind::correction, t_arr, t_arr + hc.tof, r2 * d_arr, v_start * to.h.cross(d_arr)};
+      burns[nb++] = Burn{t_arr, hc.dv1, r2 * d_arr};
+      burns[nb++] = Burn{t_arr + hc.tof, hc.dv2, -to.a * d_arr};
+    }
     t_arr += hc.tof;
     d_arr = -d_arr;
-    burns[nb++] = Burn{t_arr, hc.dv2, to.a * d_arr};
   }
   // 3. Phasing on the target orbit.
   const double u_arr = to.angle_of(d_arr);
@@ -221,6 +229,7 @@ TransferPlan plan_transfer(const CircularOrbit& from, const CircularOrbit& to, d
       plan.catch_up = ph.catch_up;
       plan.dv_phasing = ph.dv;
       plan.t_phasing = ph.time;
+      if constexpr (Build) {
       const double tph = ph.time / ph.k;
       const double w = tph / TWO_PI;
       const double a_ph = std::cbrt(mu * w * w);
@@ -229,6 +238,7 @@ TransferPlan plan_transfer(const CircularOrbit& from, const CircularOrbit& to, d
       arcs[na++] = Arc{ArcKind::phasing, t_arr, t_arr + ph.time, r_arr, vph * to.h.cross(d_arr)};
       burns[nb++] = Burn{t_arr, 0.5 * ph.dv, r_arr};
       burns[nb++] = Burn{t_arr + ph.time, 0.5 * ph.dv, r_arr};
+      }
     }
   }
   plan.n_arcs = na;
@@ -236,6 +246,17 @@ TransferPlan plan_transfer(const CircularOrbit& from, const CircularOrbit& to, d
   plan.duration = plan.t_wait + plan.t_hohmann + plan.t_correction + plan.t_phasing;
   plan.dv = plan.feasible ? plan.dv_hohmann + plan.dv_correction + plan.dv_phasing : std::numeric_limits<double>::infinity();
   return plan;
+}
+}  // namespace
+
+TransferPlan plan_transfer(const CircularOrbit& from, const CircularOrbit& to, double t, const Config& c, double detour) {
+  return transfer_impl<true>(from, to, t, c, detour);
+}
+
+void transfer_cost(const CircularOrbit& from, const CircularOrbit& to, double t, const Config& c, double& dv, double& duration) {
+  const TransferPlan p = transfer_impl<false>(from, to, t, c, 0.0);
+  dv = p.dv;
+  duration = p.duration;
 }
 
 }  // namespace kessler

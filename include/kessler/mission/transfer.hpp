@@ -60,6 +60,10 @@ struct TransferPlan {
 // by a coplanar Hohmann back to the target radius.
 [[nodiscard]] TransferPlan plan_transfer(const CircularOrbit& from, const CircularOrbit& to, double t,
                                          const Config& config, double detour = 0.0);
+// dv [km/s] (infinite when infeasible) and duration [s] of plan_transfer(from, to, t, config),
+// bit-identical, without building the arcs and burns (the environment's per-step cost table).
+void transfer_cost(const CircularOrbit& from, const CircularOrbit& to, double t, const Config& config, double& dv,
+                   double& duration);
 
 struct PhasingChoice {
   bool feasible = false;
