@@ -1,8 +1,13 @@
 #!/usr/bin/env python3
-"""Figures (PNG) of a Kessler evaluation folder: debris visited per test case for each strategy,
-the distribution per strategy, a mission timeline and a 3-D view of one mission.
+"""Figures (PNG) of a Kessler evaluation or training folder.
 
-Usage: report.py DIR   (DIR holds episodes.csv and missions.json from `kessler eval`)
+An evaluation folder (episodes.csv, missions.json from `kessler eval`): debris visited per test
+case for each strategy, the distribution per strategy, a mission timeline and a 3-D view of one
+mission. A training run folder (progress.csv, validation.csv from `kessler train`): the training
+curve, episodic return and debris visited with exponential smoothing (alpha = 0.99, as in the
+paper), and the validation evaluations.
+
+Usage: report.py DIR
 """
 import csv
 import json
@@ -112,10 +117,56 @@ def fig_3d(m, d):
     save(fig, os.path.join(d, f"orbits3d_{m['strategy']}.png"))
 
 
+def smooth(values, alpha=0.99):
+    """Exponential moving average s_k = alpha s_(k-1) + (1 - alpha) x_k, started at x_0; gaps
+    (updates without a finished episode) keep the previous value."""
+    out, s = [], None
+    for x in values:
+        if x is not None and math.isfinite(x):
+            s = x if s is None else alpha * s + (1 - alpha) * x
+        out.append(float("nan") if s is None else s)
+    return out
+
+
+def fig_training(d):
+    with open(os.path.join(d, "progress.csv"), newline="") as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        sys.exit(f"report: {d}/progress.csv has no updates yet")
+
+    def col(name):
+        return [float(r[name]) if r.get(name) not in (None, "") else None for r in rows]
+
+    steps = np.array([float(r["global_step"]) for r in rows])
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.2))
+    for ax, name, label in ((axes[0], "charts/episodic_return", "episodic return"),
+                            (axes[1], "charts/debris_visited", "debris visited per episode")):
+        raw = col(name)
+        ax.plot(steps, [np.nan if x is None else x for x in raw], color="0.8", lw=0.6, label="per update")
+        ax.plot(steps, smooth(raw), color="C0", lw=1.8, label="smoothed (alpha = 0.99)")
+        ax.set_xlabel("environment steps")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    vp = os.path.join(d, "validation.csv")
+    if os.path.exists(vp):
+        with open(vp, newline="") as f:
+            val = list(csv.DictReader(f))
+        if val:
+            axes[1].plot([float(r["global_step"]) for r in val], [float(r["eval/debris_visited"]) for r in val],
+                         "o-", color="C3", ms=3, lw=1, label="validation (greedy policy)")
+    for ax in axes:
+        ax.legend(loc="lower right", fontsize=8)
+    fig.suptitle("Masked PPO training")
+    save(fig, os.path.join(d, "training_curve.png"))
+
+
 def main():
     if len(sys.argv) != 2:
         sys.exit(__doc__)
     d = sys.argv[1]
+    if os.path.exists(os.path.join(d, "progress.csv")) and not os.path.exists(os.path.join(d, "episodes.csv")):
+        fig_training(d)
+        return
     rows = load_episodes(d)
     pc = per_case(rows)
     fig_cases(pc, d)

@@ -1,10 +1,12 @@
 // The decision process of MODEL.md section 7.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
 #include "kessler/env/vector_env.hpp"
+#include "kessler/plan/planner.hpp"
 
 using namespace kessler;
 
@@ -252,13 +254,40 @@ TEST(Env, DeterminismAndCloneIndependence) {
   EXPECT_NE(run(b, 1), run(d, 1));
 }
 
+TEST(Env, ObservationMarginEntriesFollowTheirDefinition) {
+  // docs/observation.md, version 2: depot offset 2 is (fuel - dv to the depot) / dv_max; debris
+  // offsets 11 and 12 are the fuel and time left after the direct transfer, scaled and clipped.
+  Config c;
+  c.hazard.probability = 0.0;
+  Env e(c, catalogue());
+  GreedySequence g;
+  e.reset(3, 3);
+  for (int step = 0; step < 4 && !e.done(); ++step) {
+    const auto o = e.observation();
+    double dv_depot = 0.0;
+    (void)e.nearest_depot(&dv_depot);
+    EXPECT_NEAR(o[11], std::clamp((e.fuel() - dv_depot) / c.dv_max(), -1.0, 1.0), 1e-6);
+    const int G = e.obs_global_size(), F = e.obs_per_debris_size();
+    ASSERT_EQ(G, 12);
+    ASSERT_EQ(F, 22);
+    for (int j = 0; j < e.n_debris(); ++j) {
+      if (e.visited(j)) continue;
+      double dv, dur;
+      e.transfer_cost(j, dv, dur);
+      EXPECT_NEAR(o[G + F * j + 11], std::clamp((e.fuel() - dv) / c.dv_max(), -1.0, 1.0), 1e-6) << j;
+      EXPECT_NEAR(o[G + F * j + 12], std::clamp((c.t_max() - e.time() - dur) / c.t_max(), -1.0, 1.0), 1e-6) << j;
+    }
+    (void)e.step(g.choose(e));
+  }
+}
+
 TEST(Env, ObservationFiniteAndWithinScale) {
   Config c;
   c.env.mask_infeasible = true;
   Env e(c, catalogue());
   Rng rng(77);
   std::vector<float> o(e.obs_size());
-  EXPECT_EQ(e.obs_size(), 9 + 2 + 50 * 20);
+  EXPECT_EQ(e.obs_size(), 9 + 3 + 50 * 22);
   int steps = 0;
   std::uint64_t seed = 0;
   e.reset(seed, seed);

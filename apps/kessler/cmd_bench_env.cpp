@@ -4,6 +4,7 @@
 #include "bench_registry.hpp"
 #include "kessler/env/vector_env.hpp"
 #include "kessler/plan/planner.hpp"
+#include "kessler/plan/policy.hpp"
 
 namespace kessler::cli {
 
@@ -72,7 +73,16 @@ struct Register {
       Config paper;
       j["env_step_noobs_per_s"] = env_steps_per_s(paper, cat, false, steps);
       const Scenario s = make_scenario(paper, *cat, 1);
+      // one transfer evaluation: the cost (dv, duration) the environment computes per debris and step
       j["transfer_ns"] = time_ns_per_call([&](int n) {
+        double dv, dur;
+        for (int k = 0; k < n; ++k) {
+          transfer_cost(s.debris[k % 50].orbit, s.debris[(k + 7) % 50].orbit, 1000.0 + k, paper, dv, dur);
+          sink(dv + dur);
+        }
+      }, quick ? 20000 : 100000, 5);
+      // the full plan with burns and arcs (executed actions, drawing)
+      j["transfer_plan_ns"] = time_ns_per_call([&](int n) {
         for (int k = 0; k < n; ++k) sink(plan_transfer(s.debris[k % 50].orbit, s.debris[(k + 7) % 50].orbit, 1000.0 + k, paper).dv);
       }, quick ? 20000 : 100000, 5);
       const int iters = quick ? 200 : 1500;
@@ -89,6 +99,17 @@ struct Register {
       j["mcts_decision_ms"] = decision_ms(m, paper, cat, quick ? 5 : 40);
       BeamSearch b;
       j["beam_decision_ms"] = decision_ms(b, paper, cat, quick ? 10 : 60);
+      // One RL decision (observation + MLP forward + masked argmax) with the paper's network;
+      // the weights are random (the cost does not depend on their values).
+      PolicyInfo info;
+      info.obs_size = e.obs_size();
+      info.n_actions = e.n_actions();
+      MlpPolicy pol(info);
+      Rng wr(7);
+      for (auto* net : {&pol.policy_layers(), &pol.value_layers()})
+        for (auto& l : *net) l.w = l.w.unaryExpr([&](float) { return static_cast<float>(wr.uniform(-0.05, 0.05)); });
+      RlPlanner rl(std::make_shared<const MlpPolicy>(pol), RlRole::all);
+      j["policy_decision_us"] = decision_ms(rl, paper, cat, quick ? 200 : 2000) * 1e3;
     });
   }
 } g_register;

@@ -101,13 +101,16 @@ void add_eval(CLI::App& app) {
   {
     auto* sub = app.add_subcommand("eval", "Run the evaluation protocol: strategies x test cases x trials");
     static ConfigOptions copt;
-    static std::string strategies = "greedy-greedy,beam,mcts,random";
+    static std::string strategies;
     static int cases = 100, trials = 10, jobs = 2;
     static std::string out = "results/eval";
     static EvalOptions opt;
+    static PolicyOptions popt;
     static bool quiet = false;
     copt.add(sub);
-    sub->add_option("--strategies", strategies, fmt::format("Comma-separated: {}", fmt::join(strategy_names(), ", ")))->capture_default_str();
+    popt.add(sub);
+    sub->add_option("--strategies", strategies, fmt::format("Comma-separated: {} [default: all seven when a policy is available, "
+                                                            "else the four non-learned ones]", fmt::join(strategy_names(), ", ")));
     sub->add_option("--cases", cases, "Test cases (scenario seeds), at most 100 in the protocol")->capture_default_str()->check(CLI::Range(1, 100000));
     sub->add_option("--trials", trials, "Hazard seeds per case")->capture_default_str()->check(CLI::Range(1, 100000));
     sub->add_option("--jobs", jobs, "Parallel workers")->capture_default_str()->check(CLI::Range(1, 256));
@@ -116,14 +119,28 @@ void add_eval(CLI::App& app) {
     add_planner_options(sub, opt.params);
     registry().push_back({sub, [] {
       std::vector<EvalJob> js;
-      for (const auto& s : split(strategies)) js.push_back({s, cases, trials});
+      std::string list = strategies;
+      if (list.empty()) {
+        if (popt.available()) list = fmt::format("{}", fmt::join(strategy_names(), ","));
+        else {
+          list = "greedy-greedy,beam,mcts,random";
+          fmt::print(stderr, "kessler eval: no policy at {}; running the non-learned strategies ({})\n",
+                     popt.file.empty() ? PolicyOptions::bundled() : popt.file, list);
+        }
+      }
+      bool rl = false;
+      for (const auto& s : split(list)) {
+        js.push_back({s, cases, trials});
+        rl = rl || needs_policy(s);
+      }
+      if (rl) popt.load_into(opt.params);
       opt.jobs = jobs;
       opt.progress = !quiet;
       return run_eval(copt.resolve(), js, opt, out, true);
     }});
   }
   {
-    auto* sub = app.add_subcommand("main", "The main job: every non-learned strategy on the 100-case test set (about 5 minutes on 2 cores)");
+    auto* sub = app.add_subcommand("main", "The main job: every strategy on the 100-case test set (the RL ones with the bundled policy)");
     static ConfigOptions copt;
     static bool full = false;
     static int jobs = 2;
@@ -141,9 +158,20 @@ void add_eval(CLI::App& app) {
       } else {
         js = {{"greedy-greedy", 100, 10}, {"beam", 100, 10}, {"mcts", 100, 3}, {"random", 100, 10}};
       }
+      const Config cfg = copt.resolve();
+      PolicyOptions popt;
+      if (popt.available()) {
+        try {
+          popt.load_into(opt.params);
+          opt.params.policy->check_compatible(cfg, opt.params.policy_source);
+          js.insert(js.begin(), {{"rl-rl", 100, 10}, {"rl-greedy", 100, 10}, {"greedy-rl", 100, 10}});
+        } catch (const PolicyError& e) {
+          fmt::print(stderr, "kessler main: skipping the RL strategies: {}\n", e.what());
+        }
+      }
       fmt::print("Kessler main job ({}): {}\n", full ? "full protocol" : "default: MCTS on 3 trials per case instead of 10; --full for the complete protocol",
                  copt.file.empty() ? "preset " + copt.preset : copt.file);
-      return run_eval(copt.resolve(), js, opt, out, true);
+      return run_eval(cfg, js, opt, out, true);
     }});
   }
   {
@@ -152,8 +180,10 @@ void add_eval(CLI::App& app) {
     static std::string strategy = "greedy-greedy";
     static int test_case = 0, trial = 0;
     static StrategyParams params;
+    static PolicyOptions popt;
     static std::string out;
     copt.add(sub);
+    popt.add(sub);
     sub->add_option("--strategy", strategy, "Strategy name")->capture_default_str();
     sub->add_option("--case", test_case, "Test case (scenario seed 1000000 + case)")->capture_default_str()->check(CLI::NonNegativeNumber);
     sub->add_option("--trial", trial, "Trial (hazard seed)")->capture_default_str()->check(CLI::NonNegativeNumber);
@@ -163,6 +193,10 @@ void add_eval(CLI::App& app) {
       const Config cfg = copt.resolve();
       const auto cat = load_catalogue(cfg);
       Env proto(cfg, cat), fin(cfg, cat);
+      if (needs_policy(strategy)) {
+        popt.load_into(params);
+        params.policy->check_compatible(cfg, params.policy_source);
+      }
       auto pl = make_planner(strategy, params);
       const auto r = run_episode(proto, *pl, strategy, test_case, trial, &fin);
       fmt::print("{}\n\n", r.mission.empty() ? "(nothing executed)" : r.mission);

@@ -1,5 +1,9 @@
 #include "commands.hpp"
 
+#include <filesystem>
+
+#include "kessler/mission/scenario.hpp"
+
 
 namespace kessler::cli {
 
@@ -13,6 +17,30 @@ void add_all_commands(CLI::App& app) {
   add_scenario(app);
   add_eval(app);
   add_bench(app);
+#ifdef KESSLER_WITH_TORCH
+  add_train(app);
+#endif
+}
+
+std::string& command_line() {
+  static std::string s;
+  return s;
+}
+
+void PolicyOptions::add(CLI::App* sub) {
+  sub->add_option("--policy", file, "Trained policy (.kpol) for the RL strategies [default: the bundled models/paper.kpol]");
+  sub->add_flag("--rl-sample", sample, "RL planners sample from the masked policy instead of taking its most likely action");
+}
+
+std::string PolicyOptions::bundled() { return kessler::data_path("../models/paper.kpol"); }
+
+bool PolicyOptions::available() const { return std::filesystem::exists(file.empty() ? bundled() : file); }
+
+void PolicyOptions::load_into(kessler::StrategyParams& p) const {
+  const std::string path = file.empty() ? bundled() : file;
+  p.policy = std::make_shared<const kessler::MlpPolicy>(kessler::MlpPolicy::load(path));
+  p.policy_source = path;
+  p.rl_sample = sample;
 }
 
 int run_selected(CLI::App& app) {

@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "kessler/eval/evaluate.hpp"
 #include "kessler/mission/config.hpp"
 
 namespace kessler::cli {
@@ -23,6 +24,21 @@ void add_config(CLI::App& app);
 void add_scenario(CLI::App& app);
 void add_bench(CLI::App& app);
 void add_eval(CLI::App& app);
+void add_train(CLI::App& app);  // with LibTorch only
+
+// The command line as typed (recorded in trained policies).
+std::string& command_line();
+
+// --policy FILE / --rl-sample for the RL strategies. The default is the bundled policy.
+struct PolicyOptions {
+  std::string file;
+  bool sample = false;
+  void add(CLI::App* sub);
+  [[nodiscard]] static std::string bundled();  // models/paper.kpol of the source tree
+  // Loads the policy into p when a strategy needs one (or `always`); throws naming the file.
+  void load_into(kessler::StrategyParams& p) const;
+  [[nodiscard]] bool available() const;
+};
 
 // --preset NAME / --config FILE on a subcommand; resolve() gives the configuration.
 struct ConfigOptions {

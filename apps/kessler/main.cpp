@@ -11,6 +11,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_version_flag("--version", "kessler 0.1.0");
   kessler::cli::add_all_commands(app);
+  for (int k = 0; k < argc; ++k) kessler::cli::command_line() += (k ? " " : "") + std::string(argv[k]);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,4 +1,4 @@
-// Observation layout version 1 (docs/observation.md lists every index).
+// Observation layout version 2 (docs/observation.md lists every index).
 #include <algorithm>
 #include <cmath>
 
@@ -16,17 +16,20 @@ constexpr double DIST_SCALE = 16000.0;  // km
 constexpr double DA_SCALE = 200.0;      // km
 constexpr double E_SCALE = 0.05;
 constexpr int GLOBAL = 9;
-constexpr int PER_DEPOT = 2;
+constexpr int PER_DEPOT = 3;
 constexpr int PER_DEBRIS_BASE = 9;      // visited, da, e, di, sin/cos draan, sin/cos du, hazard
-constexpr int PER_DEBRIS_TRANSFER = 2;  // direct dv, time
+constexpr int PER_DEBRIS_TRANSFER = 4;  // direct dv, time, fuel and time left after it
 constexpr int PER_DEBRIS_HAZARD = 9;    // offset, nu, distance, above valid/dv/time, below valid/dv/time
 inline float clip(double x, double lo, double hi) { return static_cast<float>(std::clamp(x, lo, hi)); }
 }  // namespace
 
-int Env::obs_size() const {
-  const int per = PER_DEBRIS_BASE + (m_config.env.observe_transfers ? PER_DEBRIS_TRANSFER : 0) + PER_DEBRIS_HAZARD;
-  return GLOBAL + PER_DEPOT * static_cast<int>(m_scenario.depots.size()) + per * n_debris();
+int Env::obs_per_debris_size() const {
+  return PER_DEBRIS_BASE + (m_config.env.observe_transfers ? PER_DEBRIS_TRANSFER : 0) + PER_DEBRIS_HAZARD;
 }
+
+int Env::obs_global_size() const { return GLOBAL + PER_DEPOT * static_cast<int>(m_scenario.depots.size()); }
+
+int Env::obs_size() const { return obs_global_size() + obs_per_debris_size() * n_debris(); }
 
 std::vector<float> Env::observation() const {
   std::vector<float> o(obs_size());
@@ -44,9 +47,11 @@ void Env::observe(float* out) const {
   *p++ = clip(1.0 - m_time / tmax, 0.0, 1.0);
   *p++ = m_eligible ? 1.0f : 0.0f;
   for (const auto& d : m_scenario.depots) {
-    const TransferPlan tp = plan_transfer(m_orbit, d, m_time, m_config);
+    double dv_d, dur_d;
+    kessler::transfer_cost(m_orbit, d, m_time, m_config, dv_d, dur_d);
     *p++ = clip((d.position(m_time) - r).norm() / DIST_SCALE, 0.0, 1.0);
-    *p++ = clip(tp.dv / (2.0 * dvmax), 0.0, 1.0);
+    *p++ = clip(dv_d / (2.0 * dvmax), 0.0, 1.0);
+    *p++ = clip((m_fuel - dv_d) / dvmax, -1.0, 1.0);  // fuel left on arrival at the depot
   }
   const bool transfers = m_config.env.observe_transfers;
   if (transfers) ensure_transfers();
@@ -74,6 +79,8 @@ void Env::observe(float* out) const {
     if (transfers) {
       q[c++] = clip(m_costs[j].dv / (2.0 * dvmax), 0.0, 1.0);
       q[c++] = clip(m_costs[j].duration / tmax, 0.0, 1.0);
+      q[c++] = clip((m_fuel - m_costs[j].dv) / dvmax, -1.0, 1.0);                         // fuel left after it
+      q[c++] = clip((tmax - m_time - m_costs[j].duration) / tmax, -1.0, 1.0);             // time left after it
     }
     if (h) {
       q[c++] = clip(h->zone.offset / std::max(1e-9, hz.offset_max_km), -1.0, 1.0);

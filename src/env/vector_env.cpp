@@ -103,7 +103,7 @@ void VectorEnv::reset() {
   auto body = [&](int b, int e) {
     for (int i = b; i < e; ++i) {
       m_resets[i] = 0;
-      m_envs[i].reset(seed_of(i), Env::default_hazard_seed(seed_of(i)));
+      m_envs[i].reset(scenario_seed_of(i), Env::default_hazard_seed(seed_of(i)));
       m_ep_return[i] = 0.0f;
       write(i);
     }
@@ -125,7 +125,7 @@ void VectorEnv::step_range(int b, int e, const int* actions) {
       m_ep_return_done[i] = m_ep_return[i];
       m_ep_return[i] = 0.0f;
       ++m_resets[i];
-      env.reset(seed_of(i), Env::default_hazard_seed(seed_of(i)));
+      env.reset(scenario_seed_of(i), Env::default_hazard_seed(seed_of(i)));
     }
     write(i);
   }

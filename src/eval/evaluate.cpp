@@ -25,10 +25,17 @@ std::unique_ptr<Planner> make_planner(const std::string& s, const StrategyParams
   if (s == "mcts") return std::make_unique<Mcts>(p.mcts);
   if (s == "beam") return std::make_unique<Mode>(s, std::make_unique<BeamSearch>(p.beam), std::make_unique<GreedyCA>());
   if (s == "random") return std::make_unique<RandomPlanner>();
-  if (s == "rl-rl" || s == "rl-greedy" || s == "greedy-rl")
-    throw std::invalid_argument(fmt::format("strategy '{}' needs a trained policy, and this build has no RL planner yet", s));
+  if (needs_policy(s)) {
+    if (!p.policy) throw std::invalid_argument(fmt::format("strategy '{}' needs a trained policy (--policy FILE)", s));
+    if (s == "rl-rl") return std::make_unique<RlPlanner>(p.policy, RlRole::all, p.rl_sample);
+    if (s == "rl-greedy")
+      return std::make_unique<Mode>(s, std::make_unique<RlPlanner>(p.policy, RlRole::sequence, p.rl_sample), std::make_unique<GreedyCA>());
+    return std::make_unique<Mode>(s, std::make_unique<GreedySequence>(), std::make_unique<RlPlanner>(p.policy, RlRole::ca, p.rl_sample));
+  }
   throw std::invalid_argument(fmt::format("unknown strategy '{}' (known: {})", s, fmt::join(strategy_names(), ", ")));
 }
+
+bool needs_policy(const std::string& s) { return s == "rl-rl" || s == "rl-greedy" || s == "greedy-rl"; }
 
 std::uint64_t test_scenario_seed(int c) { return TEST_SEED_BASE + static_cast<std::uint64_t>(c); }
 std::uint64_t test_hazard_seed(int c, int trial) { return derive_seed(test_scenario_seed(c), 0x7E57 + static_cast<std::uint64_t>(trial)); }
@@ -72,7 +79,8 @@ std::vector<EpisodeResult> evaluate(const Config& config, const std::vector<Eval
   struct Item { int job, c, trial; };
   std::vector<Item> items;
   for (int j = 0; j < static_cast<int>(jobs.size()); ++j) {
-    (void)make_planner(jobs[j].strategy, opt.params);  // fail early on a bad name
+    (void)make_planner(jobs[j].strategy, opt.params);  // fail early on a bad name or a missing policy
+    if (needs_policy(jobs[j].strategy)) opt.params.policy->check_compatible(config, opt.params.policy_source);
     for (int c = 0; c < jobs[j].cases; ++c)
       for (int t = 0; t < jobs[j].trials; ++t) items.push_back({j, c, t});
   }

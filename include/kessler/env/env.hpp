@@ -25,7 +25,7 @@ struct Action {
   int debris;  // -1 for refuel
 };
 
-inline constexpr int OBSERVATION_VERSION = 1;
+inline constexpr int OBSERVATION_VERSION = 2;
 
 struct StepResult {
   double reward = 0.0;
@@ -71,6 +71,9 @@ class Env {
   [[nodiscard]] int n_debris() const { return static_cast<int>(m_scenario.debris.size()); }
   [[nodiscard]] int n_actions() const { return 3 * n_debris() + 1; }
   [[nodiscard]] int obs_size() const;
+  // The layout of docs/observation.md: global and per-depot entries first, then one block per debris.
+  [[nodiscard]] int obs_global_size() const;
+  [[nodiscard]] int obs_per_debris_size() const;
   [[nodiscard]] Action decode(int action) const;
   [[nodiscard]] int encode(const Action& a) const;
   [[nodiscard]] std::string action_label(int action) const;

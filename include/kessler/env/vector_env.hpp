@@ -62,12 +62,17 @@ class VectorEnv {
   [[nodiscard]] Env& env(int i) { return m_envs[i]; }
   [[nodiscard]] const Env& env(int i) const { return m_envs[i]; }
   [[nodiscard]] std::uint64_t seed_of(int i) const { return m_seed + i + m_resets[i] * m_envs.size(); }
+  // Scenario seeds wrap modulo this (0: no wrap) so that a long training run stays below the test
+  // seeds; the hazard seed still follows the unwrapped seed, so repeated scenarios see new draws.
+  // Takes effect at the next reset of each environment.
+  void set_seed_modulus(std::uint64_t m) { m_modulus = m; }
+  [[nodiscard]] std::uint64_t scenario_seed_of(int i) const { return m_modulus ? seed_of(i) % m_modulus : seed_of(i); }
 
  private:
   void step_range(int begin, int end, const int* actions);
   void write(int i);
   std::vector<Env> m_envs;
-  std::uint64_t m_seed;
+  std::uint64_t m_seed, m_modulus = 0;
   bool m_observe;
   int m_obs_size = 0, m_n_actions = 0;
   std::vector<float> m_obs, m_final_obs, m_rewards, m_ep_return, m_ep_return_done;

@@ -9,18 +9,23 @@
 #include <vector>
 
 #include "kessler/plan/planner.hpp"
+#include "kessler/plan/policy.hpp"
 
 namespace kessler {
 
 struct StrategyParams {
   MctsParams mcts;
   BeamParams beam;
+  std::shared_ptr<const MlpPolicy> policy;  // for rl-rl, rl-greedy, greedy-rl
+  std::string policy_source;                // its file, for messages
+  bool rl_sample = false;                   // sample the policy instead of its most likely action
 };
 
-// Strategy names: greedy-greedy, mcts, beam, random; rl-rl, rl-greedy, greedy-rl need a policy
-// (the learning library), so make_planner throws for them with a clear message.
+// Strategy names: rl-rl, rl-greedy, greedy-rl (these need StrategyParams::policy), greedy-greedy,
+// mcts, beam, random.
 [[nodiscard]] std::vector<std::string> strategy_names();
 [[nodiscard]] std::unique_ptr<Planner> make_planner(const std::string& strategy, const StrategyParams& p);
+[[nodiscard]] bool needs_policy(const std::string& strategy);
 
 // Test-set seeds: scenario seeds 1,000,000 + case (training uses seeds below 1,000,000) and
 // hazard seeds derived from (scenario seed, trial), identical for every strategy.

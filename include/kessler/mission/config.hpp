@@ -79,6 +79,39 @@ struct RewardConfig {
   double penalty = 1.0;  // infeasible or masked action
 };
 
+// Masked PPO (MODEL.md section 9). The paper's values are the defaults; the unstated ones are
+// documented choices (docs/learning.md).
+struct PpoConfig {
+  double learning_rate = 5e-6;    // Adam step size (paper)
+  int num_envs = 16;              // environments stepped together
+  int n_steps = 2048;             // samples per rollout, all environments together (paper)
+  int epochs = 10;                // passes over each rollout
+  int minibatch = 256;            // samples per gradient step
+  double gamma = 0.99;            // discount (paper)
+  double gae_lambda = 0.95;       // GAE lambda
+  double clip = 0.2;              // surrogate clip range (paper)
+  double ent_coef = 0.01;         // entropy bonus
+  double vf_coef = 0.5;           // value loss weight
+  double max_grad_norm = 0.5;     // global gradient-norm clip
+  double adam_eps = 1e-5;
+  std::string network = "mlp";    // policy network: "mlp" (paper) or "set" (shared per-debris scorer)
+  int set_hidden = 64;            // units of the "set" network's per-debris layers
+  int hidden = 256;               // units per hidden layer (paper: 2 x 256 tanh)
+  int layers = 2;
+  bool ortho_init = true;         // orthogonal initialisation (gain sqrt 2; heads 0.01 and 1)
+  bool norm_adv = true;           // normalise advantages per minibatch
+  bool norm_obs = false;          // running mean / variance normalisation of observations
+  bool anneal_lr = false;         // linear learning-rate decay to 0
+  double target_kl = 0.0;         // stop an update's epochs early above this KL (0: off)
+  int train_seeds = 1000000;      // distinct training scenarios (seeds wrap modulo this)
+  int bc_episodes = 0;            // greedy-greedy demonstration episodes cloned before PPO (0: off)
+  int bc_epochs = 10;             // passes over the demonstrations
+  double bc_learning_rate = 1e-3; // Adam step size of the cloning phase
+  int checkpoint_every = 50;      // updates between checkpoints
+  int eval_every = 50;            // updates between validation evaluations (0: off)
+  int eval_cases = 20;            // validation scenarios (seeds 2,000,000 + case)
+};
+
 struct Config {
   ScenarioConfig scenario;
   SyntheticConfig synthetic;
@@ -88,6 +121,7 @@ struct Config {
   HazardConfig hazard;
   EnvConfig env;
   RewardConfig reward;
+  PpoConfig ppo;
 
   [[nodiscard]] double dv_max() const { return budget.dv_max_kms; }
   [[nodiscard]] double t_max() const { return budget.t_max_days * 86400.0; }
@@ -115,7 +149,9 @@ std::vector<ConfigField> config_fields(Config& c);
 // Parses TOML text over `base`; errors name `source`, the line, the section and the key.
 [[nodiscard]] Config config_from_toml(const std::string& text, const std::string& source, Config base = {});
 [[nodiscard]] Config load_config(const std::string& path, Config base = {});
-[[nodiscard]] std::string config_to_toml(const Config& c);
+// The whole configuration as TOML; without_learning leaves out [ppo] (the mission model alone,
+// which a policy file records).
+[[nodiscard]] std::string config_to_toml(const Config& c, bool without_learning = false);
 // Cross-field checks (list lengths, min < max); throws ConfigError.
 void validate(const Config& c, const std::string& source = "<config>");
 

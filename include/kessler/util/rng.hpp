@@ -53,6 +53,9 @@ class Rng {
     const double u1 = 1.0 - uniform(), u2 = uniform();
     return std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);
   }
+  // The raw generator state (checkpoints save and restore it).
+  void get_state(std::uint64_t out[4]) const { for (int k = 0; k < 4; ++k) out[k] = m_s[k]; }
+  void set_state(const std::uint64_t in[4]) { for (int k = 0; k < 4; ++k) m_s[k] = in[k]; }
   bool operator==(const Rng& o) const {
     for (int k = 0; k < 4; ++k) if (m_s[k] != o.m_s[k]) return false;
     return true;

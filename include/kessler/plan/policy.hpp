@@ -1,0 +1,109 @@
+#pragma once
+// A trained policy for inference: the actor-critic MLP exported by `kessler train`, evaluated
+// with Eigen (no LibTorch needed), and the RL planners built on it.
+//
+// Policy file (`.kpol`): a first line `KESSLER-POLICY 1`, a second line with the byte length of a
+// JSON header, the header (observation version and size, actions, network shape, mission config
+// as TOML, training provenance, payload size and FNV-1a 64 checksum), then the float32
+// little-endian payload: for the policy and then the value network, each layer's weight
+// (row-major, out x in) and bias; then, with observation normalisation, the mean and variance.
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "kessler/plan/planner.hpp"
+
+namespace kessler {
+
+class PolicyError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// Networks. "mlp" (the paper's): logits = MLP(observation), `layers` x `hidden` tanh. "set": one
+// scorer shared by every debris slot: h_j = relu(W2 relu(W1 [g; f_j] + b1) + b2) (set_hidden
+// units) from the global entries g and debris j's block f_j; Visit(j), CA_Above(j), CA_Below(j)
+// logits = W3 h_j + b3; Refuel logit = w_r relu(W_r [g; mean_j h_j; max_j h_j] + b_r) + c_r. The
+// value network is the MLP in both cases.
+struct PolicyInfo {
+  int observation_version = OBSERVATION_VERSION;
+  int obs_size = 0, n_actions = 0;
+  std::string network = "mlp";
+  int global_size = 0, per_debris = 0, set_hidden = 64;  // "set" only
+  int hidden = 256, layers = 2;
+  bool norm_obs = false;
+  std::string config_toml;  // mission configuration without [ppo] (config_to_toml(c, true))
+  std::int64_t trained_steps = 0;
+  std::uint64_t seed = 0;
+  std::string trained_with;  // command line and version
+};
+
+class MlpPolicy {
+ public:
+  struct Layer {
+    Eigen::MatrixXf w;  // out x in
+    Eigen::VectorXf b;
+  };
+  // A policy with the given shape and zero weights (the trainer fills them).
+  MlpPolicy(const PolicyInfo& info);
+  [[nodiscard]] static MlpPolicy load(const std::string& path);
+  // Writes atomically (temporary file, then rename).
+  void save(const std::string& path) const;
+
+  // Throws PolicyError naming `source` when the policy cannot drive an environment of `config`:
+  // another observation version, size or action count, or another mission configuration.
+  void check_compatible(const Config& config, const std::string& source) const;
+
+  // Logits for one observation (n_actions floats) and the value estimate.
+  void logits(const float* obs, float* out) const;
+  [[nodiscard]] float value(const float* obs) const;
+
+  [[nodiscard]] const PolicyInfo& info() const { return m_info; }
+  // "mlp": hidden layers then the head; "set": W1, W2, W3 (3 x set_hidden), W_r, w_r (the refuel head)
+  std::vector<Layer>& policy_layers() { return m_pi; }
+  std::vector<Layer>& value_layers() { return m_vf; }
+  Eigen::VectorXf& obs_mean() { return m_mean; }
+  Eigen::VectorXf& obs_var() { return m_var; }
+  static constexpr float OBS_CLIP = 10.0f;  // normalised observations are clipped to +-this
+  static constexpr float OBS_EPS = 1e-8f;
+
+ private:
+  void normalise(const float* obs, Eigen::VectorXf& x) const;
+  static float run(const std::vector<Layer>& net, Eigen::VectorXf& x, float* out);
+  void set_logits(const Eigen::VectorXf& x, float* out) const;
+  PolicyInfo m_info;
+  std::vector<Layer> m_pi, m_vf;
+  Eigen::VectorXf m_mean, m_var;
+};
+
+// Which actions an RL planner decides among (the rest of a mode is decided by another planner).
+enum class RlRole {
+  all,       // RL-RL: every valid action (it may re-plan to another target while a hazard is pending)
+  sequence,  // Visit and Refuel
+  ca,        // CA_Above / CA_Below
+};
+
+// Plays the policy's most likely valid action of its role (or samples from the masked softmax).
+class RlPlanner : public Planner {
+ public:
+  RlPlanner(std::shared_ptr<const MlpPolicy> policy, RlRole role, bool sample = false);
+  [[nodiscard]] std::string name() const override { return "rl"; }
+  void begin_episode(std::uint64_t seed) override { m_rng.reseed(seed); }
+  [[nodiscard]] int choose(const Env& env) override;
+
+ private:
+  std::shared_ptr<const MlpPolicy> m_policy;
+  RlRole m_role;
+  bool m_sample;
+  Rng m_rng{0};
+  std::vector<float> m_obs, m_logits;
+};
+
+// FNV-1a 64-bit hash (file checksums).
+[[nodiscard]] std::uint64_t fnv1a64(const void* data, std::size_t n, std::uint64_t h = 0xcbf29ce484222325ULL);
+
+}  // namespace kessler

@@ -1,0 +1,248 @@
+#include "kessler/learn/ppo.hpp"
+
+#include <cmath>
+#include <limits>
+
+namespace kessler::learn {
+
+namespace {
+void ortho(torch::nn::Linear& lin, double gain) {
+  torch::NoGradGuard ng;
+  torch::nn::init::orthogonal_(lin->weight, gain);
+  torch::nn::init::zeros_(lin->bias);
+}
+
+torch::nn::Sequential mlp(int in, int hidden, int layers, int out, bool init, double head_gain) {
+  torch::nn::Sequential net;
+  int width = in;
+  for (int k = 0; k < layers; ++k) {
+    auto lin = torch::nn::Linear(width, hidden);
+    if (init) ortho(lin, std::sqrt(2.0));
+    net->push_back(lin);
+    net->push_back(torch::nn::Tanh());
+    width = hidden;
+  }
+  auto head = torch::nn::Linear(width, out);
+  if (init) ortho(head, head_gain);
+  net->push_back(head);
+  return net;
+}
+
+std::vector<torch::nn::Linear> linears(torch::nn::Sequential& seq) {
+  std::vector<torch::nn::Linear> out;
+  for (const auto& m : seq->children())
+    if (auto* lin = m->as<torch::nn::LinearImpl>()) out.push_back(torch::nn::Linear(std::dynamic_pointer_cast<torch::nn::LinearImpl>(m)));
+  return out;
+}
+}  // namespace
+
+PolicyInfo network_shape(const Config& c) {
+  const Env probe(c);
+  PolicyInfo s;
+  s.obs_size = probe.obs_size();
+  s.n_actions = probe.n_actions();
+  s.network = c.ppo.network;
+  s.global_size = probe.obs_global_size();
+  s.per_debris = probe.obs_per_debris_size();
+  s.set_hidden = c.ppo.set_hidden;
+  s.hidden = c.ppo.hidden;
+  s.layers = c.ppo.layers;
+  s.norm_obs = c.ppo.norm_obs;
+  s.config_toml = config_to_toml(c, true);
+  return s;
+}
+
+ActorCriticImpl::ActorCriticImpl(const PolicyInfo& sh, bool init) : shape(sh) {
+  if (sh.network == "set") {
+    const int G = sh.global_size, F = sh.per_debris, H = sh.set_hidden;
+    s1 = register_module("s1", torch::nn::Linear(G, H));  // global part of the first layer (with its bias)
+    s1f = register_module("s1f", torch::nn::Linear(torch::nn::LinearOptions(F, H).bias(false)));  // debris part
+    s2 = register_module("s2", torch::nn::Linear(H, H));
+    s3 = register_module("s3", torch::nn::Linear(H, 3));
+    sr1 = register_module("sr1", torch::nn::Linear(G + 2 * H, H));  // refuel head: [g; mean h; max h]
+    sr = register_module("sr", torch::nn::Linear(H, 1));
+    if (init) {
+      {  // one orthogonal matrix over the whole first layer [global | debris]
+        torch::NoGradGuard ng;
+        auto w = torch::empty({H, G + F});
+        torch::nn::init::orthogonal_(w, std::sqrt(2.0));
+        s1->weight.copy_(w.narrow(1, 0, G));
+        s1f->weight.copy_(w.narrow(1, G, F));
+        torch::nn::init::zeros_(s1->bias);
+      }
+      ortho(s2, std::sqrt(2.0));
+      ortho(s3, 0.01);
+      ortho(sr1, std::sqrt(2.0));
+      ortho(sr, 0.01);
+    }
+  } else {
+    pi = register_module("pi", mlp(sh.obs_size, sh.hidden, sh.layers, sh.n_actions, init, 0.01));
+  }
+  vf = register_module("vf", mlp(sh.obs_size, sh.hidden, sh.layers, 1, init, 1.0));
+}
+
+torch::Tensor ActorCriticImpl::policy_logits(const torch::Tensor& obs) {
+  if (shape.network != "set") return pi->forward(obs);
+  const int64_t B = obs.size(0), G = shape.global_size, F = shape.per_debris, n = (shape.n_actions - 1) / 3;
+  const auto g = obs.narrow(1, 0, G);
+  const auto blocks = obs.narrow(1, G, n * F).reshape({B, n, F});
+  // Plain 2-D products over B n rows; the first layer's global part is computed once per sample.
+  // ReLU, not tanh: this LibTorch's tanh is scalar and would dominate the B n x set_hidden layers.
+  const auto shared = s1->forward(g);                                                       // B, H
+  const auto pre = s1f->forward(blocks.reshape({B * n, F})).view({B, n, -1}) + shared.unsqueeze(1);
+  const auto h1 = torch::relu(pre).view({B * n, -1});
+  const auto h2 = torch::relu(s2->forward(h1));                                             // B n, H
+  const auto lg = s3->forward(h2).view({B, n, 3});
+  const auto hv = h2.view({B, n, -1});
+  const auto pooled = torch::cat({g, hv.mean(1), std::get<0>(hv.max(1))}, 1);
+  const auto refuel = sr->forward(torch::relu(sr1->forward(pooled)));                      // B, 1
+  return torch::cat({lg.select(2, 0), refuel, lg.select(2, 1), lg.select(2, 2)}, 1);
+}
+
+std::pair<torch::Tensor, torch::Tensor> ActorCriticImpl::forward(const torch::Tensor& obs) {
+  return {policy_logits(obs), vf->forward(obs).squeeze(-1)};
+}
+
+torch::Tensor ActorCriticImpl::value(const torch::Tensor& obs) { return vf->forward(obs).squeeze(-1); }
+
+void export_weights(ActorCritic& net, MlpPolicy& out) {
+  torch::NoGradGuard ng;
+  auto put = [](const torch::nn::Linear& lin, MlpPolicy::Layer& L) {
+    const torch::Tensor w = lin->weight.detach().to(torch::kFloat32).contiguous();
+    const torch::Tensor b = lin->bias.detach().to(torch::kFloat32).contiguous();
+    if (w.size(0) != L.w.rows() || w.size(1) != L.w.cols()) throw PolicyError("export: layer shape mismatch");
+    L.w = Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(w.data_ptr<float>(), w.size(0), w.size(1));
+    L.b = Eigen::Map<const Eigen::VectorXf>(b.data_ptr<float>(), b.size(0));
+  };
+  auto copy = [&](std::vector<torch::nn::Linear> lins, std::vector<MlpPolicy::Layer>& layers) {
+    if (lins.size() != layers.size()) throw PolicyError("export: the network and the policy have different layer counts");
+    for (size_t k = 0; k < lins.size(); ++k) put(lins[k], layers[k]);
+  };
+  if (net->shape.network == "set") {
+    auto& L = out.policy_layers();
+    if (L.size() != 5) throw PolicyError("export: the set policy needs 5 layers");
+    const int G = net->shape.global_size;
+    MlpPolicy::Layer g{Eigen::MatrixXf(L[0].w.rows(), G), L[0].b}, f{Eigen::MatrixXf(L[0].w.rows(), L[0].w.cols() - G), Eigen::VectorXf()};
+    put(net->s1, g);
+    {
+      const torch::Tensor w = net->s1f->weight.detach().contiguous();
+      if (w.size(0) != f.w.rows() || w.size(1) != f.w.cols()) throw PolicyError("export: layer shape mismatch");
+      f.w = Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(w.data_ptr<float>(), w.size(0), w.size(1));
+    }
+    L[0].w << g.w, f.w;
+    L[0].b = g.b;
+    put(net->s2, L[1]);
+    put(net->s3, L[2]);
+    put(net->sr1, L[3]);
+    put(net->sr, L[4]);
+  } else {
+    copy(linears(net->pi), out.policy_layers());
+  }
+  copy(linears(net->vf), out.value_layers());
+}
+
+torch::Tensor masked_log_softmax(const torch::Tensor& logits, const torch::Tensor& mask) {
+  const auto neg_inf = torch::full_like(logits, -std::numeric_limits<float>::infinity());
+  return torch::log_softmax(torch::where(mask, logits, neg_inf), -1);
+}
+
+torch::Tensor masked_entropy(const torch::Tensor& log_probs, const torch::Tensor& mask) {
+  // Masked entries have log p = -inf; zero them before the product so neither the value nor the
+  // gradient meets 0 * -inf.
+  const auto safe = torch::where(mask, log_probs, torch::zeros_like(log_probs));
+  return -(safe.exp() * safe * mask.to(log_probs.dtype())).sum(-1);
+}
+
+void sample_actions(const torch::Tensor& probs, Rng& rng, int* out) {
+  const auto p = probs.contiguous().to(torch::kFloat32);
+  const int B = static_cast<int>(p.size(0)), A = static_cast<int>(p.size(1));
+  const float* d = p.data_ptr<float>();
+  for (int b = 0; b < B; ++b) {
+    const float* row = d + static_cast<size_t>(b) * A;
+    double total = 0.0;
+    int last = -1;
+    for (int a = 0; a < A; ++a)
+      if (row[a] > 0.0f) { total += row[a]; last = a; }
+    if (last < 0) throw std::runtime_error("sample_actions: a row has no action of positive probability");
+    double u = rng.uniform() * total;
+    int pick = last;
+    for (int a = 0; a < A; ++a) {
+      if (row[a] <= 0.0f) continue;
+      u -= row[a];
+      if (u < 0.0) { pick = a; break; }
+    }
+    out[b] = pick;
+  }
+}
+
+void compute_gae(int T, int N, const float* rewards, const float* values, const float* next_values,
+                 const std::uint8_t* terminated, const std::uint8_t* truncated, double gamma, double lambda,
+                 float* adv, float* ret) {
+  for (int i = 0; i < N; ++i) {
+    double next_adv = 0.0;
+    for (int t = T - 1; t >= 0; --t) {
+      const size_t k = static_cast<size_t>(t) * N + i;
+      const bool term = terminated[k] != 0, done = term || truncated[k] != 0;
+      const double nv = term ? 0.0 : next_values[k];
+      const double delta = rewards[k] + gamma * nv - values[k];
+      const double a = delta + (done ? 0.0 : gamma * lambda * next_adv);
+      adv[k] = static_cast<float>(a);
+      ret[k] = static_cast<float>(a + values[k]);
+      next_adv = a;
+    }
+  }
+}
+
+PpoLoss ppo_loss(const torch::Tensor& new_logp, const torch::Tensor& old_logp, torch::Tensor adv,
+                 const torch::Tensor& new_values, const torch::Tensor& returns, const torch::Tensor& entropy,
+                 const PpoConfig& c) {
+  if (c.norm_adv && adv.numel() > 1) adv = (adv - adv.mean()) / (adv.std() + 1e-8);
+  const auto log_ratio = new_logp - old_logp;
+  const auto ratio = log_ratio.exp();
+  const auto pg1 = -adv * ratio;
+  const auto pg2 = -adv * torch::clamp(ratio, 1.0 - c.clip, 1.0 + c.clip);
+  PpoLoss L;
+  L.policy = torch::max(pg1, pg2).mean();
+  L.value = (new_values - returns).pow(2).mean();
+  L.entropy = entropy.mean();
+  L.total = L.policy + c.vf_coef * L.value - c.ent_coef * L.entropy;
+  {
+    torch::NoGradGuard ng;
+    L.approx_kl = ((ratio - 1.0) - log_ratio).mean().item<double>();
+    L.clipfrac = ((ratio - 1.0).abs() > c.clip).to(torch::kFloat64).mean().item<double>();
+  }
+  return L;
+}
+
+void RunningStat::update(const float* x, int rows, int cols) {
+  if (rows <= 0) return;
+  std::vector<double> bm(cols, 0.0), bv(cols, 0.0);
+  for (int r = 0; r < rows; ++r)
+    for (int j = 0; j < cols; ++j) bm[j] += x[static_cast<size_t>(r) * cols + j];
+  for (int j = 0; j < cols; ++j) bm[j] /= rows;
+  for (int r = 0; r < rows; ++r)
+    for (int j = 0; j < cols; ++j) {
+      const double d = x[static_cast<size_t>(r) * cols + j] - bm[j];
+      bv[j] += d * d;
+    }
+  for (int j = 0; j < cols; ++j) bv[j] /= rows;
+  const double tot = count + rows;
+  for (int j = 0; j < cols; ++j) {
+    const double delta = bm[j] - mean[j];
+    const double m2 = var[j] * count + bv[j] * rows + delta * delta * count * rows / tot;
+    mean[j] += delta * rows / tot;
+    var[j] = m2 / tot;
+  }
+  count = tot;
+}
+
+void RunningStat::normalise(const float* x, float* out, int rows, int cols) const {
+  for (int r = 0; r < rows; ++r)
+    for (int j = 0; j < cols; ++j) {
+      const size_t k = static_cast<size_t>(r) * cols + j;
+      const double z = (x[k] - mean[j]) / std::sqrt(var[j] + MlpPolicy::OBS_EPS);
+      out[k] = static_cast<float>(std::clamp(z, -double(MlpPolicy::OBS_CLIP), double(MlpPolicy::OBS_CLIP)));
+    }
+}
+
+}  // namespace kessler::learn

@@ -1,0 +1,547 @@
+#include "kessler/learn/trainer.hpp"
+
+#include <fmt/core.h>
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include <chrono>
+#include <cmath>
+#include <algorithm>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <numeric>
+#include <sstream>
+
+#include "kessler/env/vector_env.hpp"
+#include "kessler/eval/evaluate.hpp"
+#include "kessler/plan/planner.hpp"
+
+namespace kessler::learn {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+constexpr const char* CKPT_MAGIC = "KESSLER-CHECKPOINT 1";
+constexpr const char* PROGRESS_HEADER =
+    "global_step,update,charts/episodic_return,charts/debris_visited,charts/episodes,losses/policy_loss,"
+    "losses/value_loss,losses/entropy,losses/approx_kl,losses/clipfrac,charts/learning_rate,charts/SPS,"
+    "time/env_s,time/inference_s,time/update_s";
+
+double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+std::string fmt_num(double x) { return std::isfinite(x) ? fmt::format("{:.6g}", x) : std::string(); }
+
+std::string fmt_duration(double s) {
+  if (!std::isfinite(s) || s < 0) return "--";
+  const long t = static_cast<long>(s + 0.5);
+  if (t >= 3600) return fmt::format("{}h{:02d}m", t / 3600, static_cast<int>((t % 3600) / 60));
+  return fmt::format("{}m{:02d}s", t / 60, static_cast<int>(t % 60));
+}
+
+void check_config(const Config& c) {
+  validate(c, "[ppo]");
+  if (c.ppo.minibatch > c.ppo.n_steps)
+    throw ConfigError(fmt::format("[ppo] minibatch ({}) must not exceed n_steps ({})", c.ppo.minibatch, c.ppo.n_steps));
+}
+}  // namespace
+
+long peak_rss_kib() {
+  std::ifstream f("/proc/self/status");
+  std::string line;
+  while (std::getline(f, line))
+    if (line.rfind("VmHWM:", 0) == 0) return std::stol(line.substr(6));
+  return 0;
+}
+
+Trainer::Trainer(const Config& config, TrainOptions opt) : m_config(config), m_opt(std::move(opt)) {
+  const fs::path dir(m_opt.out_dir);
+  if (m_opt.resume) {
+    const fs::path cfg = dir / "config.toml";
+    if (!fs::exists(dir / "checkpoint.kckpt"))
+      throw CheckpointError(fmt::format("--resume: no checkpoint at '{}'", (dir / "checkpoint.kckpt").string()));
+    m_config = load_config(cfg.string());
+  }
+  check_config(m_config);
+  torch::manual_seed(m_opt.seed);
+  torch::set_num_threads(std::max(1, m_opt.threads));
+  m_rng.reseed(derive_seed(m_opt.seed, 0x9907));
+  const auto& p = m_config.ppo;
+  m_net = ActorCritic(network_shape(m_config), p.ortho_init);
+  m_optim = std::make_unique<torch::optim::Adam>(m_net->parameters(), torch::optim::AdamOptions(p.learning_rate).eps(p.adam_eps));
+  m_obs_stat.init(m_net->shape.obs_size);
+  if (m_opt.resume) {
+    load_checkpoint((dir / "checkpoint.kckpt").string());
+    ++m_env_generation;  // episodes in flight at the checkpoint are not saved; start fresh ones
+  } else {
+    if (fs::exists(dir / "checkpoint.kckpt"))
+      throw CheckpointError(fmt::format("'{}' already holds a run (checkpoint.kckpt); use --resume or another --out", dir.string()));
+    fs::create_directories(dir);
+    write_atomic((dir / "config.toml").string(), config_to_toml(m_config));
+  }
+  make_envs();
+}
+
+Trainer::~Trainer() = default;
+
+void Trainer::make_envs() {
+  const auto& p = m_config.ppo;
+  const std::uint64_t base = derive_seed(m_opt.seed, 0xE11 + m_env_generation);
+  m_venv = std::make_unique<VectorEnv>(p.num_envs, m_config, base, m_opt.threads, load_catalogue(m_config), true);
+  m_venv->set_seed_modulus(static_cast<std::uint64_t>(p.train_seeds));
+  m_venv->reset();
+}
+
+UpdateStats Trainer::step_update() {
+  const auto& p = m_config.ppo;
+  const int N = p.num_envs, T = p.n_steps / p.num_envs, B = T * N;
+  const int O = m_venv->obs_size(), A = m_venv->n_actions();
+  UpdateStats st;
+  const auto t_start = Clock::now();
+  const double lr = p.anneal_lr ? p.learning_rate * std::max(0.0, 1.0 - static_cast<double>(m_step) / std::max<std::int64_t>(1, m_opt.total_steps))
+                                : p.learning_rate;
+  for (auto& g : m_optim->param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);
+  st.learning_rate = lr;
+
+  std::vector<float> obs(static_cast<size_t>(B) * O), rewards(B), values(B), next_values(B), logp(B), adv(B), ret(B);
+  std::vector<std::uint8_t> masks(static_cast<size_t>(B) * A), term(B), trunc(B);
+  std::vector<int> actions(B);
+  std::vector<float> scratch(static_cast<size_t>(N) * O);
+  double ret_sum = 0.0, vis_sum = 0.0;
+  int episodes = 0;
+
+  auto prepare = [&](const float* raw, float* out, int rows) {  // normalised copy of raw observations
+    if (p.norm_obs) m_obs_stat.normalise(raw, out, rows, O);
+    else std::memcpy(out, raw, sizeof(float) * static_cast<size_t>(rows) * O);
+  };
+  {
+    torch::NoGradGuard ng;
+    m_net->eval();
+    for (int t = 0; t < T; ++t) {
+      auto t0 = Clock::now();
+      if (p.norm_obs) m_obs_stat.update(m_venv->observations(), N, O);
+      float* o = obs.data() + static_cast<size_t>(t) * N * O;
+      prepare(m_venv->observations(), o, N);
+      std::memcpy(masks.data() + static_cast<size_t>(t) * N * A, m_venv->masks(), static_cast<size_t>(N) * A);
+      const auto obs_t = torch::from_blob(o, {N, O}, torch::kFloat32);
+      const auto mask_t = torch::from_blob(masks.data() + static_cast<size_t>(t) * N * A, {N, A}, torch::kUInt8).to(torch::kBool);
+      auto [logits, v] = m_net->forward(obs_t);
+      const auto lp = masked_log_softmax(logits, mask_t);
+      int* act = actions.data() + static_cast<size_t>(t) * N;
+      sample_actions(lp.exp(), m_rng, act);
+      const auto act_t = torch::from_blob(act, {N}, torch::kInt32).to(torch::kInt64);
+      const auto chosen = lp.gather(1, act_t.unsqueeze(1)).squeeze(1).contiguous();
+      const auto vc = v.contiguous();
+      std::memcpy(logp.data() + static_cast<size_t>(t) * N, chosen.data_ptr<float>(), sizeof(float) * N);
+      std::memcpy(values.data() + static_cast<size_t>(t) * N, vc.data_ptr<float>(), sizeof(float) * N);
+      st.inference_s += seconds_since(t0);
+
+      t0 = Clock::now();
+      m_venv->step(act);
+      st.env_s += seconds_since(t0);
+
+      t0 = Clock::now();
+      std::vector<int> truncated_rows;
+      for (int i = 0; i < N; ++i) {
+        const size_t k = static_cast<size_t>(t) * N + i;
+        rewards[k] = m_venv->rewards()[i];
+        term[k] = m_venv->terminated()[i];
+        trunc[k] = m_venv->truncated()[i];
+        if (term[k] || trunc[k]) {
+          ret_sum += m_venv->episode_returns()[i];
+          vis_sum += m_venv->episode_visited()[i];
+          ++episodes;
+          m_recent_returns.push_back(m_venv->episode_returns()[i]);
+          m_recent_visited.push_back(static_cast<float>(m_venv->episode_visited()[i]));
+        }
+        if (trunc[k] && !term[k]) truncated_rows.push_back(i);
+      }
+      if (!truncated_rows.empty()) {  // bootstrap from the final observation of truncated episodes
+        const int R = static_cast<int>(truncated_rows.size());
+        std::vector<float> fo(static_cast<size_t>(R) * O);
+        for (int r = 0; r < R; ++r)
+          prepare(m_venv->final_observations() + static_cast<size_t>(truncated_rows[r]) * O, fo.data() + static_cast<size_t>(r) * O, 1);
+        const auto fv = m_net->value(torch::from_blob(fo.data(), {R, O}, torch::kFloat32)).contiguous();
+        for (int r = 0; r < R; ++r) next_values[static_cast<size_t>(t) * N + truncated_rows[r]] = fv.data_ptr<float>()[r];
+      }
+      st.inference_s += seconds_since(t0);
+    }
+    // V(s_{t+1}) for every step that did not end its episode
+    auto t0 = Clock::now();
+    prepare(m_venv->observations(), scratch.data(), N);
+    const auto last_v = m_net->value(torch::from_blob(scratch.data(), {N, O}, torch::kFloat32)).contiguous();
+    for (int t = 0; t < T; ++t)
+      for (int i = 0; i < N; ++i) {
+        const size_t k = static_cast<size_t>(t) * N + i;
+        if (trunc[k] && !term[k]) continue;
+        next_values[k] = t + 1 < T ? values[k + N] : last_v.data_ptr<float>()[i];
+      }
+    st.inference_s += seconds_since(t0);
+  }
+  compute_gae(T, N, rewards.data(), values.data(), next_values.data(), term.data(), trunc.data(), p.gamma, p.gae_lambda,
+              adv.data(), ret.data());
+
+  // ---- update ----
+  const auto t_up = Clock::now();
+  m_net->train();
+  const auto b_obs = torch::from_blob(obs.data(), {B, O}, torch::kFloat32);
+  const auto b_mask = torch::from_blob(masks.data(), {B, A}, torch::kUInt8).to(torch::kBool);
+  const auto b_act = torch::from_blob(actions.data(), {B}, torch::kInt32).to(torch::kInt64);
+  const auto b_logp = torch::from_blob(logp.data(), {B}, torch::kFloat32);
+  const auto b_adv = torch::from_blob(adv.data(), {B}, torch::kFloat32);
+  const auto b_ret = torch::from_blob(ret.data(), {B}, torch::kFloat32);
+  const int mb = std::min(p.minibatch, B);
+  std::vector<std::int64_t> perm(B);
+  double sum_pl = 0, sum_vl = 0, sum_ent = 0, sum_kl = 0, sum_cf = 0;
+  int n_mb = 0;
+  bool stop = false;
+  for (int epoch = 0; epoch < p.epochs && !stop; ++epoch) {
+    std::iota(perm.begin(), perm.end(), 0);
+    for (int k = B - 1; k > 0; --k) std::swap(perm[k], perm[m_rng.below(static_cast<std::uint64_t>(k) + 1)]);
+    double epoch_kl = 0.0;
+    int epoch_mb = 0;
+    for (int s = 0; s + mb <= B; s += mb) {
+      const auto idx = torch::from_blob(perm.data() + s, {mb}, torch::kInt64);
+      auto [logits, v] = m_net->forward(b_obs.index_select(0, idx));
+      const auto m = b_mask.index_select(0, idx);
+      const auto lp = masked_log_softmax(logits, m);
+      const auto new_logp = lp.gather(1, b_act.index_select(0, idx).unsqueeze(1)).squeeze(1);
+      const auto ent = masked_entropy(lp, m);
+      auto L = ppo_loss(new_logp, b_logp.index_select(0, idx), b_adv.index_select(0, idx), v, b_ret.index_select(0, idx), ent, p);
+      m_optim->zero_grad();
+      L.total.backward();
+      if (p.max_grad_norm > 0) torch::nn::utils::clip_grad_norm_(m_net->parameters(), p.max_grad_norm);
+      m_optim->step();
+      sum_pl += L.policy.item<double>();
+      sum_vl += L.value.item<double>();
+      sum_ent += L.entropy.item<double>();
+      sum_kl += L.approx_kl;
+      sum_cf += L.clipfrac;
+      epoch_kl += L.approx_kl;
+      ++n_mb;
+      ++epoch_mb;
+    }
+    if (p.target_kl > 0 && epoch_mb > 0 && epoch_kl / epoch_mb > p.target_kl) stop = true;
+  }
+  st.update_s = seconds_since(t_up);
+  m_step += B;
+  ++m_update;
+  st.global_step = m_step;
+  st.update = m_update;
+  st.episodes = episodes;
+  st.episodic_return = episodes ? ret_sum / episodes : std::numeric_limits<double>::quiet_NaN();
+  st.debris_visited = episodes ? vis_sum / episodes : std::numeric_limits<double>::quiet_NaN();
+  const double k = std::max(1, n_mb);
+  st.policy_loss = sum_pl / k;
+  st.value_loss = sum_vl / k;
+  st.entropy = sum_ent / k;
+  st.approx_kl = sum_kl / k;
+  st.clipfrac = sum_cf / k;
+  st.sps = B / std::max(1e-9, seconds_since(t_start));
+  m_progress_rows.push_back(fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}", st.global_step, st.update,
+                                        fmt_num(st.episodic_return), fmt_num(st.debris_visited), st.episodes, fmt_num(st.policy_loss),
+                                        fmt_num(st.value_loss), fmt_num(st.entropy), fmt_num(st.approx_kl), fmt_num(st.clipfrac),
+                                        fmt_num(st.learning_rate), fmt_num(st.sps), fmt_num(st.env_s), fmt_num(st.inference_s),
+                                        fmt_num(st.update_s)));
+  const size_t keep = 200;  // episodes in the progress bar's running means
+  if (m_recent_returns.size() > keep) {
+    m_recent_returns.erase(m_recent_returns.begin(), m_recent_returns.end() - keep);
+    m_recent_visited.erase(m_recent_visited.begin(), m_recent_visited.end() - keep);
+  }
+  if (on_update) on_update(st);
+  return st;
+}
+
+Trainer::CloneStats Trainer::clone_greedy() {
+  const auto& p = m_config.ppo;
+  CloneStats cs;
+  // demonstrations: greedy-greedy on training scenarios (a seed stream of its own)
+  std::vector<float> obs;
+  std::vector<std::uint8_t> masks;
+  std::vector<std::int64_t> acts;
+  std::vector<float> rets;
+  Env env(m_config, load_catalogue(m_config));
+  env.set_recording(false);
+  const int O = env.obs_size(), A = env.n_actions();
+  Mode greedy("greedy-greedy", std::make_unique<GreedySequence>(), std::make_unique<GreedyCA>());
+  const std::uint64_t base = derive_seed(m_opt.seed, 0xBC);
+  std::vector<float> o(O), rew;
+  double debris = 0.0;
+  for (int k = 0; k < p.bc_episodes; ++k) {
+    const std::uint64_t raw = base + static_cast<std::uint64_t>(k);
+    env.reset(raw % static_cast<std::uint64_t>(p.train_seeds), Env::default_hazard_seed(raw));
+    rew.clear();
+    while (!env.done()) {
+      if (env.n_valid() == 0) break;
+      env.observe(o.data());
+      if (p.norm_obs) m_obs_stat.update(o.data(), 1, O);
+      const int a = greedy.choose(env);
+      obs.insert(obs.end(), o.begin(), o.end());
+      const auto& m = env.action_mask();
+      masks.insert(masks.end(), m.begin(), m.end());
+      acts.push_back(a);
+      rew.push_back(static_cast<float>(env.step(a).reward));
+    }
+    std::vector<float> g(rew.size());
+    double run = 0.0;
+    for (int t = static_cast<int>(rew.size()) - 1; t >= 0; --t) g[t] = static_cast<float>(run = rew[t] + p.gamma * run);
+    rets.insert(rets.end(), g.begin(), g.end());
+    debris += env.visited_count();
+  }
+  const int B = static_cast<int>(acts.size());
+  cs.episodes = p.bc_episodes;
+  cs.samples = B;
+  cs.demo_debris = debris / std::max(1, p.bc_episodes);
+  if (B == 0) return cs;
+  if (p.norm_obs) m_obs_stat.normalise(obs.data(), obs.data(), B, O);
+  const auto b_obs = torch::from_blob(obs.data(), {B, O}, torch::kFloat32);
+  const auto b_mask = torch::from_blob(masks.data(), {B, A}, torch::kUInt8).to(torch::kBool);
+  const auto b_act = torch::from_blob(acts.data(), {B}, torch::kInt64);
+  const auto b_ret = torch::from_blob(rets.data(), {B}, torch::kFloat32);
+  torch::optim::Adam opt(m_net->parameters(), torch::optim::AdamOptions(p.bc_learning_rate).eps(p.adam_eps));
+  m_net->train();
+  const int mb = std::min(p.minibatch, B);
+  std::vector<std::int64_t> perm(B);
+  for (int epoch = 0; epoch < p.bc_epochs; ++epoch) {
+    std::iota(perm.begin(), perm.end(), 0);
+    for (int k = B - 1; k > 0; --k) std::swap(perm[k], perm[m_rng.below(static_cast<std::uint64_t>(k) + 1)]);
+    double loss_sum = 0.0, hit = 0.0;
+    int n = 0;
+    for (int s0 = 0; s0 + mb <= B; s0 += mb) {
+      const auto idx = torch::from_blob(perm.data() + s0, {mb}, torch::kInt64);
+      auto [logits, v] = m_net->forward(b_obs.index_select(0, idx));
+      const auto lp = masked_log_softmax(logits, b_mask.index_select(0, idx));
+      const auto a = b_act.index_select(0, idx);
+      const auto ce = -lp.gather(1, a.unsqueeze(1)).mean();
+      const auto vl = (v - b_ret.index_select(0, idx)).pow(2).mean();
+      const auto loss = ce + p.vf_coef * vl;
+      opt.zero_grad();
+      loss.backward();
+      if (p.max_grad_norm > 0) torch::nn::utils::clip_grad_norm_(m_net->parameters(), p.max_grad_norm);
+      opt.step();
+      loss_sum += ce.item<double>();
+      hit += (lp.argmax(1) == a).to(torch::kFloat64).mean().item<double>();
+      ++n;
+    }
+    cs.loss = loss_sum / std::max(1, n);
+    cs.accuracy = hit / std::max(1, n);
+    if (m_opt.progress)
+      fmt::print(stderr, "\rcloning greedy-greedy: epoch {}/{} | cross-entropy {:.4f} | greedy actions matched {:.1f}%   ", epoch + 1,
+                 p.bc_epochs, cs.loss, 100.0 * cs.accuracy);
+  }
+  if (m_opt.progress) fmt::print(stderr, "\n");
+  m_cloned = true;
+  return cs;
+}
+
+MlpPolicy Trainer::export_policy() const {
+  PolicyInfo info = m_net->shape;
+  info.trained_steps = m_step;
+  info.seed = m_opt.seed;
+  info.trained_with = m_opt.command_line;
+  MlpPolicy pol(info);
+  ActorCritic net = m_net;
+  export_weights(net, pol);
+  if (info.norm_obs)
+    for (int j = 0; j < info.obs_size; ++j) {
+      pol.obs_mean()[j] = static_cast<float>(m_obs_stat.mean[j]);
+      pol.obs_var()[j] = static_cast<float>(m_obs_stat.var[j]);
+    }
+  return pol;
+}
+
+namespace {
+double validation_mean(const Config& config, Planner& planner, int cases) {
+  Env env(config, load_catalogue(config));
+  env.set_recording(false);
+  double sum = 0.0;
+  for (int c = 0; c < cases; ++c) {
+    const std::uint64_t s = VALIDATION_SEED_BASE + static_cast<std::uint64_t>(c);
+    env.reset(s, Env::default_hazard_seed(s));
+    planner.begin_episode(s);
+    while (!env.done()) (void)env.step(planner.choose(env));
+    sum += env.visited_count();
+  }
+  return sum / std::max(1, cases);
+}
+}  // namespace
+
+double Trainer::validate(int cases) const {
+  RlPlanner planner(std::make_shared<const MlpPolicy>(export_policy()), RlRole::all);
+  return validation_mean(m_config, planner, cases);
+}
+
+double Trainer::validate_greedy(int cases) const {
+  Mode greedy("greedy-greedy", std::make_unique<GreedySequence>(), std::make_unique<GreedyCA>());
+  return validation_mean(m_config, greedy, cases);
+}
+
+void Trainer::save_checkpoint(const std::string& path) const {
+  torch::serialize::OutputArchive root, model, optim;
+  m_net->save(model);
+  m_optim->save(optim);
+  root.write("model", model);
+  root.write("optim", optim);
+  std::ostringstream bytes;
+  root.save_to(bytes);
+  const std::string payload = bytes.str();
+  nlohmann::json h;
+  std::uint64_t rs[4];
+  m_rng.get_state(rs);
+  h["global_step"] = m_step;
+  h["update"] = m_update;
+  h["env_generation"] = m_env_generation;
+  h["seed"] = m_opt.seed;
+  h["rng_state"] = {rs[0], rs[1], rs[2], rs[3]};
+  h["config"] = config_to_toml(m_config);
+  h["obs_count"] = m_obs_stat.count;
+  h["obs_mean"] = m_obs_stat.mean;
+  h["obs_var"] = m_obs_stat.var;
+  h["progress"] = m_progress_rows;
+  h["validation"] = m_validation_rows;
+  h["payload_bytes"] = payload.size();
+  h["payload_fnv1a64"] = fmt::format("{:016x}", fnv1a64(payload.data(), payload.size()));
+  const std::string header = h.dump();
+  write_atomic(path, fmt::format("{}\n{}\n{}", CKPT_MAGIC, header.size(), header) + payload);
+}
+
+void Trainer::load_checkpoint(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw CheckpointError(fmt::format("cannot open checkpoint '{}'", path));
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  const std::string data = ss.str();
+  auto bad = [&](const std::string& why) { return CheckpointError(fmt::format("{}: not a valid checkpoint: {}", path, why)); };
+  const auto l1 = data.find('\n');
+  if (l1 == std::string::npos || data.compare(0, l1, CKPT_MAGIC) != 0) throw bad(fmt::format("missing the '{}' first line", CKPT_MAGIC));
+  const auto l2 = data.find('\n', l1 + 1);
+  if (l2 == std::string::npos) throw bad("truncated header");
+  std::size_t header_len = 0;
+  try {
+    header_len = std::stoull(data.substr(l1 + 1, l2 - l1 - 1));
+  } catch (const std::exception&) {
+    throw bad("line 2 must hold the header length");
+  }
+  if (data.size() < l2 + 1 + header_len) throw bad("truncated header");
+  nlohmann::json h;
+  try {
+    h = nlohmann::json::parse(data.substr(l2 + 1, header_len));
+  } catch (const nlohmann::json::exception& e) {
+    throw bad(std::string("header: ") + e.what());
+  }
+  const std::size_t start = l2 + 1 + header_len;
+  try {
+    const auto payload_bytes = h.at("payload_bytes").get<std::size_t>();
+    if (data.size() - start != payload_bytes)
+      throw bad(fmt::format("payload is {} bytes, the header says {} (truncated file)", data.size() - start, payload_bytes));
+    if (fmt::format("{:016x}", fnv1a64(data.data() + start, payload_bytes)) != h.at("payload_fnv1a64").get<std::string>())
+      throw bad("payload checksum mismatch (corrupt file)");
+    const std::string cfg = h.at("config").get<std::string>();
+    if (cfg != config_to_toml(m_config))
+      throw bad("it was written with another configuration than this run's config.toml");
+    const auto mean = h.at("obs_mean").get<std::vector<double>>();
+    const auto var = h.at("obs_var").get<std::vector<double>>();
+    if (mean.size() != m_obs_stat.mean.size() || var.size() != mean.size()) throw bad("observation statistics have the wrong size");
+    std::istringstream is(data.substr(start));
+    torch::serialize::InputArchive root, model, optim;
+    root.load_from(is);
+    root.read("model", model);
+    root.read("optim", optim);
+    m_net->load(model);
+    m_optim->load(optim);
+    m_step = h.at("global_step").get<std::int64_t>();
+    m_update = h.at("update").get<int>();
+    m_env_generation = h.at("env_generation").get<std::uint64_t>();
+    const auto rs = h.at("rng_state").get<std::vector<std::uint64_t>>();
+    if (rs.size() != 4) throw bad("rng_state needs 4 words");
+    m_rng.set_state(rs.data());
+    m_obs_stat.mean = mean;
+    m_obs_stat.var = var;
+    m_obs_stat.count = h.at("obs_count").get<double>();
+    m_progress_rows = h.at("progress").get<std::vector<std::string>>();
+    m_validation_rows = h.at("validation").get<std::vector<std::string>>();
+  } catch (const nlohmann::json::exception& e) {
+    throw bad(std::string("header: ") + e.what());
+  } catch (const c10::Error& e) {
+    throw bad(std::string("network state: ") + e.what_without_backtrace());
+  }
+}
+
+void Trainer::write_progress() const {
+  const fs::path dir(m_opt.out_dir);
+  std::string csv = std::string(PROGRESS_HEADER) + "\n";
+  for (const auto& r : m_progress_rows) csv += r + "\n";
+  write_atomic((dir / "progress.csv").string(), csv);
+  std::string v = "global_step,update,eval/debris_visited\n";
+  for (const auto& r : m_validation_rows) v += r + "\n";
+  write_atomic((dir / "validation.csv").string(), v);
+}
+
+TrainSummary Trainer::run() {
+  const auto& p = m_config.ppo;
+  const fs::path dir(m_opt.out_dir);
+  TrainSummary sum;
+  const auto t0 = Clock::now();
+  const std::int64_t step0 = m_step;
+  if (m_opt.progress)
+    fmt::print(stderr, "training {} -> {} steps: {} envs x {} steps per rollout, {} epochs, minibatch {}, lr {}, {} threads\n", m_step,
+               m_opt.total_steps, p.num_envs, p.n_steps / p.num_envs, p.epochs, p.minibatch, p.learning_rate, m_opt.threads);
+  if (m_opt.progress && p.eval_every > 0)
+    fmt::print(stderr, "validation baseline (greedy-greedy, {} scenarios): {:.2f} debris\n", p.eval_cases, validate_greedy(p.eval_cases));
+  if (p.bc_episodes > 0 && m_step == 0 && !m_cloned) {
+    const auto tc = Clock::now();
+    const auto cs = clone_greedy();
+    sum.clone_s = seconds_since(tc);
+    if (m_opt.progress)
+      fmt::print(stderr, "cloned {} greedy-greedy episodes ({} samples, {:.2f} debris each) in {:.1f} s: cross-entropy {:.4f}, {:.1f}% matched\n",
+                 cs.episodes, cs.samples, cs.demo_debris, sum.clone_s, cs.loss, 100.0 * cs.accuracy);
+    if (p.eval_every > 0) {
+      sum.last_validation = validate(p.eval_cases);
+      m_validation_rows.push_back(fmt::format("{},{},{:.4f}", m_step, m_update, sum.last_validation));
+      if (m_opt.progress) fmt::print(stderr, "validation after cloning: {:.2f} debris\n", sum.last_validation);
+    }
+  }
+  auto checkpoint = [&] {
+    save_checkpoint((dir / "checkpoint.kckpt").string());
+    export_policy().save((dir / "policy.kpol").string());
+    write_progress();
+  };
+  while (m_step < m_opt.total_steps) {
+    const UpdateStats st = step_update();
+    sum.env_s += st.env_s;
+    sum.inference_s += st.inference_s;
+    sum.update_s += st.update_s;
+    ++sum.updates;
+    const bool last = m_step >= m_opt.total_steps;
+    if (p.eval_every > 0 && (m_update % p.eval_every == 0 || last)) {
+      sum.last_validation = validate(p.eval_cases);
+      m_validation_rows.push_back(fmt::format("{},{},{:.4f}", m_step, m_update, sum.last_validation));
+    }
+    if (m_update % p.checkpoint_every == 0 || last) checkpoint();
+    else if (m_update % 10 == 0) write_progress();
+    if (m_opt.progress) {
+      const double el = seconds_since(t0);
+      const double sps = (m_step - step0) / std::max(1e-9, el);
+      const double frac = std::min(1.0, static_cast<double>(m_step) / m_opt.total_steps);
+      const int w = 24, fill = static_cast<int>(frac * w);
+      auto mean = [](const std::vector<float>& v) {
+        return v.empty() ? std::numeric_limits<double>::quiet_NaN() : std::accumulate(v.begin(), v.end(), 0.0) / v.size();
+      };
+      fmt::print(stderr, "\r[{}{}] {:>10}/{} steps | {:>6.0f} sps | ETA {:>7} | return {:6.2f} | debris {:5.2f}{}   ",
+                 std::string(fill, '#'), std::string(w - fill, '.'), m_step, m_opt.total_steps, sps,
+                 fmt_duration((m_opt.total_steps - m_step) / std::max(1e-9, sps)), mean(m_recent_returns), mean(m_recent_visited),
+                 sum.last_validation >= 0 ? fmt::format(" | val {:.2f}", sum.last_validation) : "");
+      if (last) fmt::print(stderr, "\n");
+    }
+  }
+  sum.steps = m_step;
+  sum.wall_s = seconds_since(t0);
+  sum.sps = (m_step - step0) / std::max(1e-9, sum.wall_s);
+  sum.peak_rss_kib = peak_rss_kib();
+  return sum;
+}
+
+}  // namespace kessler::learn

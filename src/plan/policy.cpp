@@ -1,0 +1,300 @@
+#include "kessler/plan/policy.hpp"
+
+#include <fmt/core.h>
+#include <nlohmann/json.hpp>
+
+#include <bit>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <limits>
+#include <sstream>
+
+#include "kessler/eval/evaluate.hpp"
+
+namespace kessler {
+
+static_assert(std::endian::native == std::endian::little, "policy files are little-endian float32");
+
+std::uint64_t fnv1a64(const void* data, std::size_t n, std::uint64_t h) {
+  const auto* p = static_cast<const unsigned char*>(data);
+  for (std::size_t k = 0; k < n; ++k) {
+    h ^= p[k];
+    h *= 0x100000001b3ULL;
+  }
+  return h;
+}
+
+namespace {
+constexpr const char* MAGIC = "KESSLER-POLICY 1";
+
+std::vector<MlpPolicy::Layer> make_net(int in, int hidden, int layers, int out) {
+  std::vector<MlpPolicy::Layer> net;
+  int width = in;
+  for (int l = 0; l < layers; ++l) {
+    net.push_back({Eigen::MatrixXf::Zero(hidden, width), Eigen::VectorXf::Zero(hidden)});
+    width = hidden;
+  }
+  net.push_back({Eigen::MatrixXf::Zero(out, width), Eigen::VectorXf::Zero(out)});
+  return net;
+}
+
+// The first line where two TOML texts differ, for a readable mismatch message.
+std::string first_difference(const std::string& a, const std::string& b) {
+  std::istringstream sa(a), sb(b);
+  std::string la, lb, section;
+  while (true) {
+    const bool ga = static_cast<bool>(std::getline(sa, la)), gb = static_cast<bool>(std::getline(sb, lb));
+    if (!ga && !gb) return "";
+    if (!ga) la.clear();
+    if (!gb) lb.clear();
+    if (!la.empty() && la[0] == '[') section = la;
+    if (la != lb) {
+      auto strip = [](const std::string& s) { return s.substr(0, s.find("  #")); };
+      return fmt::format("{} policy has '{}', this run has '{}'", section, strip(la), strip(lb));
+    }
+  }
+}
+}  // namespace
+
+MlpPolicy::MlpPolicy(const PolicyInfo& info) : m_info(info) {
+  if (info.obs_size < 1 || info.n_actions < 1 || info.hidden < 1 || info.layers < 1)
+    throw PolicyError(fmt::format("policy shape must be positive (obs {}, actions {}, hidden {}, layers {})", info.obs_size,
+                                  info.n_actions, info.hidden, info.layers));
+  if (info.network == "mlp") {
+    m_pi = make_net(info.obs_size, info.hidden, info.layers, info.n_actions);
+  } else if (info.network == "set") {
+    const int n = (info.n_actions - 1) / 3, G = info.global_size, F = info.per_debris, H = info.set_hidden;
+    if (G < 1 || F < 1 || H < 1 || G + n * F != info.obs_size || 3 * n + 1 != info.n_actions)
+      throw PolicyError(fmt::format("set network: global {} + {} debris x {} does not make the observation size {}", G, n, F, info.obs_size));
+    m_pi = make_net(G + F, H, 2, 3);
+    m_pi.push_back({Eigen::MatrixXf::Zero(H, G + 2 * H), Eigen::VectorXf::Zero(H)});
+    m_pi.push_back({Eigen::MatrixXf::Zero(1, H), Eigen::VectorXf::Zero(1)});
+  } else {
+    throw PolicyError("unknown policy network '" + info.network + "' (known: mlp, set)");
+  }
+  m_vf = make_net(info.obs_size, info.hidden, info.layers, 1);
+  if (info.norm_obs) {
+    m_mean = Eigen::VectorXf::Zero(info.obs_size);
+    m_var = Eigen::VectorXf::Ones(info.obs_size);
+  }
+}
+
+void MlpPolicy::normalise(const float* obs, Eigen::VectorXf& x) const {
+  x = Eigen::Map<const Eigen::VectorXf>(obs, m_info.obs_size);
+  if (m_info.norm_obs)
+    x = ((x - m_mean).array() / (m_var.array() + OBS_EPS).sqrt()).cwiseMax(-OBS_CLIP).cwiseMin(OBS_CLIP).matrix();
+}
+
+float MlpPolicy::run(const std::vector<Layer>& net, Eigen::VectorXf& x, float* out) {
+  for (size_t l = 0; l + 1 < net.size(); ++l) x = (net[l].w * x + net[l].b).array().tanh().matrix();
+  const Layer& head = net.back();
+  Eigen::VectorXf y = head.w * x + head.b;
+  if (out) std::memcpy(out, y.data(), sizeof(float) * y.size());
+  return y[0];
+}
+
+void MlpPolicy::set_logits(const Eigen::VectorXf& x, float* out) const {
+  const int G = m_info.global_size, F = m_info.per_debris, n = (m_info.n_actions - 1) / 3;
+  const Layer &l1 = m_pi[0], &l2 = m_pi[1], &l3 = m_pi[2], &lr1 = m_pi[3], &lr = m_pi[4];
+  // first layer: the global part is shared by every debris column
+  const Eigen::VectorXf shared = l1.w.leftCols(G) * x.head(G) + l1.b;
+  const Eigen::Map<const Eigen::MatrixXf> blocks(x.data() + G, F, n);
+  Eigen::MatrixXf h = ((l1.w.rightCols(F) * blocks).colwise() + shared).cwiseMax(0.0f);
+  h = ((l2.w * h).colwise() + l2.b).cwiseMax(0.0f);
+  const Eigen::MatrixXf lg = (l3.w * h).colwise() + l3.b;  // 3 x n
+  Eigen::VectorXf pooled_in(G + 2 * h.rows());
+  pooled_in << x.head(G), h.rowwise().mean(), h.rowwise().maxCoeff();
+  for (int j = 0; j < n; ++j) {
+    out[j] = lg(0, j);
+    out[n + 1 + j] = lg(1, j);
+    out[2 * n + 1 + j] = lg(2, j);
+  }
+  const Eigen::VectorXf hr = (lr1.w * pooled_in + lr1.b).cwiseMax(0.0f);
+  out[n] = (lr.w * hr + lr.b)[0];
+}
+
+void MlpPolicy::logits(const float* obs, float* out) const {
+  Eigen::VectorXf x;
+  normalise(obs, x);
+  if (m_info.network == "set") set_logits(x, out);
+  else (void)run(m_pi, x, out);
+}
+
+float MlpPolicy::value(const float* obs) const {
+  Eigen::VectorXf x;
+  normalise(obs, x);
+  return run(m_vf, x, nullptr);
+}
+
+void MlpPolicy::check_compatible(const Config& config, const std::string& source) const {
+  const Env probe(config);
+  auto fail = [&](const std::string& why) { throw PolicyError(fmt::format("{}: policy does not fit this configuration: {}", source, why)); };
+  if (m_info.observation_version != OBSERVATION_VERSION)
+    fail(fmt::format("observation version {} (this build: {})", m_info.observation_version, OBSERVATION_VERSION));
+  if (m_info.obs_size != probe.obs_size()) fail(fmt::format("observation size {} (this configuration: {})", m_info.obs_size, probe.obs_size()));
+  if (m_info.n_actions != probe.n_actions()) fail(fmt::format("{} actions (this configuration: {})", m_info.n_actions, probe.n_actions()));
+  const std::string here = config_to_toml(config, true);
+  if (here != m_info.config_toml) fail("the mission configuration differs: " + first_difference(m_info.config_toml, here));
+}
+
+void MlpPolicy::save(const std::string& path) const {
+  std::string payload;
+  auto put = [&](const float* p, std::size_t n) { payload.append(reinterpret_cast<const char*>(p), n * sizeof(float)); };
+  for (const auto* net : {&m_pi, &m_vf})
+    for (const auto& l : *net) {
+      const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> w = l.w;
+      put(w.data(), w.size());
+      put(l.b.data(), l.b.size());
+    }
+  if (m_info.norm_obs) {
+    put(m_mean.data(), m_mean.size());
+    put(m_var.data(), m_var.size());
+  }
+  nlohmann::json h;
+  h["observation_version"] = m_info.observation_version;
+  h["obs_size"] = m_info.obs_size;
+  h["n_actions"] = m_info.n_actions;
+  h["network"] = m_info.network;
+  h["global_size"] = m_info.global_size;
+  h["per_debris"] = m_info.per_debris;
+  h["set_hidden"] = m_info.set_hidden;
+  h["hidden"] = m_info.hidden;
+  h["layers"] = m_info.layers;
+  h["activation"] = "tanh";
+  h["norm_obs"] = m_info.norm_obs;
+  h["config"] = m_info.config_toml;
+  h["trained_steps"] = m_info.trained_steps;
+  h["seed"] = m_info.seed;
+  h["trained_with"] = m_info.trained_with;
+  h["payload_bytes"] = payload.size();
+  h["payload_fnv1a64"] = fmt::format("{:016x}", fnv1a64(payload.data(), payload.size()));
+  const std::string header = h.dump(1);
+  write_atomic(path, fmt::format("{}\n{}\n{}", MAGIC, header.size(), header) + payload);
+}
+
+MlpPolicy MlpPolicy::load(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw PolicyError(fmt::format("cannot open policy file '{}'", path));
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  const std::string data = ss.str();
+  auto bad = [&](const std::string& why) { return PolicyError(fmt::format("{}: not a valid policy file: {}", path, why)); };
+  const auto l1 = data.find('\n');
+  if (l1 == std::string::npos || data.compare(0, l1, MAGIC) != 0) throw bad(fmt::format("missing the '{}' first line", MAGIC));
+  const auto l2 = data.find('\n', l1 + 1);
+  if (l2 == std::string::npos) throw bad("truncated header");
+  std::size_t header_len = 0;
+  try {
+    header_len = std::stoull(data.substr(l1 + 1, l2 - l1 - 1));
+  } catch (const std::exception&) {
+    throw bad("line 2 must hold the header length");
+  }
+  if (data.size() < l2 + 1 + header_len) throw bad("truncated header");
+  nlohmann::json h;
+  PolicyInfo info;
+  std::size_t payload_bytes = 0;
+  std::string checksum;
+  try {
+    h = nlohmann::json::parse(data.substr(l2 + 1, header_len));
+    info.observation_version = h.at("observation_version").get<int>();
+    info.obs_size = h.at("obs_size").get<int>();
+    info.n_actions = h.at("n_actions").get<int>();
+    info.network = h.value("network", "mlp");
+    info.global_size = h.value("global_size", 0);
+    info.per_debris = h.value("per_debris", 0);
+    info.set_hidden = h.value("set_hidden", 64);
+    info.hidden = h.at("hidden").get<int>();
+    info.layers = h.at("layers").get<int>();
+    info.norm_obs = h.at("norm_obs").get<bool>();
+    info.config_toml = h.at("config").get<std::string>();
+    info.trained_steps = h.at("trained_steps").get<std::int64_t>();
+    info.seed = h.at("seed").get<std::uint64_t>();
+    info.trained_with = h.value("trained_with", "");
+    payload_bytes = h.at("payload_bytes").get<std::size_t>();
+    checksum = h.at("payload_fnv1a64").get<std::string>();
+    if (h.value("activation", "tanh") != "tanh") throw bad("unsupported activation " + h.value("activation", ""));
+  } catch (const nlohmann::json::exception& e) {
+    throw bad(std::string("header: ") + e.what());
+  }
+  const std::size_t start = l2 + 1 + header_len;
+  if (data.size() - start != payload_bytes)
+    throw bad(fmt::format("payload is {} bytes, the header says {} (truncated or padded file)", data.size() - start, payload_bytes));
+  if (fmt::format("{:016x}", fnv1a64(data.data() + start, payload_bytes)) != checksum) throw bad("payload checksum mismatch (corrupt file)");
+  MlpPolicy p = [&] {
+    try {
+      return MlpPolicy(info);
+    } catch (const PolicyError& e) {
+      throw bad(e.what());
+    }
+  }();
+  std::size_t expect = 0;
+  for (const auto* net : {&p.m_pi, &p.m_vf})
+    for (const auto& l : *net) expect += l.w.size() + l.b.size();
+  if (info.norm_obs) expect += 2 * static_cast<std::size_t>(info.obs_size);
+  if (expect * sizeof(float) != payload_bytes)
+    throw bad(fmt::format("payload of {} bytes does not match the network shape ({} floats)", payload_bytes, expect));
+  const char* cur = data.data() + start;
+  auto take = [&](float* dst, std::size_t n) {
+    std::memcpy(dst, cur, n * sizeof(float));
+    cur += n * sizeof(float);
+  };
+  for (auto* net : {&p.m_pi, &p.m_vf})
+    for (auto& l : *net) {
+      Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> w(l.w.rows(), l.w.cols());
+      take(w.data(), w.size());
+      l.w = w;
+      take(l.b.data(), l.b.size());
+    }
+  if (info.norm_obs) {
+    take(p.m_mean.data(), p.m_mean.size());
+    take(p.m_var.data(), p.m_var.size());
+  }
+  return p;
+}
+
+// ---- RL planner ----
+RlPlanner::RlPlanner(std::shared_ptr<const MlpPolicy> policy, RlRole role, bool sample)
+    : m_policy(std::move(policy)), m_role(role), m_sample(sample) {
+  if (!m_policy) throw PolicyError("RlPlanner needs a policy");
+  m_obs.resize(m_policy->info().obs_size);
+  m_logits.resize(m_policy->info().n_actions);
+}
+
+int RlPlanner::choose(const Env& env) {
+  if (env.obs_size() != m_policy->info().obs_size || env.n_actions() != m_policy->info().n_actions)
+    throw PolicyError(fmt::format("policy expects {} observations / {} actions, the environment has {} / {}",
+                                  m_policy->info().obs_size, m_policy->info().n_actions, env.obs_size(), env.n_actions()));
+  env.observe(m_obs.data());
+  m_policy->logits(m_obs.data(), m_logits.data());
+  const int n = env.n_debris();
+  const auto& mask = env.action_mask();
+  auto in_role = [&](int a) {
+    switch (m_role) {
+      case RlRole::all: return true;
+      case RlRole::sequence: return a <= n;
+      case RlRole::ca: return a > n;
+    }
+    return true;
+  };
+  bool any = false;
+  for (int a = 0; a < env.n_actions(); ++a) any = any || (mask[a] && in_role(a));
+  auto allowed = [&](int a) { return mask[a] && (!any || in_role(a)); };  // no action of the role: any valid one
+  int best = -1;
+  for (int a = 0; a < env.n_actions(); ++a)
+    if (allowed(a) && (best < 0 || m_logits[a] > m_logits[best])) best = a;
+  if (best < 0) throw std::logic_error("RlPlanner: no valid action");
+  if (!m_sample) return best;
+  double total = 0.0;
+  for (int a = 0; a < env.n_actions(); ++a)
+    if (allowed(a)) total += std::exp(static_cast<double>(m_logits[a] - m_logits[best]));
+  double u = m_rng.uniform() * total;
+  for (int a = 0; a < env.n_actions(); ++a) {
+    if (!allowed(a)) continue;
+    u -= std::exp(static_cast<double>(m_logits[a] - m_logits[best]));
+    if (u < 0.0) return a;
+  }
+  return best;
+}
+
+}  // namespace kessler

@@ -1,0 +1,407 @@
+// Masked PPO (MODEL.md section 9): the masked categorical, GAE, the loss, the trainer,
+// checkpoints and the exported policy.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <sstream>
+
+#include "kessler/learn/trainer.hpp"
+
+using namespace kessler;
+using namespace kessler::learn;
+namespace fs = std::filesystem;
+
+namespace {
+std::string fresh_dir(const std::string& name) {
+  const auto d = fs::temp_directory_path() / "kessler-test-learn" / name;
+  fs::remove_all(d);
+  fs::create_directories(d.parent_path());
+  return d.string();
+}
+
+// A small, fast configuration: 3 synthetic debris, no hazards, a small network.
+Config tiny() {
+  Config c;
+  c.scenario.source = "synthetic";
+  c.scenario.n_debris = 3;
+  c.hazard.probability = 0.0;
+  c.ppo.hidden = 32;
+  c.ppo.num_envs = 4;
+  c.ppo.n_steps = 64;
+  c.ppo.minibatch = 32;
+  c.ppo.epochs = 2;
+  c.ppo.eval_every = 0;
+  c.ppo.checkpoint_every = 1;
+  c.ppo.learning_rate = 1e-3;
+  return c;
+}
+
+TrainOptions options(const std::string& dir, std::int64_t steps) {
+  TrainOptions o;
+  o.out_dir = dir;
+  o.total_steps = steps;
+  o.threads = 1;
+  o.progress = false;
+  o.seed = 11;
+  return o;
+}
+
+std::string read(const std::string& p) {
+  std::ifstream f(p, std::ios::binary);
+  std::ostringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+}  // namespace
+
+// ---- masked categorical ----
+TEST(MaskedCategorical, UniformLogitsGiveLogOfValidCount) {
+  const auto logits = torch::zeros({3, 6});
+  const auto mask = torch::tensor({1, 1, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 0, 0, 0, 1, 0, 0}, torch::kBool).reshape({3, 6});
+  const auto lp = masked_log_softmax(logits, mask);
+  const auto h = masked_entropy(lp, mask);
+  EXPECT_NEAR(h[0].item<double>(), std::log(2.0), 1e-6);
+  EXPECT_NEAR(h[1].item<double>(), std::log(6.0), 1e-6);
+  EXPECT_NEAR(h[2].item<double>(), 0.0, 1e-6);  // one valid action: no uncertainty
+  // masked entries have probability exactly 0
+  EXPECT_EQ(lp.exp()[0][3].item<float>(), 0.0f);
+}
+
+TEST(MaskedCategorical, GradientsStayFiniteWithMaskedEntries) {
+  auto logits = torch::randn({4, 5}, torch::requires_grad());
+  const auto mask = torch::tensor({1, 0, 1, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 0, 1, 0, 1, 0}, torch::kBool).reshape({4, 5});
+  const auto lp = masked_log_softmax(logits, mask);
+  const auto h = masked_entropy(lp, mask).sum();
+  const auto chosen = lp.gather(1, torch::tensor({0, 4, 2, 3}, torch::kInt64).unsqueeze(1)).sum();
+  (h + chosen).backward();
+  EXPECT_TRUE(torch::isfinite(logits.grad()).all().item<bool>());
+  EXPECT_TRUE(torch::isfinite(h).item<bool>());
+  // masked logits receive no gradient
+  EXPECT_EQ(logits.grad()[0][1].item<float>(), 0.0f);
+}
+
+TEST(MaskedCategorical, MaskedActionsAreNeverSampled) {
+  // 100,000 draws from a masked row with large logits on the masked actions.
+  const auto logits = torch::tensor({5.0f, 0.0f, 9.0f, -1.0f, 7.0f, 0.5f}).reshape({1, 6}).repeat({1000, 1});
+  const auto mask = torch::tensor({0, 1, 0, 1, 0, 1}, torch::kBool).reshape({1, 6}).repeat({1000, 1});
+  const auto probs = masked_log_softmax(logits, mask).exp();
+  Rng rng(1);
+  std::vector<int> counts(6, 0), out(1000);
+  for (int k = 0; k < 100; ++k) {
+    sample_actions(probs, rng, out.data());
+    for (int a : out) ++counts[a];
+  }
+  EXPECT_EQ(counts[0] + counts[2] + counts[4], 0);
+  // the valid ones follow softmax(0, -1, 0.5): a 5-sigma binomial check on each
+  const double z = std::exp(0.0) + std::exp(-1.0) + std::exp(0.5);
+  const double p[3] = {1 / z, std::exp(-1.0) / z, std::exp(0.5) / z};
+  const int idx[3] = {1, 3, 5};
+  for (int k = 0; k < 3; ++k) {
+    const double sd = std::sqrt(1e5 * p[k] * (1 - p[k]));
+    EXPECT_NEAR(counts[idx[k]], 1e5 * p[k], 5 * sd);
+  }
+}
+
+// ---- GAE ----
+TEST(Gae, HandComputedCaseWithTruncationAndTermination) {
+  // One environment (duplicated in two columns to check the t*N+i layout), gamma 0.9, lambda 0.8.
+  // Step 1 is truncated (bootstrapped from V(final) = 2.0), step 3 terminates, step 4 continues
+  // (bootstrapped from V(next) = 0.7). By hand, backwards:
+  //   t4: delta = 0.5 + 0.9*0.7 - 0.3 = 0.83             A4 = 0.83
+  //   t3: delta = 1 - 0.2 = 0.8 (terminal)               A3 = 0.8
+  //   t2: delta = 2 + 0.9*0.2 - 1.5 = 0.68               A2 = 0.68 + 0.72*0.8 = 1.256
+  //   t1: delta = 0 + 0.9*2.0 - 1.0 = 0.8 (truncated)    A1 = 0.8
+  //   t0: delta = 1 + 0.9*1.0 - 0.5 = 1.4                A0 = 1.4 + 0.72*0.8 = 1.976
+  const int T = 5, N = 2;
+  const float r1[T] = {1, 0, 2, 1, 0.5f}, v1[T] = {0.5f, 1.0f, 1.5f, 0.2f, 0.3f}, nv1[T] = {1.0f, 2.0f, 0.2f, 99.0f, 0.7f};
+  const std::uint8_t te1[T] = {0, 0, 0, 1, 0}, tr1[T] = {0, 1, 0, 0, 0};
+  float r[T * N], v[T * N], nv[T * N], adv[T * N], ret[T * N];
+  std::uint8_t te[T * N], tr[T * N];
+  for (int t = 0; t < T; ++t)
+    for (int i = 0; i < N; ++i) {
+      r[t * N + i] = r1[t]; v[t * N + i] = v1[t]; nv[t * N + i] = nv1[t]; te[t * N + i] = te1[t]; tr[t * N + i] = tr1[t];
+    }
+  compute_gae(T, N, r, v, nv, te, tr, 0.9, 0.8, adv, ret);
+  const double want[T] = {1.976, 0.8, 1.256, 0.8, 0.83};
+  for (int t = 0; t < T; ++t)
+    for (int i = 0; i < N; ++i) {
+      EXPECT_NEAR(adv[t * N + i], want[t], 1e-5) << t;
+      EXPECT_NEAR(ret[t * N + i], want[t] + v1[t], 1e-5) << t;
+    }
+}
+
+TEST(Gae, LambdaOneIsTheDiscountedReturnMinusValue) {
+  // Invariant: with lambda = 1 and no episode end, A_t + V_t = sum_k gamma^k r_{t+k} + gamma^(T-t) V_T.
+  const int T = 6;
+  float r[T], v[T], nv[T], adv[T], ret[T];
+  std::uint8_t z[T] = {};
+  Rng g(3);
+  for (int t = 0; t < T; ++t) { r[t] = static_cast<float>(g.uniform(-1, 1)); v[t] = static_cast<float>(g.uniform(-1, 1)); }
+  for (int t = 0; t < T; ++t) nv[t] = t + 1 < T ? v[t + 1] : 0.4f;
+  compute_gae(T, 1, r, v, nv, z, z, 0.95, 1.0, adv, ret);
+  for (int t = 0; t < T; ++t) {
+    double G = 0, d = 1;
+    for (int k = t; k < T; ++k) { G += d * r[k]; d *= 0.95; }
+    G += d * 0.4;
+    EXPECT_NEAR(ret[t], G, 1e-5);
+  }
+}
+
+// ---- loss ----
+TEST(PpoLoss, MatchesAHandComputationOnAFixedBatch) {
+  PpoConfig c;
+  c.clip = 0.2;
+  c.vf_coef = 0.5;
+  c.ent_coef = 0.01;
+  c.norm_adv = false;
+  const std::vector<double> nl = {-1.0, -0.5, -2.0, -0.1}, ol = {-1.1, -0.9, -1.5, -0.1}, ad = {1.0, -2.0, 0.5, 3.0};
+  const std::vector<double> nv = {0.2, 0.4, -0.3, 1.0}, rt = {0.5, 0.0, 0.0, 1.5}, en = {1.2, 0.8, 1.0, 0.3};
+  auto T = [](const std::vector<double>& x) { return torch::tensor(std::vector<float>(x.begin(), x.end())); };
+  const auto L = ppo_loss(T(nl), T(ol), T(ad), T(nv), T(rt), T(en), c);
+  // By hand: ratio = exp(new - old); per sample max(-A ratio, -A clip(ratio, 0.8, 1.2)).
+  double pg = 0, vl = 0, ent = 0, kl = 0, cf = 0;
+  for (int k = 0; k < 4; ++k) {
+    const double ratio = std::exp(nl[k] - ol[k]);
+    const double clipped = std::min(1.2, std::max(0.8, ratio));
+    pg += std::max(-ad[k] * ratio, -ad[k] * clipped) / 4;
+    vl += (nv[k] - rt[k]) * (nv[k] - rt[k]) / 4;
+    ent += en[k] / 4;
+    kl += ((ratio - 1) - std::log(ratio)) / 4;
+    cf += (std::abs(ratio - 1) > 0.2) / 4.0;
+  }
+  EXPECT_NEAR(L.policy.item<double>(), pg, 1e-6);
+  EXPECT_NEAR(L.value.item<double>(), vl, 1e-6);
+  EXPECT_NEAR(L.entropy.item<double>(), ent, 1e-6);
+  EXPECT_NEAR(L.total.item<double>(), pg + 0.5 * vl - 0.01 * ent, 1e-6);
+  EXPECT_NEAR(L.approx_kl, kl, 1e-6);
+  EXPECT_NEAR(L.clipfrac, cf, 1e-12);
+  EXPECT_NEAR(cf, 0.5, 1e-12);  // samples 1 (ratio 1.49) and 2 (0.61) are clipped: the case exercises both sides
+  // with advantage normalisation the advantages are standardised (unbiased std) first
+  c.norm_adv = true;
+  const auto L2 = ppo_loss(T(nl), T(ol), T(ad), T(nv), T(rt), T(en), c);
+  double m = 0, s = 0;
+  for (double a : ad) m += a / 4;
+  for (double a : ad) s += (a - m) * (a - m) / 3;
+  s = std::sqrt(s);
+  double pg2 = 0;
+  for (int k = 0; k < 4; ++k) {
+    const double a = (ad[k] - m) / (s + 1e-8), ratio = std::exp(nl[k] - ol[k]);
+    pg2 += std::max(-a * ratio, -a * std::min(1.2, std::max(0.8, ratio))) / 4;
+  }
+  EXPECT_NEAR(L2.policy.item<double>(), pg2, 1e-6);
+}
+
+TEST(RunningStat, MatchesTheBatchMeanAndVariance) {
+  RunningStat rs;
+  rs.init(2);
+  rs.count = 0.0;  // exact statistics for the check
+  std::vector<float> x;
+  Rng g(5);
+  for (int k = 0; k < 300; ++k) { x.push_back(static_cast<float>(g.normal() * 2 + 1)); x.push_back(static_cast<float>(g.uniform())); }
+  rs.update(x.data(), 100, 2);
+  rs.update(x.data() + 200, 150, 2);
+  rs.update(x.data() + 500, 50, 2);
+  for (int j = 0; j < 2; ++j) {
+    double m = 0, v = 0;
+    for (int k = 0; k < 300; ++k) m += x[2 * k + j] / 300.0;
+    for (int k = 0; k < 300; ++k) v += (x[2 * k + j] - m) * (x[2 * k + j] - m) / 300.0;
+    EXPECT_NEAR(rs.mean[j], m, 1e-9);
+    EXPECT_NEAR(rs.var[j], v, 1e-9);
+  }
+}
+
+// ---- network export ----
+TEST(Export, EigenInferenceMatchesTheTorchNetwork) {
+  // Two implementations of the same forward pass (LibTorch and Eigen) must agree, for both
+  // networks; the set network on a real observation layout (3 debris).
+  Config c = tiny();
+  for (const std::string net_name : {"mlp", "set"}) {
+    c.ppo.network = net_name;
+    const PolicyInfo shape = network_shape(c);
+    ActorCritic net(shape, true);
+    {  // larger weights than the orthogonal init's 0.01 heads, so the comparison is not trivial
+      torch::NoGradGuard ng;
+      for (auto& p : net->parameters()) p.copy_(torch::randn_like(p) * 0.3);
+    }
+    MlpPolicy pol(shape);
+    export_weights(net, pol);
+    const auto x = torch::randn({3, shape.obs_size});
+    torch::NoGradGuard ng;
+    auto [logits, v] = net->forward(x);
+    ASSERT_EQ(logits.size(1), shape.n_actions);
+    for (int b = 0; b < 3; ++b) {
+      const auto row = x[b].contiguous();
+      std::vector<float> out(shape.n_actions);
+      pol.logits(row.data_ptr<float>(), out.data());
+      for (int a = 0; a < shape.n_actions; ++a) EXPECT_NEAR(out[a], logits[b][a].item<float>(), 2e-5) << net_name << " " << a;
+      EXPECT_NEAR(pol.value(row.data_ptr<float>()), v[b].item<float>(), 2e-5) << net_name;
+    }
+  }
+}
+
+TEST(Export, SetNetworkIsEquivariantToDebrisOrder) {
+  // Swapping two debris blocks of the observation swaps their Visit and CA logits and leaves the
+  // Refuel logit unchanged.
+  Config c = tiny();
+  c.ppo.network = "set";
+  const PolicyInfo shape = network_shape(c);
+  ActorCritic net(shape, false);
+  torch::NoGradGuard ng;
+  auto x = torch::randn({1, shape.obs_size});
+  auto y = x.clone();
+  const int G = shape.global_size, F = shape.per_debris, n = 3;
+  y.narrow(1, G, F).copy_(x.narrow(1, G + 2 * F, F));
+  y.narrow(1, G + 2 * F, F).copy_(x.narrow(1, G, F));
+  const auto lx = net->policy_logits(x)[0], ly = net->policy_logits(y)[0];
+  for (int k : {0, n + 1, 2 * n + 1}) {
+    EXPECT_NEAR(lx[k].item<float>(), ly[k + 2].item<float>(), 1e-6);
+    EXPECT_NEAR(lx[k + 1].item<float>(), ly[k + 1].item<float>(), 1e-6);
+  }
+  EXPECT_NEAR(lx[n].item<float>(), ly[n].item<float>(), 1e-6);
+}
+
+// ---- trainer ----
+TEST(Trainer, OneThreadRunsAreBitIdentical) {
+  auto run = [](const std::string& dir) {
+    Trainer t(tiny(), options(dir, 256));
+    std::vector<double> losses;
+    t.on_update = [&](const UpdateStats& s) { losses.push_back(s.policy_loss); losses.push_back(s.value_loss); };
+    (void)t.run();
+    return std::make_pair(losses, read(dir + "/policy.kpol"));
+  };
+  const auto a = run(fresh_dir("det-a")), b = run(fresh_dir("det-b"));
+  EXPECT_EQ(a.first, b.first);
+  EXPECT_EQ(a.second, b.second);
+}
+
+TEST(Trainer, WritesProgressWithTheStableMetricNames) {
+  const std::string dir = fresh_dir("progress");
+  Config c = tiny();
+  c.ppo.eval_every = 2;
+  c.ppo.eval_cases = 3;
+  Trainer t(c, options(dir, 256));
+  const auto s = t.run();
+  EXPECT_EQ(s.steps, 256);
+  EXPECT_EQ(s.updates, 4);
+  const std::string csv = read(dir + "/progress.csv");
+  for (const char* k : {"global_step", "charts/episodic_return", "charts/debris_visited", "losses/policy_loss", "losses/value_loss",
+                        "losses/entropy", "losses/approx_kl", "losses/clipfrac", "charts/SPS"})
+    EXPECT_NE(csv.find(k), std::string::npos) << k;
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 5);  // header + 4 updates
+  const std::string val = read(dir + "/validation.csv");
+  EXPECT_EQ(std::count(val.begin(), val.end(), '\n'), 3);  // header + updates 2 and 4
+  EXPECT_TRUE(fs::exists(dir + "/config.toml"));
+  EXPECT_NO_THROW(MlpPolicy::load(dir + "/policy.kpol").check_compatible(c, "policy.kpol"));
+}
+
+TEST(Checkpoint, RoundTripResumeAndRefusals) {
+  const std::string dir = fresh_dir("ckpt");
+  Trainer a(tiny(), options(dir, 128));
+  (void)a.run();
+  ASSERT_EQ(a.global_step(), 128);
+  const MlpPolicy pa = a.export_policy();
+
+  // resume: the step count and the network come back; identical actions after reload
+  TrainOptions o = options(dir, 192);
+  o.resume = true;
+  Trainer b(Config{}, o);  // the run's config.toml is used
+  EXPECT_EQ(b.global_step(), 128);
+  EXPECT_EQ(b.updates(), 2);
+  const MlpPolicy pb = b.export_policy();
+  Env env(tiny());
+  RlPlanner ra(std::make_shared<const MlpPolicy>(pa), RlRole::all), rb(std::make_shared<const MlpPolicy>(pb), RlRole::all);
+  for (std::uint64_t s = 0; s < 10; ++s) {
+    env.reset(s, s);
+    while (!env.done()) {
+      const int x = ra.choose(env);
+      EXPECT_EQ(x, rb.choose(env));
+      (void)env.step(x);
+    }
+  }
+  (void)b.run();
+  EXPECT_EQ(b.global_step(), 192);
+  const std::string csv = read(dir + "/progress.csv");
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 4);  // header + updates 1, 2 (restored) and 3
+  EXPECT_FALSE(fs::exists(dir + "/checkpoint.kckpt.tmp"));
+
+  // a new run into a folder that holds one, and a resume without a checkpoint, are refused
+  EXPECT_THROW(Trainer(tiny(), options(dir, 64)), CheckpointError);
+  TrainOptions none = options(fresh_dir("empty"), 64);
+  none.resume = true;
+  EXPECT_THROW(Trainer(tiny(), none), CheckpointError);
+
+  // corrupt checkpoints: truncated, a flipped payload byte, a foreign file
+  const std::string good = read(dir + "/checkpoint.kckpt");
+  auto expect_refused = [&](const std::string& data, const std::string& what) {
+    std::ofstream(dir + "/checkpoint.kckpt", std::ios::binary | std::ios::trunc) << data;
+    try {
+      Trainer t(Config{}, o);
+      ADD_FAILURE() << "accepted a " << what << " checkpoint";
+    } catch (const CheckpointError& e) {
+      const std::string m = e.what();
+      EXPECT_NE(m.find("checkpoint.kckpt"), std::string::npos) << m;
+      EXPECT_NE(m.find(what), std::string::npos) << m;
+    }
+  };
+  expect_refused(good.substr(0, good.size() / 2), "truncated");
+  std::string flipped = good;
+  flipped[good.size() - 1000] ^= 0x21;
+  expect_refused(flipped, "checksum");
+  expect_refused("not a checkpoint\n", "first line");
+}
+
+TEST(Learning, ReachesTheKnownOptimumOfASmallDeterministicScenario) {
+  // One fixed scenario (train_seeds = 1, no hazards) of 4 debris; its optimal return is found by
+  // exhaustive search over action sequences. PPO must reach it with the greedy policy.
+  Config c = tiny();
+  c.scenario.n_debris = 4;
+  c.synthetic.raan_spread_deg = 2.0;  // a tight cloud: several debris are reachable, and the order matters
+  c.ppo.train_seeds = 1;
+  c.ppo.num_envs = 8;
+  c.ppo.n_steps = 256;
+  c.ppo.minibatch = 64;
+  c.ppo.epochs = 4;
+  c.ppo.hidden = 64;
+  c.ppo.learning_rate = 1e-3;
+  c.ppo.ent_coef = 0.0;
+  Env env(c);
+  env.set_recording(false);
+  // the trainer's environments reset scenario seed 0 (seeds wrap modulo 1)
+  env.reset(0, 0);
+  std::function<double(const Env&)> best = [&](const Env& e) {
+    double b = -1e9;
+    for (int a = 0; a < e.n_actions(); ++a) {
+      if (!e.valid(a)) continue;
+      Env x = e;
+      const auto r = x.step(a);
+      b = std::max(b, r.reward + (x.done() ? 0.0 : best(x)));
+    }
+    return b;
+  };
+  const double optimum = best(env);
+  // a uniformly random valid policy does worse on average, so the test can fail
+  RandomPlanner rnd;
+  double rnd_mean = 0.0;
+  for (int k = 0; k < 400; ++k) {
+    Env x = env;
+    rnd.begin_episode(k);
+    double ret = 0.0;
+    while (!x.done()) ret += x.step(rnd.choose(x)).reward;
+    rnd_mean += ret / 400;
+  }
+  ASSERT_LT(rnd_mean, optimum - 0.5);
+
+  Trainer t(c, options(fresh_dir("learn"), 40000));
+  (void)t.run();
+  auto pol = std::make_shared<const MlpPolicy>(t.export_policy());
+  RlPlanner greedy(pol, RlRole::all);
+  Env x = env;
+  double ret = 0.0;
+  while (!x.done()) ret += x.step(greedy.choose(x)).reward;
+  std::printf("optimum return %.1f, random policy %.2f, PPO greedy policy %.1f\n", optimum, rnd_mean, ret);
+  EXPECT_EQ(ret, optimum) << "random policy mean " << rnd_mean;
+}

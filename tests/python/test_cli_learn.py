@@ -1,0 +1,90 @@
+"""kessler train / eval with a policy / report, end to end through the command line."""
+import csv
+import subprocess
+
+import pytest
+
+TINY = """
+[scenario]
+source = "synthetic"
+n_debris = 3
+
+[hazard]
+probability = 0.3
+
+[ppo]
+hidden = 16
+num_envs = 4
+n_steps = 64
+minibatch = 32
+epochs = 1
+eval_every = 2
+eval_cases = 2
+checkpoint_every = 2
+"""
+
+
+def run(cmd, ok=True):
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    if ok:
+        assert p.returncode == 0, p.stderr + p.stdout
+    return p
+
+
+def has_train(kessler_bin):
+    return "train" in run([kessler_bin, "--help"]).stdout
+
+
+def test_train_resume_eval_report(kessler_bin, tmp_path):
+    if not has_train(kessler_bin):
+        pytest.skip("built without LibTorch")
+    cfg = tmp_path / "tiny.toml"
+    cfg.write_text(TINY)
+    out = tmp_path / "run"
+    run([kessler_bin, "train", "--config", str(cfg), "--steps", "128", "--out", str(out), "--quiet", "--threads", "1"])
+    for name in ("config.toml", "checkpoint.kckpt", "policy.kpol", "progress.csv", "validation.csv"):
+        assert (out / name).exists(), name
+    # a second plain run into the same folder is refused; --resume continues the step count
+    p = run([kessler_bin, "train", "--config", str(cfg), "--steps", "128", "--out", str(out), "--quiet"], ok=False)
+    assert p.returncode != 0 and "--resume" in p.stderr
+    run([kessler_bin, "train", "--resume", "--steps", "256", "--out", str(out), "--quiet", "--threads", "1"])
+    rows = list(csv.DictReader(open(out / "progress.csv")))
+    assert [int(r["global_step"]) for r in rows] == [64, 128, 192, 256]
+    assert {"charts/episodic_return", "losses/approx_kl", "charts/SPS"} <= set(rows[0])
+
+    # the policy drives all seven strategies
+    ev = tmp_path / "eval"
+    run([kessler_bin, "eval", "--config", str(cfg), "--policy", str(out / "policy.kpol"), "--cases", "2",
+         "--trials", "1", "--mcts-sims", "5", "--out", str(ev), "--quiet"])
+    strategies = {r["strategy"] for r in csv.DictReader(open(ev / "episodes.csv"))}
+    assert strategies == {"rl-rl", "rl-greedy", "greedy-rl", "greedy-greedy", "mcts", "beam", "random"}
+
+    # the training curve
+    run([kessler_bin, "report", str(out)])
+    assert (out / "training_curve.png").stat().st_size > 1000
+
+
+def test_policy_errors_name_the_file(kessler_bin, tmp_path):
+    if not has_train(kessler_bin):
+        pytest.skip("built without LibTorch")
+    cfg = tmp_path / "tiny.toml"
+    cfg.write_text(TINY)
+    out = tmp_path / "run"
+    run([kessler_bin, "train", "--config", str(cfg), "--steps", "64", "--out", str(out), "--quiet"])
+    # another mission configuration
+    p = run([kessler_bin, "eval", "--policy", str(out / "policy.kpol"), "--strategies", "rl-rl", "--cases", "1",
+             "--trials", "1", "--out", str(tmp_path / "e"), "--quiet"], ok=False)
+    assert p.returncode != 0 and "policy.kpol" in p.stderr and "does not fit" in p.stderr
+    # a truncated file
+    bad = tmp_path / "bad.kpol"
+    bad.write_bytes((out / "policy.kpol").read_bytes()[:-10])
+    p = run([kessler_bin, "eval", "--config", str(cfg), "--policy", str(bad), "--strategies", "rl-rl", "--cases", "1",
+             "--trials", "1", "--out", str(tmp_path / "e"), "--quiet"], ok=False)
+    assert p.returncode != 0 and "bad.kpol" in p.stderr and "truncated" in p.stderr
+    # a corrupt checkpoint stops --resume with its name
+    ck = out / "checkpoint.kckpt"
+    data = bytearray(ck.read_bytes())
+    data[-100] ^= 0xFF
+    ck.write_bytes(bytes(data))
+    p = run([kessler_bin, "train", "--resume", "--steps", "128", "--out", str(out), "--quiet"], ok=False)
+    assert p.returncode != 0 and "checkpoint.kckpt" in p.stderr and "checksum" in p.stderr
