@@ -19,14 +19,7 @@ ThreadPool::~ThreadPool() {
   for (auto& t : m_workers) t.join();
 }
 
-namespace {
-inline void chunk(int n, int parts, int id, int& b, int& e) {
-  b = static_cast<int>(static_cast<long long>(n) * id / parts);
-  e = static_cast<int>(static_cast<long long>(n) * (id + 1) / parts);
-}
-}  // namespace
-
-void ThreadPool::worker(int id) {
+void ThreadPool::worker(int) {
   std::uint64_t seen = 0;
   while (true) {
     const std::function<void(int, int)>* fn;
@@ -39,9 +32,7 @@ void ThreadPool::worker(int id) {
       fn = m_fn;
       n = m_n;
     }
-    int b, e;
-    chunk(n, m_threads, id, b, e);
-    if (b < e) (*fn)(b, e);
+    run_items(*fn, n);
     {
       std::lock_guard<std::mutex> lk(m_mutex);
       if (--m_pending == 0) m_done_cv.notify_one();
@@ -49,19 +40,24 @@ void ThreadPool::worker(int id) {
   }
 }
 
+void ThreadPool::run_items(const std::function<void(int, int)>& fn, int n) {
+  // Dynamic scheduling: items differ in cost (resets, hazard draws), so threads take the next one
+  // as they finish instead of a fixed share.
+  for (int i = m_next.fetch_add(1, std::memory_order_relaxed); i < n; i = m_next.fetch_add(1, std::memory_order_relaxed)) fn(i, i + 1);
+}
+
 void ThreadPool::parallel_for(int n, const std::function<void(int, int)>& fn) {
   if (m_threads == 1) { fn(0, n); return; }
   {
     std::lock_guard<std::mutex> lk(m_mutex);
+    m_next.store(0, std::memory_order_relaxed);
     m_fn = &fn;
     m_n = n;
     m_pending = m_threads - 1;
     ++m_generation;
   }
   m_cv.notify_all();
-  int b, e;
-  chunk(n, m_threads, 0, b, e);
-  if (b < e) fn(b, e);
+  run_items(fn, n);
   std::unique_lock<std::mutex> lk(m_mutex);
   m_done_cv.wait(lk, [&] { return m_pending == 0; });
 }

@@ -14,21 +14,20 @@ using namespace astro;
 namespace {
 
 struct Family {
-  double r, T, lead_eff, lambda;
+  double r, T, lead_eff, lambda, vc;
   double a_lim;  // semi-major axis limit from the other-apsis bound
   bool catch_up;
   int k_lo;      // smallest k within the altitude band
 };
 
-// Phasing evaluation for one k: period, dv, time, cost.
-inline void eval_k(const Family& f, int k, double mu, double& dv, double& time, double& cost) {
+// Phasing evaluation for one k: semi-major axis, dv, time, cost.
+inline void eval_k(const Family& f, int k, double mu, double& a, double& dv, double& time, double& cost) {
   const double kk = static_cast<double>(k);
   const double tph = f.catch_up ? f.T * (1.0 - f.lead_eff / (TWO_PI * kk)) : f.T * (1.0 + f.lead_eff / (TWO_PI * kk));
   const double w = tph / TWO_PI;
-  const double a = std::cbrt(mu * w * w);
-  const double vc = std::sqrt(mu / f.r);
+  a = std::cbrt(mu * w * w);
   const double vph = std::sqrt(mu * (2.0 / f.r - 1.0 / a));
-  dv = 2.0 * std::abs(vc - vph);
+  dv = 2.0 * std::abs(f.vc - vph);
   time = kk * tph;
   cost = dv + f.lambda * time;
 }
@@ -37,6 +36,7 @@ bool make_family(double r, double lead, bool catch_up, const Config& c, Family& 
   const double mu = MU_EARTH;
   f.r = r;
   f.T = TWO_PI * std::sqrt(r * r * r / mu);
+  f.vc = std::sqrt(mu / r);
   f.catch_up = catch_up;
   f.lambda = c.lambda();
   f.lead_eff = catch_up ? lead : TWO_PI - lead;
@@ -53,11 +53,8 @@ bool make_family(double r, double lead, bool catch_up, const Config& c, Family& 
   return true;
 }
 
-bool within_band(const Family& f, int k, const Config& c) {
-  const double kk = k;
-  const double tph = f.catch_up ? f.T * (1.0 - f.lead_eff / (TWO_PI * kk)) : f.T * (1.0 + f.lead_eff / (TWO_PI * kk));
-  const double w = tph / TWO_PI;
-  const double a = std::cbrt(MU_EARTH * w * w);
+// a: the phasing orbit's semi-major axis for the chosen k (from eval_k)
+bool within_band(const Family& f, double a, const Config& c) {
   const double other = 2.0 * a - f.r;
   return other >= R_EARTH + c.transfer.phasing_min_altitude_km - 1e-9 && other <= R_EARTH + c.transfer.phasing_max_altitude_km + 1e-9;
 }
@@ -80,20 +77,20 @@ PhasingChoice best_phasing(double r, double lead, const Config& c) {
     const double v = std::sqrt(MU_EARTH / r);
     double kstar = f.lambda > 0 ? std::sqrt(v * f.lead_eff / (3.0 * PI * f.lambda * f.T)) : kmax;
     int k = static_cast<int>(std::clamp(std::round(kstar), static_cast<double>(f.k_lo), kmax));
-    double dv, time, cost;
-    eval_k(f, k, MU_EARTH, dv, time, cost);
+    double a, dv, time, cost;
+    eval_k(f, k, MU_EARTH, a, dv, time, cost);
     // descend to the integer minimum (the cost is convex in k)
     for (int dir : {-1, +1}) {
       while (true) {
         const int kn = k + dir;
         if (kn < f.k_lo || kn > c.transfer.k_max) break;
-        double dv2, t2, c2;
-        eval_k(f, kn, MU_EARTH, dv2, t2, c2);
+        double a2, dv2, t2, c2;
+        eval_k(f, kn, MU_EARTH, a2, dv2, t2, c2);
         if (!(c2 < cost)) break;
-        k = kn; dv = dv2; time = t2; cost = c2;
+        k = kn; a = a2; dv = dv2; time = t2; cost = c2;
       }
     }
-    if (within_band(f, k, c)) consider(best, cu, k, dv, time, cost);
+    if (within_band(f, a, c)) consider(best, cu, k, dv, time, cost);
   }
   return best;
 }

@@ -3,6 +3,7 @@
 // thread pool. Environment i starts with scenario seed `seed + i`; its k-th auto-reset uses
 // `seed + i + k * N`, so every episode of a run has its own seed.
 
+#include <atomic>
 #include <condition_variable>
 #include <cstdint>
 #include <functional>
@@ -21,12 +22,14 @@ class ThreadPool {
   ~ThreadPool();
   ThreadPool(const ThreadPool&) = delete;
   ThreadPool& operator=(const ThreadPool&) = delete;
-  // Runs fn(begin, end) over [0, n) split into one contiguous chunk per thread; returns when done.
+  // Runs fn(i, i + 1) for every i in [0, n), items taken dynamically by the threads; returns when done.
   void parallel_for(int n, const std::function<void(int, int)>& fn);
   [[nodiscard]] int size() const { return m_threads; }
 
  private:
   void worker(int id);
+  void run_items(const std::function<void(int, int)>& fn, int n);
+  std::atomic<int> m_next{0};
   int m_threads;
   std::vector<std::thread> m_workers;
   std::mutex m_mutex;
