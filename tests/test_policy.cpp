@@ -233,3 +233,24 @@ TEST(Eval, RlStrategiesNeedAPolicyAndRunWithOne) {
   other.budget.dv_max_kms = 4.0;
   EXPECT_THROW((void)evaluate(other, {{"rl-rl", 1, 1}}, opt), PolicyError);
 }
+
+TEST(BundledPolicy, LoadsAndFitsThePaperPreset) {
+  // models/paper.kpol is what kessler eval uses by default.
+  const std::string path = data_path("../models/paper.kpol");
+  ASSERT_TRUE(fs::exists(path)) << path;
+  const MlpPolicy p = MlpPolicy::load(path);
+  EXPECT_EQ(p.info().observation_version, OBSERVATION_VERSION);
+  EXPECT_NO_THROW(p.check_compatible(preset("paper"), path));
+  EXPECT_THROW(p.check_compatible(preset("coplanar-depot"), path), PolicyError);
+  // it plays valid actions through a whole test episode
+  auto pol = std::make_shared<const MlpPolicy>(p);
+  RlPlanner rl(pol, RlRole::all);
+  Env e(preset("paper"), catalogue());
+  e.reset(test_scenario_seed(0), test_hazard_seed(0, 0));
+  while (!e.done()) {
+    const int a = rl.choose(e);
+    ASSERT_TRUE(e.valid(a));
+    (void)e.step(a);
+  }
+  EXPECT_GT(e.visited_count(), 0);
+}

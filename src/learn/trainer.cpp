@@ -258,38 +258,60 @@ UpdateStats Trainer::step_update() {
 Trainer::CloneStats Trainer::clone_greedy() {
   const auto& p = m_config.ppo;
   CloneStats cs;
-  // demonstrations: greedy-greedy on training scenarios (a seed stream of its own)
-  std::vector<float> obs;
+  // Demonstrations: the teacher on training scenarios (a seed stream of its own), collected in
+  // parallel and merged in episode order, so the result does not depend on the thread count.
+  const int O = network_shape(m_config).obs_size, A = network_shape(m_config).n_actions;
+  struct Episode {
+    std::vector<float> obs, ret;
+    std::vector<std::uint8_t> mask;
+    std::vector<std::int64_t> act;
+    int visited = 0;
+  };
+  std::vector<Episode> eps(p.bc_episodes);
+  const auto cat = load_catalogue(m_config);
+  const std::uint64_t base = derive_seed(m_opt.seed, 0xBC);
+  auto collect = [&](int b, int e) {
+    Env env(m_config, cat);
+    env.set_recording(false);
+    StrategyParams sp;
+    auto teacher = make_planner(p.bc_teacher, sp);
+    std::vector<float> o(O), rew;
+    for (int k = b; k < e; ++k) {
+      Episode& ep = eps[k];
+      const std::uint64_t raw = base + static_cast<std::uint64_t>(k);
+      env.reset(raw % static_cast<std::uint64_t>(p.train_seeds), Env::default_hazard_seed(raw));
+      teacher->begin_episode(raw);
+      rew.clear();
+      while (!env.done() && env.n_valid() > 0) {
+        env.observe(o.data());
+        const int a = teacher->choose(env);
+        ep.obs.insert(ep.obs.end(), o.begin(), o.end());
+        const auto& m = env.action_mask();
+        ep.mask.insert(ep.mask.end(), m.begin(), m.end());
+        ep.act.push_back(a);
+        rew.push_back(static_cast<float>(env.step(a).reward));
+      }
+      ep.ret.resize(rew.size());
+      double run = 0.0;
+      for (int t = static_cast<int>(rew.size()) - 1; t >= 0; --t) ep.ret[t] = static_cast<float>(run = rew[t] + p.gamma * run);
+      ep.visited = env.visited_count();
+    }
+  };
+  if (m_opt.progress) fmt::print(stderr, "collecting {} {} demonstration episodes on {} threads\n", p.bc_episodes, p.bc_teacher, m_opt.threads);
+  ThreadPool pool(std::max(1, m_opt.threads));
+  pool.parallel_for(p.bc_episodes, collect);
+  std::vector<float> obs, rets;
   std::vector<std::uint8_t> masks;
   std::vector<std::int64_t> acts;
-  std::vector<float> rets;
-  Env env(m_config, load_catalogue(m_config));
-  env.set_recording(false);
-  const int O = env.obs_size(), A = env.n_actions();
-  Mode greedy("greedy-greedy", std::make_unique<GreedySequence>(), std::make_unique<GreedyCA>());
-  const std::uint64_t base = derive_seed(m_opt.seed, 0xBC);
-  std::vector<float> o(O), rew;
   double debris = 0.0;
-  for (int k = 0; k < p.bc_episodes; ++k) {
-    const std::uint64_t raw = base + static_cast<std::uint64_t>(k);
-    env.reset(raw % static_cast<std::uint64_t>(p.train_seeds), Env::default_hazard_seed(raw));
-    rew.clear();
-    while (!env.done()) {
-      if (env.n_valid() == 0) break;
-      env.observe(o.data());
-      if (p.norm_obs) m_obs_stat.update(o.data(), 1, O);
-      const int a = greedy.choose(env);
-      obs.insert(obs.end(), o.begin(), o.end());
-      const auto& m = env.action_mask();
-      masks.insert(masks.end(), m.begin(), m.end());
-      acts.push_back(a);
-      rew.push_back(static_cast<float>(env.step(a).reward));
-    }
-    std::vector<float> g(rew.size());
-    double run = 0.0;
-    for (int t = static_cast<int>(rew.size()) - 1; t >= 0; --t) g[t] = static_cast<float>(run = rew[t] + p.gamma * run);
-    rets.insert(rets.end(), g.begin(), g.end());
-    debris += env.visited_count();
+  for (auto& ep : eps) {
+    if (p.norm_obs) m_obs_stat.update(ep.obs.data(), static_cast<int>(ep.act.size()), O);
+    obs.insert(obs.end(), ep.obs.begin(), ep.obs.end());
+    masks.insert(masks.end(), ep.mask.begin(), ep.mask.end());
+    acts.insert(acts.end(), ep.act.begin(), ep.act.end());
+    rets.insert(rets.end(), ep.ret.begin(), ep.ret.end());
+    debris += ep.visited;
+    ep = Episode{};
   }
   const int B = static_cast<int>(acts.size());
   cs.episodes = p.bc_episodes;
@@ -329,7 +351,7 @@ Trainer::CloneStats Trainer::clone_greedy() {
     cs.loss = loss_sum / std::max(1, n);
     cs.accuracy = hit / std::max(1, n);
     if (m_opt.progress)
-      fmt::print(stderr, "\rcloning greedy-greedy: epoch {}/{} | cross-entropy {:.4f} | greedy actions matched {:.1f}%   ", epoch + 1,
+      fmt::print(stderr, "\rcloning {}: epoch {}/{} | cross-entropy {:.4f} | teacher actions matched {:.1f}%   ", p.bc_teacher, epoch + 1,
                  p.bc_epochs, cs.loss, 100.0 * cs.accuracy);
   }
   if (m_opt.progress) fmt::print(stderr, "\n");
@@ -496,8 +518,8 @@ TrainSummary Trainer::run() {
     const auto cs = clone_greedy();
     sum.clone_s = seconds_since(tc);
     if (m_opt.progress)
-      fmt::print(stderr, "cloned {} greedy-greedy episodes ({} samples, {:.2f} debris each) in {:.1f} s: cross-entropy {:.4f}, {:.1f}% matched\n",
-                 cs.episodes, cs.samples, cs.demo_debris, sum.clone_s, cs.loss, 100.0 * cs.accuracy);
+      fmt::print(stderr, "cloned {} {} episodes ({} samples, {:.2f} debris each) in {:.1f} s: cross-entropy {:.4f}, {:.1f}% matched\n",
+                 cs.episodes, p.bc_teacher, cs.samples, cs.demo_debris, sum.clone_s, cs.loss, 100.0 * cs.accuracy);
     if (p.eval_every > 0) {
       sum.last_validation = validate(p.eval_cases);
       m_validation_rows.push_back(fmt::format("{},{},{:.4f}", m_step, m_update, sum.last_validation));

@@ -405,3 +405,41 @@ TEST(Learning, ReachesTheKnownOptimumOfASmallDeterministicScenario) {
   std::printf("optimum return %.1f, random policy %.2f, PPO greedy policy %.1f\n", optimum, rnd_mean, ret);
   EXPECT_EQ(ret, optimum) << "random policy mean " << rnd_mean;
 }
+
+TEST(Cloning, TheClonedPolicyActsLikeGreedyOnNewScenarios) {
+  // Behaviour cloning of greedy-greedy: on scenarios it was not trained on, the cloned policy's
+  // most likely action is the greedy action in most states (before cloning it is at chance level).
+  Config c = tiny();
+  c.scenario.n_debris = 6;
+  c.synthetic.raan_spread_deg = 2.0;
+  c.hazard.probability = 0.3;
+  c.ppo.hidden = 32;
+  c.ppo.network = "set";
+  c.ppo.bc_episodes = 400;
+  c.ppo.bc_epochs = 30;
+  c.ppo.minibatch = 64;
+  Trainer t(c, options(fresh_dir("clone"), 64));
+  auto agreement = [&] {
+    RlPlanner rl(std::make_shared<const MlpPolicy>(t.export_policy()), RlRole::all);
+    Mode greedy("greedy-greedy", std::make_unique<GreedySequence>(), std::make_unique<GreedyCA>());
+    Env e(c);
+    int same = 0, total = 0;
+    for (std::uint64_t s = 500000; s < 500100; ++s) {
+      e.reset(s, s);
+      while (!e.done()) {
+        const int g = greedy.choose(e);
+        same += rl.choose(e) == g;
+        ++total;
+        (void)e.step(g);
+      }
+    }
+    return static_cast<double>(same) / total;
+  };
+  const double before = agreement();
+  const auto cs = t.clone_greedy();
+  EXPECT_GT(cs.samples, 1000);
+  const double after = agreement();
+  std::printf("greedy agreement before cloning %.2f, after %.2f (training accuracy %.2f)\n", before, after, cs.accuracy);
+  EXPECT_LT(before, 0.6);
+  EXPECT_GT(after, 0.8);
+}

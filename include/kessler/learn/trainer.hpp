@@ -70,9 +70,9 @@ class Trainer {
     double demo_debris = 0.0;        // mean debris visited by the demonstrations
     double loss = 0.0, accuracy = 0.0;  // last epoch: cross-entropy, share of greedy actions matched
   };
-  // Behaviour cloning of greedy-greedy demonstrations (policy cross-entropy with the masks, value
-  // regression to the discounted returns) on training scenarios; run() calls it first in a fresh
-  // run when bc_episodes > 0.
+  // Behaviour cloning of the bc_teacher planner's demonstrations (policy cross-entropy with the
+  // masks, value regression to the discounted returns) on training scenarios; run() calls it
+  // first in a fresh run when bc_episodes > 0.
   CloneStats clone_greedy();
 
   void save_checkpoint(const std::string& path) const;  // atomic
