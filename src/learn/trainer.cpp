@@ -18,6 +18,7 @@
 #include "kessler/env/vector_env.hpp"
 #include "kessler/eval/evaluate.hpp"
 #include "kessler/plan/planner.hpp"
+#include "kessler/util/framed_file.hpp"
 
 namespace kessler::learn {
 
@@ -424,50 +425,20 @@ void Trainer::save_checkpoint(const std::string& path) const {
   h["obs_var"] = m_obs_stat.var;
   h["progress"] = m_progress_rows;
   h["validation"] = m_validation_rows;
-  h["payload_bytes"] = payload.size();
-  h["payload_fnv1a64"] = fmt::format("{:016x}", fnv1a64(payload.data(), payload.size()));
-  const std::string header = h.dump();
-  write_atomic(path, fmt::format("{}\n{}\n{}", CKPT_MAGIC, header.size(), header) + payload);
+  write_framed(path, CKPT_MAGIC, std::move(h), payload);
 }
 
 void Trainer::load_checkpoint(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw CheckpointError(fmt::format("cannot open checkpoint '{}'", path));
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  const std::string data = ss.str();
+  auto [h, payload] = read_framed<CheckpointError>(path, CKPT_MAGIC, "checkpoint");
   auto bad = [&](const std::string& why) { return CheckpointError(fmt::format("{}: not a valid checkpoint: {}", path, why)); };
-  const auto l1 = data.find('\n');
-  if (l1 == std::string::npos || data.compare(0, l1, CKPT_MAGIC) != 0) throw bad(fmt::format("missing the '{}' first line", CKPT_MAGIC));
-  const auto l2 = data.find('\n', l1 + 1);
-  if (l2 == std::string::npos) throw bad("truncated header");
-  std::size_t header_len = 0;
   try {
-    header_len = std::stoull(data.substr(l1 + 1, l2 - l1 - 1));
-  } catch (const std::exception&) {
-    throw bad("line 2 must hold the header length");
-  }
-  if (data.size() < l2 + 1 + header_len) throw bad("truncated header");
-  nlohmann::json h;
-  try {
-    h = nlohmann::json::parse(data.substr(l2 + 1, header_len));
-  } catch (const nlohmann::json::exception& e) {
-    throw bad(std::string("header: ") + e.what());
-  }
-  const std::size_t start = l2 + 1 + header_len;
-  try {
-    const auto payload_bytes = h.at("payload_bytes").get<std::size_t>();
-    if (data.size() - start != payload_bytes)
-      throw bad(fmt::format("payload is {} bytes, the header says {} (truncated file)", data.size() - start, payload_bytes));
-    if (fmt::format("{:016x}", fnv1a64(data.data() + start, payload_bytes)) != h.at("payload_fnv1a64").get<std::string>())
-      throw bad("payload checksum mismatch (corrupt file)");
     const std::string cfg = h.at("config").get<std::string>();
     if (cfg != config_to_toml(m_config))
       throw bad("it was written with another configuration than this run's config.toml");
     const auto mean = h.at("obs_mean").get<std::vector<double>>();
     const auto var = h.at("obs_var").get<std::vector<double>>();
     if (mean.size() != m_obs_stat.mean.size() || var.size() != mean.size()) throw bad("observation statistics have the wrong size");
-    std::istringstream is(data.substr(start));
+    std::istringstream is(payload);
     torch::serialize::InputArchive root, model, optim;
     root.load_from(is);
     root.read("model", model);

@@ -3,6 +3,8 @@
 #include <fmt/core.h>
 #include <nlohmann/json.hpp>
 
+#include "kessler/util/framed_file.hpp"
+
 #include <bit>
 #include <cmath>
 #include <cstring>
@@ -167,36 +169,14 @@ void MlpPolicy::save(const std::string& path) const {
   h["trained_steps"] = m_info.trained_steps;
   h["seed"] = m_info.seed;
   h["trained_with"] = m_info.trained_with;
-  h["payload_bytes"] = payload.size();
-  h["payload_fnv1a64"] = fmt::format("{:016x}", fnv1a64(payload.data(), payload.size()));
-  const std::string header = h.dump(1);
-  write_atomic(path, fmt::format("{}\n{}\n{}", MAGIC, header.size(), header) + payload);
+  write_framed(path, MAGIC, std::move(h), payload);
 }
 
 MlpPolicy MlpPolicy::load(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw PolicyError(fmt::format("cannot open policy file '{}'", path));
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  const std::string data = ss.str();
+  auto [h, payload] = read_framed<PolicyError>(path, MAGIC, "policy file");
   auto bad = [&](const std::string& why) { return PolicyError(fmt::format("{}: not a valid policy file: {}", path, why)); };
-  const auto l1 = data.find('\n');
-  if (l1 == std::string::npos || data.compare(0, l1, MAGIC) != 0) throw bad(fmt::format("missing the '{}' first line", MAGIC));
-  const auto l2 = data.find('\n', l1 + 1);
-  if (l2 == std::string::npos) throw bad("truncated header");
-  std::size_t header_len = 0;
-  try {
-    header_len = std::stoull(data.substr(l1 + 1, l2 - l1 - 1));
-  } catch (const std::exception&) {
-    throw bad("line 2 must hold the header length");
-  }
-  if (data.size() < l2 + 1 + header_len) throw bad("truncated header");
-  nlohmann::json h;
   PolicyInfo info;
-  std::size_t payload_bytes = 0;
-  std::string checksum;
   try {
-    h = nlohmann::json::parse(data.substr(l2 + 1, header_len));
     info.observation_version = h.at("observation_version").get<int>();
     info.obs_size = h.at("obs_size").get<int>();
     info.n_actions = h.at("n_actions").get<int>();
@@ -211,16 +191,11 @@ MlpPolicy MlpPolicy::load(const std::string& path) {
     info.trained_steps = h.at("trained_steps").get<std::int64_t>();
     info.seed = h.at("seed").get<std::uint64_t>();
     info.trained_with = h.value("trained_with", "");
-    payload_bytes = h.at("payload_bytes").get<std::size_t>();
-    checksum = h.at("payload_fnv1a64").get<std::string>();
     if (h.value("activation", "tanh") != "tanh") throw bad("unsupported activation " + h.value("activation", ""));
   } catch (const nlohmann::json::exception& e) {
     throw bad(std::string("header: ") + e.what());
   }
-  const std::size_t start = l2 + 1 + header_len;
-  if (data.size() - start != payload_bytes)
-    throw bad(fmt::format("payload is {} bytes, the header says {} (truncated or padded file)", data.size() - start, payload_bytes));
-  if (fmt::format("{:016x}", fnv1a64(data.data() + start, payload_bytes)) != checksum) throw bad("payload checksum mismatch (corrupt file)");
+  const std::size_t payload_bytes = payload.size();
   MlpPolicy p = [&] {
     try {
       return MlpPolicy(info);
@@ -234,7 +209,7 @@ MlpPolicy MlpPolicy::load(const std::string& path) {
   if (info.norm_obs) expect += 2 * static_cast<std::size_t>(info.obs_size);
   if (expect * sizeof(float) != payload_bytes)
     throw bad(fmt::format("payload of {} bytes does not match the network shape ({} floats)", payload_bytes, expect));
-  const char* cur = data.data() + start;
+  const char* cur = payload.data();
   auto take = [&](float* dst, std::size_t n) {
     std::memcpy(dst, cur, n * sizeof(float));
     cur += n * sizeof(float);
