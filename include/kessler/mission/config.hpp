@@ -86,7 +86,7 @@ struct PpoConfig {
   int num_envs = 16;              // environments stepped together
   int n_steps = 2048;             // samples per rollout, all environments together (paper)
   int epochs = 10;                // passes over each rollout
-  int minibatch = 256;            // samples per gradient step
+  int minibatch = 512;            // samples per gradient step
   double gamma = 0.99;            // discount (paper)
   double gae_lambda = 0.95;       // GAE lambda
   double clip = 0.2;              // surrogate clip range (paper)
