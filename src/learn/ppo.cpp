@@ -31,7 +31,7 @@ torch::nn::Sequential mlp(int in, int hidden, int layers, int out, bool init, do
 std::vector<torch::nn::Linear> linears(torch::nn::Sequential& seq) {
   std::vector<torch::nn::Linear> out;
   for (const auto& m : seq->children())
-    if (auto* lin = m->as<torch::nn::LinearImpl>()) out.push_back(torch::nn::Linear(std::dynamic_pointer_cast<torch::nn::LinearImpl>(m)));
+    if (m->as<torch::nn::LinearImpl>()) out.push_back(torch::nn::Linear(std::dynamic_pointer_cast<torch::nn::LinearImpl>(m)));
   return out;
 }
 }  // namespace
