@@ -55,6 +55,12 @@ TEST(Config, ErrorsNameFileLineAndKey) {
   EXPECT_NE(m.find("one entry per depot"), std::string::npos) << m;
   m = config_error("[budget\n");
   EXPECT_NE(m.find("test.toml:1"), std::string::npos) << m;
+  m = config_error("[ppo]\nminibatch = 4096\n");
+  EXPECT_NE(m.find("test.toml: [ppo] minibatch (4096) must not exceed n_steps (2048)"), std::string::npos) << m;
+  m = config_error("[ppo]\nnum_envs = 3\n");
+  EXPECT_NE(m.find("multiple of num_envs"), std::string::npos) << m;
+  m = config_error("[ppo]\nnetwork = \"cnn\"\n");
+  EXPECT_NE(m.find("[ppo] network"), std::string::npos) << m;
   EXPECT_THROW((void)load_config("/nonexistent/k.toml"), ConfigError);
 }
 

@@ -43,11 +43,7 @@ std::string fmt_duration(double s) {
   return fmt::format("{}m{:02d}s", t / 60, static_cast<int>(t % 60));
 }
 
-void check_config(const Config& c) {
-  validate(c, "[ppo]");
-  if (c.ppo.minibatch > c.ppo.n_steps)
-    throw ConfigError(fmt::format("[ppo] minibatch ({}) must not exceed n_steps ({})", c.ppo.minibatch, c.ppo.n_steps));
-}
+void check_config(const Config& c) { validate(c, "training configuration"); }
 }  // namespace
 
 long peak_rss_kib() {

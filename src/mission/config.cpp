@@ -197,6 +197,8 @@ void validate(const Config& c, const std::string& source) {
   if (c.hazard.nu_min_deg > c.hazard.nu_max_deg) fail("[hazard] nu_min_deg must not exceed nu_max_deg");
   if (c.transfer.phasing_min_altitude_km >= c.transfer.phasing_max_altitude_km)
     fail("[transfer] phasing_min_altitude_km must be below phasing_max_altitude_km");
+  if (c.ppo.minibatch > c.ppo.n_steps)
+    fail(fmt::format("[ppo] minibatch ({}) must not exceed n_steps ({})", c.ppo.minibatch, c.ppo.n_steps));
   if (c.ppo.n_steps % c.ppo.num_envs != 0)
     fail(fmt::format("[ppo] n_steps ({}) must be a multiple of num_envs ({})", c.ppo.n_steps, c.ppo.num_envs));
 }
