@@ -133,10 +133,11 @@ void add_eval(CLI::App& app) {
         js.push_back({s, cases, trials});
         rl = rl || needs_policy(s);
       }
-      if (rl) popt.load_into(opt.params);
+      const Config cfg = copt.resolve();
+      if (rl) popt.load_into(opt.params, cfg);
       opt.jobs = jobs;
       opt.progress = !quiet;
-      return run_eval(copt.resolve(), js, opt, out, true);
+      return run_eval(cfg, js, opt, out, true);
     }});
   }
   {
@@ -162,8 +163,7 @@ void add_eval(CLI::App& app) {
       PolicyOptions popt;
       if (popt.available()) {
         try {
-          popt.load_into(opt.params);
-          opt.params.policy->check_compatible(cfg, opt.params.policy_source);
+          popt.load_into(opt.params, cfg);
           js.insert(js.begin(), {{"rl-rl", 100, 10}, {"rl-greedy", 100, 10}, {"greedy-rl", 100, 10}});
         } catch (const PolicyError& e) {
           fmt::print(stderr, "kessler main: skipping the RL strategies: {}\n", e.what());
@@ -194,8 +194,7 @@ void add_eval(CLI::App& app) {
       const auto cat = load_catalogue(cfg);
       Env proto(cfg, cat), fin(cfg, cat);
       if (needs_policy(strategy)) {
-        popt.load_into(params);
-        params.policy->check_compatible(cfg, params.policy_source);
+        popt.load_into(params, cfg);
       }
       auto pl = make_planner(strategy, params);
       const auto r = run_episode(proto, *pl, strategy, test_case, trial, &fin);

@@ -36,9 +36,11 @@ std::string PolicyOptions::bundled() { return kessler::data_path("../models/pape
 
 bool PolicyOptions::available() const { return std::filesystem::exists(file.empty() ? bundled() : file); }
 
-void PolicyOptions::load_into(kessler::StrategyParams& p) const {
+void PolicyOptions::load_into(kessler::StrategyParams& p, const kessler::Config& config) const {
   const std::string path = file.empty() ? bundled() : file;
-  p.policy = std::make_shared<const kessler::MlpPolicy>(kessler::MlpPolicy::load(path));
+  auto policy = std::make_shared<const kessler::MlpPolicy>(kessler::MlpPolicy::load(path));
+  policy->check_compatible(config, path);
+  p.policy = std::move(policy);
   p.policy_source = path;
   p.rl_sample = sample;
 }

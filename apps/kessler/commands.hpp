@@ -35,8 +35,8 @@ struct PolicyOptions {
   bool sample = false;
   void add(CLI::App* sub);
   [[nodiscard]] static std::string bundled();  // models/paper.kpol of the source tree
-  // Loads the policy into p when a strategy needs one (or `always`); throws naming the file.
-  void load_into(kessler::StrategyParams& p) const;
+  // Loads the policy into p and checks that it fits `config`; throws naming the file.
+  void load_into(kessler::StrategyParams& p, const kessler::Config& config) const;
   [[nodiscard]] bool available() const;
 };
 

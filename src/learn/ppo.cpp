@@ -36,8 +36,8 @@ std::vector<torch::nn::Linear> linears(torch::nn::Sequential& seq) {
 }
 }  // namespace
 
-PolicyInfo network_shape(const Config& c) {
-  const Env probe(c);
+PolicyInfo network_shape(const Config& c, std::shared_ptr<const Catalogue> catalogue) {
+  const Env probe = catalogue ? Env(c, std::move(catalogue)) : Env(c);
   PolicyInfo s;
   s.obs_size = probe.obs_size();
   s.n_actions = probe.n_actions();

@@ -43,7 +43,6 @@ std::string fmt_duration(double s) {
   return fmt::format("{}m{:02d}s", t / 60, static_cast<int>(t % 60));
 }
 
-void check_config(const Config& c) { validate(c, "training configuration"); }
 }  // namespace
 
 long peak_rss_kib() {
@@ -62,12 +61,13 @@ Trainer::Trainer(const Config& config, TrainOptions opt) : m_config(config), m_o
       throw CheckpointError(fmt::format("--resume: no checkpoint at '{}'", (dir / "checkpoint.kckpt").string()));
     m_config = load_config(cfg.string());
   }
-  check_config(m_config);
+  kessler::validate(m_config, "training configuration");
   torch::manual_seed(m_opt.seed);
   torch::set_num_threads(std::max(1, m_opt.threads));
   m_rng.reseed(derive_seed(m_opt.seed, 0x9907));
   const auto& p = m_config.ppo;
-  m_net = ActorCritic(network_shape(m_config), p.ortho_init);
+  m_catalogue = load_catalogue(m_config);
+  m_net = ActorCritic(network_shape(m_config, m_catalogue), p.ortho_init);
   m_optim = std::make_unique<torch::optim::Adam>(m_net->parameters(), torch::optim::AdamOptions(p.learning_rate).eps(p.adam_eps));
   m_obs_stat.init(m_net->shape.obs_size);
   if (m_opt.resume) {
@@ -87,7 +87,7 @@ Trainer::~Trainer() = default;
 void Trainer::make_envs() {
   const auto& p = m_config.ppo;
   const std::uint64_t base = derive_seed(m_opt.seed, 0xE11 + m_env_generation);
-  m_venv = std::make_unique<VectorEnv>(p.num_envs, m_config, base, m_opt.threads, load_catalogue(m_config), true);
+  m_venv = std::make_unique<VectorEnv>(p.num_envs, m_config, base, m_opt.threads, m_catalogue, true);
   m_venv->set_seed_modulus(static_cast<std::uint64_t>(p.train_seeds));
   m_venv->reset();
 }
@@ -257,7 +257,7 @@ Trainer::CloneStats Trainer::clone_greedy() {
   CloneStats cs;
   // Demonstrations: the teacher on training scenarios (a seed stream of its own), collected in
   // parallel and merged in episode order, so the result does not depend on the thread count.
-  const int O = network_shape(m_config).obs_size, A = network_shape(m_config).n_actions;
+  const int O = m_net->shape.obs_size, A = m_net->shape.n_actions;
   struct Episode {
     std::vector<float> obs, ret;
     std::vector<std::uint8_t> mask;
@@ -265,7 +265,7 @@ Trainer::CloneStats Trainer::clone_greedy() {
     int visited = 0;
   };
   std::vector<Episode> eps(p.bc_episodes);
-  const auto cat = load_catalogue(m_config);
+  const auto& cat = m_catalogue;
   const std::uint64_t base = derive_seed(m_opt.seed, 0xBC);
   auto collect = [&](int b, int e) {
     Env env(m_config, cat);
@@ -373,8 +373,8 @@ MlpPolicy Trainer::export_policy() const {
 }
 
 namespace {
-double validation_mean(const Config& config, Planner& planner, int cases) {
-  Env env(config, load_catalogue(config));
+double validation_mean(const Config& config, std::shared_ptr<const Catalogue> catalogue, Planner& planner, int cases) {
+  Env env(config, std::move(catalogue));
   env.set_recording(false);
   double sum = 0.0;
   for (int c = 0; c < cases; ++c) {
@@ -390,12 +390,12 @@ double validation_mean(const Config& config, Planner& planner, int cases) {
 
 double Trainer::validate(int cases) const {
   RlPlanner planner(std::make_shared<const MlpPolicy>(export_policy()), RlRole::all);
-  return validation_mean(m_config, planner, cases);
+  return validation_mean(m_config, m_catalogue, planner, cases);
 }
 
 double Trainer::validate_greedy(int cases) const {
   Mode greedy("greedy-greedy", std::make_unique<GreedySequence>(), std::make_unique<GreedyCA>());
-  return validation_mean(m_config, greedy, cases);
+  return validation_mean(m_config, m_catalogue, greedy, cases);
 }
 
 void Trainer::save_checkpoint(const std::string& path) const {

@@ -227,14 +227,14 @@ TransferPlan transfer_impl(const CircularOrbit& from, const CircularOrbit& to, d
       plan.dv_phasing = ph.dv;
       plan.t_phasing = ph.time;
       if constexpr (Build) {
-      const double tph = ph.time / ph.k;
-      const double w = tph / TWO_PI;
-      const double a_ph = std::cbrt(mu * w * w);
-      const double vph = std::sqrt(mu * (2.0 / to.a - 1.0 / a_ph));
-      const Vec3 r_arr = to.a * to.direction_at_u(u_arr);
-      arcs[na++] = Arc{ArcKind::phasing, t_arr, t_arr + ph.time, r_arr, vph * to.h.cross(d_arr)};
-      burns[nb++] = Burn{t_arr, 0.5 * ph.dv, r_arr};
-      burns[nb++] = Burn{t_arr + ph.time, 0.5 * ph.dv, r_arr};
+        const double tph = ph.time / ph.k;
+        const double w = tph / TWO_PI;
+        const double a_ph = std::cbrt(mu * w * w);
+        const double vph = std::sqrt(mu * (2.0 / to.a - 1.0 / a_ph));
+        const Vec3 r_arr = to.a * to.direction_at_u(u_arr);
+        arcs[na++] = Arc{ArcKind::phasing, t_arr, t_arr + ph.time, r_arr, vph * to.h.cross(d_arr)};
+        burns[nb++] = Burn{t_arr, 0.5 * ph.dv, r_arr};
+        burns[nb++] = Burn{t_arr + ph.time, 0.5 * ph.dv, r_arr};
       }
     }
   }

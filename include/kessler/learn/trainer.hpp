@@ -95,6 +95,7 @@ class Trainer {
   void write_progress() const;
   Config m_config;
   TrainOptions m_opt;
+  std::shared_ptr<const Catalogue> m_catalogue;  // loaded once: environments, cloning, validation
   ActorCritic m_net{nullptr};
   std::unique_ptr<torch::optim::Adam> m_optim;
   std::unique_ptr<VectorEnv> m_venv;
