@@ -157,6 +157,44 @@ TEST(Propagate, InvariantsAndSecondMethod) {
   }
 }
 
+// A second method for the same motion: KeplerArc (Kepler's equation in the eccentric-anomaly
+// difference, f and g in dE; Vallado 4th ed. section 2.3) against the universal-variable
+// propagate(), cold and warm started, forward, backward and past whole periods.
+TEST(Propagate, KeplerArcAgreesWithUniversalVariables) {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int k = 0; k < 2000; ++k) {
+    Elements el;
+    el.e = k % 4 == 0 ? 0.0 : (k % 4 == 1 ? 0.02 * u(rng) : 0.9 * u(rng));
+    el.a = 6700 + 30000 * u(rng);
+    el.i = 3.1 * u(rng); el.raan = TWO_PI * u(rng); el.argp = TWO_PI * u(rng); el.nu = TWO_PI * u(rng);
+    const State s = coe_to_rv(el);
+    const KeplerArc arc(s.r, s.v);
+    ASSERT_TRUE(arc.elliptic()) << k;
+    const double period = TWO_PI * std::sqrt(el.a * el.a * el.a / MU_EARTH);
+    double warm = 0.0;
+    for (int q = 0; q < 8; ++q) {
+      const double dt = q < 6 ? period * (0.2 * q - 0.3) + 1.7 * u(rng) : (2 * u(rng) - 1) * 5 * period;
+      const auto ref = propagate(s.r, s.v, dt);
+      const auto cold = arc.at(dt);
+      const auto hot = arc.at(dt, &warm);
+      ASSERT_TRUE(cold.converged && hot.converged) << k;
+      EXPECT_LT(rel(cold.r, ref.r), 1e-10) << k << " dt " << dt;
+      EXPECT_LT(rel(cold.v, ref.v), 1e-10) << k << " dt " << dt;
+      EXPECT_LT(rel(hot.r, ref.r), 1e-10) << k << " dt " << dt;
+    }
+  }
+  // Vallado Example 2-4 through the second method.
+  const KeplerArc v24(Vec3(1131.340, -2282.343, 6672.423), Vec3(-5.64305, 4.30333, 2.42879));
+  const auto p = v24.at(40.0 * 60.0);
+  EXPECT_NEAR(p.r.x(), -4219.7527, 1e-3);
+  EXPECT_NEAR(p.v.z(), -6.112511, 1e-6);
+  // A hyperbola is handed to propagate().
+  const KeplerArc hyp(Vec3(7000, 0, 0), Vec3(0, 12.0, 0));
+  EXPECT_FALSE(hyp.elliptic());
+  EXPECT_LT(rel(hyp.at(600.0).r, propagate(Vec3(7000, 0, 0), Vec3(0, 12.0, 0), 600.0).r), 1e-14);
+}
+
 TEST(Propagate, BadInputsThrow) {
   EXPECT_THROW((void)propagate(Vec3(0, 0, 0), Vec3(1, 0, 0), 10.0), std::domain_error);
   EXPECT_THROW((void)propagate(Vec3(7000, 0, 0), Vec3(0, 7.5, 0), NAN), std::domain_error);

@@ -120,4 +120,63 @@ PropagateResult propagate(const Vec3& r0, const Vec3& v0, double dt, double mu) 
   return out;
 }
 
+KeplerArc::KeplerArc(const Vec3& r0, const Vec3& v0, double mu) : m_r0(r0), m_v0(v0), m_mu(mu), m_r0n(r0.norm()) {
+  if (!(mu > 0.0)) throw std::domain_error("KeplerArc: mu must be positive, got " + std::to_string(mu));
+  if (!(m_r0n > 0.0)) throw std::domain_error("KeplerArc: initial position is zero");
+  const double alpha = 2.0 / m_r0n - v0.squaredNorm() / mu;  // 1/a
+  if (!(alpha * m_r0n > 1e-6)) return;                        // not (safely) elliptic: propagate()
+  m_elliptic = true;
+  m_a = 1.0 / alpha;
+  m_n = std::sqrt(mu * alpha * alpha * alpha);
+  m_period = TWO_PI / m_n;
+  m_sqrt_mu_a = std::sqrt(mu * m_a);
+  m_A = r0.dot(v0) / m_sqrt_mu_a;  // e sin E0
+  m_B = 1.0 - m_r0n / m_a;         // e cos E0
+  m_e = std::sqrt(m_A * m_A + m_B * m_B);
+}
+
+PropagateResult KeplerArc::at(double dt, double* guess) const {
+  if (!m_elliptic) return propagate(m_r0, m_v0, dt, m_mu);
+  if (!std::isfinite(dt)) throw std::domain_error("KeplerArc: dt must be finite");
+  PropagateResult out;
+  // Whole periods change nothing: reduce dt to [0, period).
+  double t = dt;
+  if (t < 0.0 || t >= m_period) {
+    t = std::fmod(dt, m_period);
+    if (t < 0.0) t += m_period;
+  }
+  const double M = m_n * t;
+  // F(x) = x - B sin x + A (1 - cos x) - M is increasing (F' = r / a > 0) and its root lies within
+  // [M - 2e, M + 2e]; Newton kept inside that bracket.
+  double lo = M - 2.0 * m_e - 1e-12, hi = M + 2.0 * m_e + 1e-12;
+  double x = M;
+  if (guess) {
+    const double g = *guess;
+    if (g > lo && g < hi) x = g;
+  }
+  int it = 0;
+  for (; it < 60; ++it) {
+    const double s = std::sin(x), c = std::cos(x);
+    const double f = x - m_B * s + m_A * (1.0 - c) - M;
+    const double fp = 1.0 - m_B * c + m_A * s;
+    if (f > 0.0) hi = x; else lo = x;
+    double xn = x - f / fp;
+    if (!(xn >= lo && xn <= hi)) xn = 0.5 * (lo + hi);
+    const double step = std::abs(xn - x);
+    x = xn;
+    if (step <= 1e-12 * (1.0 + std::abs(x))) { out.converged = true; ++it; break; }
+  }
+  if (guess) *guess = x;
+  const double s = std::sin(x), c = std::cos(x);
+  const double r = m_a + (m_r0n - m_a) * c + m_A * m_a * s;  // A a = sigma0 sqrt(a)
+  const double f = 1.0 - m_a / m_r0n * (1.0 - c);
+  const double g = t - (x - s) / m_n;
+  const double fdot = -m_sqrt_mu_a * s / (r * m_r0n);
+  const double gdot = 1.0 - m_a / r * (1.0 - c);
+  out.r = f * m_r0 + g * m_v0;
+  out.v = fdot * m_r0 + gdot * m_v0;
+  out.iterations = it;
+  return out;
+}
+
 }  // namespace kessler::astro

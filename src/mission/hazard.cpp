@@ -42,10 +42,21 @@ namespace {
 struct ArcEval {
   Vec3 r, v;
 };
-inline ArcEval at(const Arc& a, double t) {
-  const auto p = propagate(a.r0, a.v0, t - a.t0);
-  return {p.r, p.v};
-}
+// Positions along one arc: Kepler's equation on the arc's fixed elements, warm started from the
+// previous evaluation (the samples and refinement steps move by at most one sampling step).
+class ArcSampler {
+ public:
+  explicit ArcSampler(const Arc& a) : m_arc(a), m_kepler(a.r0, a.v0) {}
+  ArcEval operator()(double t) {
+    const auto p = m_kepler.at(t - m_arc.t0, &m_guess);
+    return {p.r, p.v};
+  }
+
+ private:
+  const Arc& m_arc;
+  KeplerArc m_kepler;
+  double m_guess = NAN;  // none yet: start from the mean anomaly
+};
 }  // namespace
 
 ClosestApproach closest_approach(const Arc& arc, const Zone& z, const Keepout& k, double step, Refine refine) {
@@ -66,8 +77,9 @@ ClosestApproach closest_approach(const Arc& arc, const Zone& z, const Keepout& k
   const long long i_lo = std::max(0LL, static_cast<long long>(std::floor((t_est - w) / step)));
   const long long i_hi = std::min(static_cast<long long>(std::floor(dur / step)), static_cast<long long>(std::ceil((t_est + w) / step)));
   double best_d2 = 1e300, best_t = arc.t0;
+  ArcSampler at(arc);
   auto sample = [&](double t) {
-    const Vec3 x = at(arc, t).r;
+    const Vec3 x = at(t).r;
     const double m = overlap_metric(z, k, x);
     ++best.samples;
     if (m < best.metric) { best.metric = m; best.t = t; }
@@ -85,7 +97,7 @@ ClosestApproach closest_approach(const Arc& arc, const Zone& z, const Keepout& k
   double t = best_t;
   const double lo = std::max(arc.t0, best_t - step), hi = std::min(arc.t1, best_t + step);
   for (int it = 0; it < 6; ++it) {
-    const ArcEval e = at(arc, t);
+    const ArcEval e = at(t);
     const Vec3 d = e.r - z.centre;
     const double rn = e.r.norm();
     const Vec3 acc = -MU_EARTH / (rn * rn * rn) * e.r;
@@ -98,21 +110,21 @@ ClosestApproach closest_approach(const Arc& arc, const Zone& z, const Keepout& k
   }
   // Golden section on the metric around it (a box is not a point: its closest time differs by
   // about the box size over the speed).
-  const Vec3 vv = at(arc, t).v;
+  const Vec3 vv = at(t).v;
   const double span = 4.0 * (z.half + std::max({k.r, k.t, k.n})) / std::max(1e-9, vv.norm());
   double a = std::max(lo, t - span), b = std::min(hi, t + span);
   constexpr double gr = 0.6180339887498949;
   double x1 = b - gr * (b - a), x2 = a + gr * (b - a);
-  double f1 = overlap_metric(z, k, at(arc, x1).r), f2 = overlap_metric(z, k, at(arc, x2).r);
+  double f1 = overlap_metric(z, k, at(x1).r), f2 = overlap_metric(z, k, at(x2).r);
   best.samples += 2;
   for (int it = 0; it < 24 && b - a > 1e-3; ++it) {
-    if (f1 < f2) { b = x2; x2 = x1; f2 = f1; x1 = b - gr * (b - a); f1 = overlap_metric(z, k, at(arc, x1).r); }
-    else { a = x1; x1 = x2; f1 = f2; x2 = a + gr * (b - a); f2 = overlap_metric(z, k, at(arc, x2).r); }
+    if (f1 < f2) { b = x2; x2 = x1; f2 = f1; x1 = b - gr * (b - a); f1 = overlap_metric(z, k, at(x1).r); }
+    else { a = x1; x1 = x2; f1 = f2; x2 = a + gr * (b - a); f2 = overlap_metric(z, k, at(x2).r); }
     ++best.samples;
   }
   const double fm = std::min(f1, f2);
   if (fm < best.metric) { best.metric = fm; best.t = f1 < f2 ? x1 : x2; }
-  const double ft = overlap_metric(z, k, at(arc, t).r);
+  const double ft = overlap_metric(z, k, at(t).r);
   if (ft < best.metric) { best.metric = ft; best.t = t; }
   return best;
 }
