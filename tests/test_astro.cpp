@@ -172,7 +172,7 @@ TEST(Propagate, KeplerArcAgreesWithUniversalVariables) {
     const KeplerArc arc(s.r, s.v);
     ASSERT_TRUE(arc.elliptic()) << k;
     const double period = TWO_PI * std::sqrt(el.a * el.a * el.a / MU_EARTH);
-    double warm = 0.0;
+    KeplerArc::Warm warm;
     for (int q = 0; q < 8; ++q) {
       const double dt = q < 6 ? period * (0.2 * q - 0.3) + 1.7 * u(rng) : (2 * u(rng) - 1) * 5 * period;
       const auto ref = propagate(s.r, s.v, dt);
@@ -183,6 +183,15 @@ TEST(Propagate, KeplerArcAgreesWithUniversalVariables) {
       EXPECT_LT(rel(cold.v, ref.v), 1e-10) << k << " dt " << dt;
       EXPECT_LT(rel(hot.r, ref.r), 1e-10) << k << " dt " << dt;
     }
+    // a sweep of small steps, as the collision sampling makes them, warm started throughout
+    KeplerArc::Warm sweep;
+    for (double dt = 0.0; dt < period; dt += period / 97.0) {
+      const auto hot = arc.at(dt, &sweep);
+      ASSERT_TRUE(hot.converged);
+      EXPECT_LT(rel(hot.r, propagate(s.r, s.v, dt).r), 1e-10) << k << " dt " << dt;
+    }
+    // the speed bound holds at a few points
+    for (double dt : {0.1 * period, 0.5 * period, 0.77 * period}) EXPECT_LE(arc.at(dt).v.norm(), arc.max_speed() * (1 + 1e-12));
   }
   // Vallado Example 2-4 through the second method.
   const KeplerArc v24(Vec3(1131.340, -2282.343, 6672.423), Vec3(-5.64305, 4.30333, 2.42879));

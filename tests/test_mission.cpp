@@ -251,6 +251,50 @@ TEST(Hazard, NominalCollidesAndBothDetoursClear) {
   EXPECT_GE(checked, 30);
 }
 
+// The plan-level check skips refining an arc that provably can't beat the best arc so far: its
+// minimum must equal, bit for bit, the minimum of the exact per-arc checks; with a cutoff of 1 the
+// collision decision must agree with the exact one, and every skipped arc's exact minimum must lie
+// above the cutoff it was skipped for.
+TEST(Hazard, SkippedRefinementChangesNothing) {
+  Config c;
+  const auto cat = load_catalogue(c);
+  const Scenario s = make_scenario(c, *cat, 5);
+  const Keepout k{5, 5, 5};
+  Rng rng(21);
+  int skipped = 0, collide = 0;
+  for (int j = 0; j < 40; ++j) {
+    const auto& from = s.debris[(j + 11) % 50].orbit;
+    const auto& to = s.debris[j % 50].orbit;
+    const double t = 500.0 * j;
+    const auto nominal = plan_transfer(from, to, t, c);
+    if (!nominal.feasible) continue;
+    const Zone z = draw_zone(nominal, c, rng);
+    for (double off : {0.0, 5.0, -5.0, 12.0, -25.0}) {
+      const auto p = off == 0.0 ? nominal : plan_transfer(from, to, t, c, off);
+      if (!p.feasible) continue;
+      ClosestApproach exact;
+      for (int a = 0; a < p.n_arcs; ++a) {
+        if (p.arcs[a].kind != ArcKind::transfer && p.arcs[a].kind != ArcKind::correction) continue;
+        const auto e = closest_approach(p.arcs[a], z, k, 60.0);
+        if (e.metric < exact.metric) exact = e;
+        for (double cut : {1.0, 3.0}) {
+          const auto b = closest_approach(p.arcs[a], z, k, 60.0, Refine::exact, cut);
+          if (b.bounded) { ++skipped; EXPECT_GT(e.metric, cut) << j << " " << off; EXPECT_GT(b.metric, cut); }
+          else EXPECT_EQ(b.metric, e.metric);
+        }
+      }
+      const auto plan = closest_approach(p, z, k, 60.0);
+      EXPECT_EQ(plan.metric, exact.metric) << j << " " << off;
+      EXPECT_EQ(plan.t, exact.t) << j << " " << off;
+      const auto decided = closest_approach(p, z, k, 60.0, false, 1.0);
+      EXPECT_EQ(decided.metric <= 1.0, exact.metric <= 1.0) << j << " " << off;
+      collide += exact.metric <= 1.0;
+    }
+  }
+  EXPECT_GT(skipped, 20);  // the correction legs are far from the zone
+  EXPECT_GT(collide, 10);  // the nominal arcs collide
+}
+
 TEST(Hazard, PassBetweenSamplesIsCaught) {
   // A circular arc at 7.5 km/s: put a zone on the arc halfway between two 60 s samples.
   const double r = R_EARTH + 700, v = std::sqrt(MU_EARTH / r);

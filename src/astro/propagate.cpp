@@ -135,7 +135,12 @@ KeplerArc::KeplerArc(const Vec3& r0, const Vec3& v0, double mu) : m_r0(r0), m_v0
   m_e = std::sqrt(m_A * m_A + m_B * m_B);
 }
 
-PropagateResult KeplerArc::at(double dt, double* guess) const {
+double KeplerArc::max_speed() const {
+  if (!m_elliptic) return INFINITY;
+  return std::sqrt(m_mu * (1.0 + m_e) / (m_a * std::max(1e-300, 1.0 - m_e)));
+}
+
+PropagateResult KeplerArc::at(double dt, Warm* warm) const {
   if (!m_elliptic) return propagate(m_r0, m_v0, dt, m_mu);
   if (!std::isfinite(dt)) throw std::domain_error("KeplerArc: dt must be finite");
   PropagateResult out;
@@ -150,25 +155,36 @@ PropagateResult KeplerArc::at(double dt, double* guess) const {
   // [M - 2e, M + 2e]; Newton kept inside that bracket.
   double lo = M - 2.0 * m_e - 1e-12, hi = M + 2.0 * m_e + 1e-12;
   double x = M;
-  if (guess) {
-    const double g = *guess;
+  if (warm && warm->set) {
+    const double g = warm->x + (M - warm->M) * warm->dxdM;
     if (g > lo && g < hi) x = g;
   }
+  double s = 0.0, c = 1.0, fp = 1.0;
   int it = 0;
   for (; it < 60; ++it) {
-    const double s = std::sin(x), c = std::cos(x);
+    s = std::sin(x);
+    c = std::cos(x);
     const double f = x - m_B * s + m_A * (1.0 - c) - M;
-    const double fp = 1.0 - m_B * c + m_A * s;
+    fp = 1.0 - m_B * c + m_A * s;
     if (f > 0.0) hi = x; else lo = x;
     double xn = x - f / fp;
     if (!(xn >= lo && xn <= hi)) xn = 0.5 * (lo + hi);
-    const double step = std::abs(xn - x);
+    const double dx = xn - x;
     x = xn;
-    if (step <= 1e-12 * (1.0 + std::abs(x))) { out.converged = true; ++it; break; }
+    if (std::abs(dx) <= 1e-9) {
+      // Newton's error after this step is below (e / 2) dx^2 / (1 - e): under an ulp of x. The
+      // sine and cosine at the new iterate by Taylor, with an error below dx^3 / 6.
+      const double s0 = s;
+      s = s0 + dx * (c - 0.5 * dx * s0);
+      c = c - dx * (s0 + 0.5 * dx * c);
+      out.converged = true;
+      ++it;
+      break;
+    }
   }
-  if (guess) *guess = x;
-  const double s = std::sin(x), c = std::cos(x);
+  if (!out.converged) { s = std::sin(x); c = std::cos(x); }
   const double r = m_a + (m_r0n - m_a) * c + m_A * m_a * s;  // A a = sigma0 sqrt(a)
+  if (warm) *warm = Warm{M, x, m_a / r, true};
   const double f = 1.0 - m_a / m_r0n * (1.0 - c);
   const double g = t - (x - s) / m_n;
   const double fdot = -m_sqrt_mu_a * s / (r * m_r0n);

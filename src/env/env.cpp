@@ -252,7 +252,7 @@ bool Env::collides_with_pending(const TransferPlan& p, int skip) const {
   const Keepout k{hc.keepout_r_km, hc.keepout_t_km, hc.keepout_n_km};
   for (const auto& h : m_pending) {
     if (h.debris == skip) continue;
-    if (closest_approach(p, h.zone, k, hc.sample_step_s).metric <= 1.0) return true;
+    if (closest_approach(p, h.zone, k, hc.sample_step_s, false, 1.0).metric <= 1.0) return true;
   }
   return false;
 }

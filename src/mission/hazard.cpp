@@ -48,18 +48,20 @@ class ArcSampler {
  public:
   explicit ArcSampler(const Arc& a) : m_arc(a), m_kepler(a.r0, a.v0) {}
   ArcEval operator()(double t) {
-    const auto p = m_kepler.at(t - m_arc.t0, &m_guess);
+    const auto p = m_kepler.at(t - m_arc.t0, &m_warm);
     return {p.r, p.v};
   }
+  [[nodiscard]] double max_speed() const { return m_kepler.max_speed(); }
 
  private:
   const Arc& m_arc;
   KeplerArc m_kepler;
-  double m_guess = NAN;  // none yet: start from the mean anomaly
+  KeplerArc::Warm m_warm;
 };
 }  // namespace
 
-ClosestApproach closest_approach(const Arc& arc, const Zone& z, const Keepout& k, double step, Refine refine) {
+ClosestApproach closest_approach(const Arc& arc, const Zone& z, const Keepout& k, double step, Refine refine,
+                                 double cutoff) {
   ClosestApproach best;
   const double dur = arc.t1 - arc.t0;
   if (!(dur > 0.0)) return best;
@@ -93,6 +95,15 @@ ClosestApproach closest_approach(const Arc& arc, const Zone& z, const Keepout& k
     sample(arc.t1);
   }
   if (refine == Refine::none) return best;
+  // Every refined point lies within one step of the closest sample, so within (largest speed x
+  // step) of it; its metric is at least (distance to the centre - half diagonal) / largest
+  // semi-axis. When that bound and the samples are above the cutoff, refining changes nothing
+  // the caller needs.
+  const double bound = (std::sqrt(best_d2) - at.max_speed() * step - std::sqrt(3.0) * z.half) / std::max({k.r, k.t, k.n});
+  if (bound > cutoff && best.metric > cutoff) {
+    best.bounded = true;
+    return best;
+  }
   // Newton on d/dt |x - c|^2 = 0 from the closest sample, kept within one step of it.
   double t = best_t;
   const double lo = std::max(arc.t0, best_t - step), hi = std::min(arc.t1, best_t + step);
@@ -129,13 +140,15 @@ ClosestApproach closest_approach(const Arc& arc, const Zone& z, const Keepout& k
   return best;
 }
 
-ClosestApproach closest_approach(const TransferPlan& plan, const Zone& z, const Keepout& k, double step, bool include_phasing) {
+ClosestApproach closest_approach(const TransferPlan& plan, const Zone& z, const Keepout& k, double step, bool include_phasing,
+                                 double cutoff) {
   ClosestApproach best;
   for (int i = 0; i < plan.n_arcs; ++i) {
     const Arc& a = plan.arcs[i];
     if (a.kind == ArcKind::wait) continue;
     if (a.kind == ArcKind::phasing && !include_phasing) continue;
-    const auto c = closest_approach(a, z, k, step);
+    // An arc that provably can't come below the best so far leaves the minimum as it is.
+    const auto c = closest_approach(a, z, k, step, Refine::exact, std::min(cutoff, best.metric));
     best.samples += c.samples;
     if (c.metric < best.metric) { best.metric = c.metric; best.t = c.t; }
   }

@@ -24,18 +24,27 @@ void stumpff(double psi, double& c2, double& c3);
 // Repeated propagation of one elliptic orbit from (r0, v0): the quantities that do not depend on
 // dt are computed once, and each call solves Kepler's equation in the difference form
 //   n dt = dE - (1 - r0/a) sin dE + (r0.v0 / sqrt(mu a)) (1 - cos dE)
-// by Newton's method, then applies the f and g functions in dE (Vallado, "Fundamentals of
+// by Newton's method (stopping once a step is below 1e-9 rad: the next would be below 1e-17,
+// and sin, cos of the last iterate follow by a second-order Taylor step), then applies the f and
+// g functions in dE (Vallado, "Fundamentals of
 // Astrodynamics and Applications", 4th ed., section 2.3; Battin, "An Introduction to the
 // Mathematics and Methods of Astrodynamics", section 4.6). About five times cheaper than
 // propagate() for the many samples of one arc. Orbits that are not elliptic fall back to
 // propagate().
 class KeplerArc {
  public:
+  // Warm start: the previous call's solution, so the next one starts from its first-order
+  // extrapolation (dE/dM = a / r) and usually needs a single Newton step.
+  struct Warm {
+    double M = 0.0, x = 0.0, dxdM = 0.0;
+    bool set = false;
+  };
   KeplerArc(const Vec3& r0, const Vec3& v0, double mu = MU_EARTH);
-  // State at t0 + dt. `guess`, when given, holds the eccentric-anomaly change of a nearby call
-  // (a warm start) and receives this call's.
-  [[nodiscard]] PropagateResult at(double dt, double* guess = nullptr) const;
+  // State at t0 + dt (warm started when `warm` is given; it then receives this call's solution).
+  [[nodiscard]] PropagateResult at(double dt, Warm* warm = nullptr) const;
   [[nodiscard]] bool elliptic() const { return m_elliptic; }
+  // Largest speed on the orbit (at periapsis) [km/s]; infinite when not elliptic.
+  [[nodiscard]] double max_speed() const;
 
  private:
   Vec3 m_r0, m_v0;

@@ -1,6 +1,8 @@
 #pragma once
 // Collision hazards and avoidance (MODEL.md section 5).
 
+#include <cmath>
+
 #include "kessler/mission/transfer.hpp"
 #include "kessler/util/rng.hpp"
 
@@ -32,6 +34,7 @@ struct ClosestApproach {
   double metric = 1e300;  // smallest overlap metric found (<= 1: collision)
   double t = 0.0;         // when [s]
   int samples = 0;        // samples evaluated
+  bool bounded = false;   // refinement skipped: the true minimum is known to exceed the cutoff
 };
 
 enum class Refine : unsigned char { none, exact };
@@ -39,13 +42,16 @@ enum class Refine : unsigned char { none, exact };
 // Closest approach of one Keplerian arc to the zone: samples every `step` seconds from the arc's
 // start (only the samples that can lie near the zone: see docs/model.md), then refines around the
 // best sample on the exact arc (Newton on the distance to the centre, then golden section on the
-// metric). Refine::none returns the samples alone (to show what they miss).
+// metric). Refine::none returns the samples alone (to show what they miss). When a bound shows
+// that refining can't find a metric at or below `cutoff`, it is skipped and the samples' minimum
+// (above the cutoff) is returned with `bounded` set.
 [[nodiscard]] ClosestApproach closest_approach(const Arc& arc, const Zone& z, const Keepout& k, double step,
-                                               Refine refine = Refine::exact);
+                                               Refine refine = Refine::exact, double cutoff = INFINITY);
 // Over the arcs of a plan that make the pass: the Hohmann leg and its correction, plus the
-// phasing arc when include_phasing is set.
+// phasing arc when include_phasing is set. The minimum is exact; with a cutoff, a minimum above
+// it may be returned as any value above it (enough to decide "metric <= cutoff").
 [[nodiscard]] ClosestApproach closest_approach(const TransferPlan& plan, const Zone& z, const Keepout& k, double step,
-                                               bool include_phasing = false);
+                                               bool include_phasing = false, double cutoff = INFINITY);
 
 struct Detour {
   bool valid = false;
