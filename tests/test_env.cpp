@@ -221,6 +221,37 @@ TEST(Env, AllVisitedAndTruncation) {
   EXPECT_EQ(rt.reason, Reason::step_limit);
 }
 
+TEST(Env, CachedCostsEqualFreshPlans) {
+  // The cost table uses the catalogue's pair legs while the servicer sits on a debris orbit and
+  // computes them at a depot; either way each entry must equal a plan made from scratch.
+  Config c;
+  c.env.mask_infeasible = true;
+  Env e(c, catalogue());
+  Rng rng(31);
+  int checked = 0, refuels = 0;
+  for (std::uint64_t seed = 0; seed < 6; ++seed) {
+    e.reset(seed, seed + 100);
+    while (!e.done()) {
+      for (int j = 0; j < e.n_debris(); ++j) {
+        if (e.visited(j)) continue;
+        double dv, dur;
+        e.transfer_cost(j, dv, dur);
+        const auto p = plan_transfer(e.servicer_orbit(), e.scenario().debris[j].orbit, e.time(), e.config());
+        ASSERT_EQ(dv, p.dv);
+        ASSERT_EQ(dur, p.duration);
+        ASSERT_EQ(e.transfer(j).dv, p.dv);
+        ++checked;
+      }
+      const int refuel = e.n_debris();
+      const int a = e.valid(refuel) && rng.uniform() < 0.5 ? refuel : random_valid(e, rng);
+      refuels += a == refuel;
+      (void)e.step(a);
+    }
+  }
+  EXPECT_GT(checked, 1000);
+  EXPECT_GT(refuels, 0);
+}
+
 TEST(Env, DeterminismAndCloneIndependence) {
   auto run = [](Env& e, std::uint64_t pick_seed) {
     Rng rng(pick_seed);

@@ -134,6 +134,42 @@ TEST(Transfer, CostOnlyPathIsBitIdenticalToThePlan) {
   }
 }
 
+TEST(Transfer, CachedLegsAreBitIdentical) {
+  // The catalogue's pair table holds hohmann_plane_change for every ordered pair; a plan or cost
+  // built from it must equal the one computed from scratch, field for field.
+  const Config c;
+  const auto cat = load_catalogue(c);
+  ASSERT_EQ(cat->pair_legs.size(), cat->objects.size() * cat->objects.size());
+  Rng rng(13);
+  for (std::uint64_t seed = 0; seed < 10; ++seed) {
+    const Scenario s = make_scenario(c, *cat, seed);
+    for (int k = 0; k < 200; ++k) {
+      const auto& a = s.debris[rng.below(50)];
+      const auto& b = s.debris[rng.below(50)];
+      // the scenario's orbit is the catalogue object's plane with its own u0
+      ASSERT_EQ(a.orbit.h.x(), cat->objects[a.catalogue_index].plane.h.x());
+      const auto* leg = cat->leg(a.catalogue_index, b.catalogue_index);
+      ASSERT_NE(leg, nullptr);
+      const double t = rng.uniform(0, 6e5);
+      const TransferPlan fresh = plan_transfer(a.orbit, b.orbit, t, c);
+      const TransferPlan cached = plan_transfer(a.orbit, b.orbit, t, c, *leg);
+      ASSERT_EQ(cached.dv, fresh.dv);
+      ASSERT_EQ(cached.duration, fresh.duration);
+      ASSERT_EQ(cached.dtheta1, fresh.dtheta1);
+      ASSERT_EQ(cached.h_transfer.x(), fresh.h_transfer.x());
+      for (int q = 0; q < fresh.n_burns; ++q) ASSERT_EQ(cached.burns[q].dv, fresh.burns[q].dv);
+      double dv, dur;
+      transfer_cost(a.orbit, b.orbit, t, c, *leg, dv, dur);
+      ASSERT_EQ(dv, fresh.dv);
+      ASSERT_EQ(dur, fresh.duration);
+    }
+  }
+  // a synthetic catalogue has no table
+  Config syn;
+  syn.scenario.source = "synthetic";
+  EXPECT_TRUE(load_catalogue(syn)->pair_legs.empty());
+}
+
 // Recomposition of the transfer model from the astro primitives for chosen geometries.
 TEST(Transfer, CoplanarIsHohmannPlusPhasing) {
   Config c;

@@ -43,6 +43,7 @@ void Env::reset(std::uint64_t scenario_seed, std::uint64_t hazard_seed) {
   m_hazard_seed = hazard_seed;
   m_attempts.assign(n, 0);
   m_orbit = m_scenario.depots.front();
+  m_orbit_object = -1;
   m_time = 0.0;
   m_fuel = m_config.dv_max();
   m_eligible = false;
@@ -102,17 +103,29 @@ std::string Env::action_label(int action) const {
   return "?";
 }
 
+const astro::HohmannPlaneChangeResult* Env::leg_to(int j) const {
+  return m_catalogue->leg(m_orbit_object, m_scenario.debris[j].catalogue_index);
+}
+
+void Env::direct_cost(int j, double& dv, double& duration) const {
+  if (const auto* leg = leg_to(j))
+    kessler::transfer_cost(m_orbit, m_scenario.debris[j].orbit, m_time, m_config, *leg, dv, duration);
+  else
+    kessler::transfer_cost(m_orbit, m_scenario.debris[j].orbit, m_time, m_config, dv, duration);
+}
+
 void Env::ensure_transfers() const {
   if (m_costs_ok) return;
   for (int j = 0; j < n_debris(); ++j) {
     if (m_visited[j]) { m_costs[j] = Cost{0, 0}; continue; }
-    kessler::transfer_cost(m_orbit, m_scenario.debris[j].orbit, m_time, m_config, m_costs[j].dv, m_costs[j].duration);
+    direct_cost(j, m_costs[j].dv, m_costs[j].duration);
   }
   m_costs_ok = true;
 }
 
 TransferPlan Env::transfer(int j) const {
   if (j < 0 || j >= n_debris()) throw std::out_of_range(fmt::format("Env::transfer: debris {} outside [0, {})", j, n_debris()));
+  if (const auto* leg = leg_to(j)) return plan_transfer(m_orbit, m_scenario.debris[j].orbit, m_time, m_config, *leg);
   return plan_transfer(m_orbit, m_scenario.debris[j].orbit, m_time, m_config);
 }
 
@@ -124,7 +137,7 @@ void Env::transfer_cost(int j, double& dv, double& duration) const {
     duration = m_costs[j].duration;
     return;
   }
-  kessler::transfer_cost(m_orbit, m_scenario.debris[j].orbit, m_time, m_config, dv, duration);
+  direct_cost(j, dv, duration);
 }
 
 int Env::nearest_depot(double* dv) const {
@@ -302,6 +315,7 @@ void Env::execute(int action, const TransferPlan& plan, double duration, const C
   m_time += duration;
   m_total_dv += dv;
   m_orbit = target;
+  m_orbit_object = a.kind == ActionKind::refuel ? -1 : m_scenario.debris[a.debris].catalogue_index;
   clear_hazards();
   invalidate();
   if (m_record) m_executed.push_back(plan);

@@ -9,6 +9,7 @@
 
 #include "kessler/astro/elements.hpp"
 #include "kessler/astro/tle.hpp"
+#include "kessler/mission/transfer.hpp"
 #include "kessler/util/rng.hpp"
 
 namespace kessler {
@@ -56,6 +57,7 @@ std::shared_ptr<const Catalogue> load_catalogue(const Config& config) {
     o.argp = t.elements.argp; o.mean_anomaly = t.elements.mean_anomaly;
     o.n = std::sqrt(MU_EARTH / (o.a * o.a * o.a));
     o.epoch_jd = t.epoch_jd;
+    o.plane = make_circular_orbit(o.a, o.i, o.raan, 0.0);
     cat->latest_epoch_jd = std::max(cat->latest_epoch_jd, o.epoch_jd);
     cat->objects.push_back(o);
     sx += std::cos(o.raan);
@@ -69,6 +71,13 @@ std::shared_ptr<const Catalogue> load_catalogue(const Config& config) {
   cat->mean_raan = wrap_two_pi(std::atan2(sy, sx));
   cat->mean_plane_i = si / static_cast<double>(cat->objects.size());
   cat->mean_plane_raan = cat->mean_raan;
+  const std::size_t m = cat->objects.size();
+  if (m <= Catalogue::MAX_PAIR_TABLE) {
+    cat->pair_legs.resize(m * m);
+    for (std::size_t a = 0; a < m; ++a)
+      for (std::size_t b = 0; b < m; ++b)
+        cat->pair_legs[a * m + b] = transfer_leg(cat->objects[a].plane, cat->objects[b].plane);
+  }
   return cat;
 }
 
@@ -103,12 +112,13 @@ Scenario make_scenario(const Config& config, const Catalogue& cat, std::uint64_t
       const auto& o = cat.objects[idx[k]];
       Debris d;
       d.index = k;
+      d.catalogue_index = idx[k];
       d.norad_id = o.norad_id;
       d.e = o.e;
       // Two-body motion from the TLE epoch to t0; u = argp + M (circular planning orbit).
       const double dt = (s.epoch_jd - o.epoch_jd) * SECONDS_PER_DAY;
-      const double u0 = wrap_two_pi(o.argp + o.mean_anomaly + o.n * dt);
-      d.orbit = make_circular_orbit(o.a, o.i, o.raan, u0);
+      d.orbit = o.plane;
+      d.orbit.u0 = wrap_two_pi(o.argp + o.mean_anomaly + o.n * dt);
       s.debris.push_back(d);
     }
   }

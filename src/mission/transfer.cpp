@@ -141,17 +141,26 @@ void TransferPlan::hohmann_point(double nu, Vec3& r, Vec3& R, Vec3& T, Vec3& N) 
 namespace {
 // The section 3 model. Build = false computes only what dv and duration need (no arcs, burns or
 // transfer-plane normal), with the same arithmetic, so both give bit-identical costs.
+// The angle between the planes and their (unnormalised) line of nodes from.h x to.h.
+inline double plane_angle(const CircularOrbit& from, const CircularOrbit& to, Vec3& nodes, double& sin_theta) {
+  const double cos_theta = std::clamp(from.h.dot(to.h), -1.0, 1.0);
+  nodes = from.h.cross(to.h);
+  sin_theta = nodes.norm();
+  return std::atan2(sin_theta, cos_theta);
+}
+
+// leg: hohmann_plane_change(from.a, to.a, theta) when known (only used without a detour).
 template <bool Build>
-TransferPlan transfer_impl(const CircularOrbit& from, const CircularOrbit& to, double t, const Config& c, double detour) {
+TransferPlan transfer_impl(const CircularOrbit& from, const CircularOrbit& to, double t, const Config& c, double detour,
+                           const HohmannPlaneChangeResult* leg) {
   const double mu = MU_EARTH;
   TransferPlan plan;
   plan.t_start = t;
   plan.detour = detour;
   // 1. Node wait.
-  const double cos_theta = std::clamp(from.h.dot(to.h), -1.0, 1.0);
-  Vec3 nodes = from.h.cross(to.h);
-  const double sin_theta = nodes.norm();
-  plan.theta = std::atan2(sin_theta, cos_theta);
+  Vec3 nodes;
+  double sin_theta;
+  plan.theta = plane_angle(from, to, nodes, sin_theta);
   const double u_now = from.u_at(t);
   double u_dep;
   if (plan.theta > c.transfer.plane_tolerance_rad) {
@@ -174,7 +183,7 @@ TransferPlan transfer_impl(const CircularOrbit& from, const CircularOrbit& to, d
   const double r1 = from.a, r2 = to.a + detour;
   plan.r_depart = r1;
   plan.r_leg = r2;
-  const auto hp = hohmann_plane_change(r1, r2, std::min(plan.theta, PI));
+  const auto hp = leg && detour == 0.0 ? *leg : hohmann_plane_change(r1, r2, std::min(plan.theta, PI));
   plan.dtheta1 = hp.dtheta1;
   plan.dv_hohmann = hp.dv_total;
   plan.t_hohmann = hp.tof;
@@ -247,13 +256,32 @@ TransferPlan transfer_impl(const CircularOrbit& from, const CircularOrbit& to, d
 }  // namespace
 
 TransferPlan plan_transfer(const CircularOrbit& from, const CircularOrbit& to, double t, const Config& c, double detour) {
-  return transfer_impl<true>(from, to, t, c, detour);
+  return transfer_impl<true>(from, to, t, c, detour, nullptr);
+}
+
+TransferPlan plan_transfer(const CircularOrbit& from, const CircularOrbit& to, double t, const Config& c,
+                           const HohmannPlaneChangeResult& leg) {
+  return transfer_impl<true>(from, to, t, c, 0.0, &leg);
 }
 
 void transfer_cost(const CircularOrbit& from, const CircularOrbit& to, double t, const Config& c, double& dv, double& duration) {
-  const TransferPlan p = transfer_impl<false>(from, to, t, c, 0.0);
+  const TransferPlan p = transfer_impl<false>(from, to, t, c, 0.0, nullptr);
   dv = p.dv;
   duration = p.duration;
+}
+
+void transfer_cost(const CircularOrbit& from, const CircularOrbit& to, double t, const Config& c,
+                   const HohmannPlaneChangeResult& leg, double& dv, double& duration) {
+  const TransferPlan p = transfer_impl<false>(from, to, t, c, 0.0, &leg);
+  dv = p.dv;
+  duration = p.duration;
+}
+
+HohmannPlaneChangeResult transfer_leg(const CircularOrbit& from, const CircularOrbit& to) {
+  Vec3 nodes;
+  double sin_theta;
+  const double theta = plane_angle(from, to, nodes, sin_theta);
+  return hohmann_plane_change(from.a, to.a, std::min(theta, PI));
 }
 
 }  // namespace kessler

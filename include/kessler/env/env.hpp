@@ -141,6 +141,9 @@ class Env {
 
  private:
   void invalidate();
+  // The cached Hohmann leg from the servicer's orbit to debris j, when both are catalogue objects.
+  [[nodiscard]] const astro::HohmannPlaneChangeResult* leg_to(int j) const;
+  void direct_cost(int j, double& dv, double& duration) const;
   void ensure_transfers() const;
   void compute_mask() const;
   // Stream of draw number m_attempts[j] of Visit(j): Bernoulli draw first, then the zone.
@@ -160,6 +163,7 @@ class Env {
   std::uint64_t m_hazard_seed = 0;
   std::vector<std::uint16_t> m_attempts;
   CircularOrbit m_orbit;  // servicer's planning orbit
+  int m_orbit_object = -1;  // its catalogue object (-1: a depot, or a synthetic scenario)
   double m_time = 0.0, m_fuel = 0.0;
   bool m_eligible = false, m_done = true, m_record = true, m_applied = false;
   Reason m_reason = Reason::none;

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "kessler/astro/maneuvers.hpp"
 #include "kessler/mission/config.hpp"
 #include "kessler/mission/orbit.hpp"
 
@@ -18,6 +19,7 @@ struct CatalogueObject {
   double a = 0, e = 0, i = 0, raan = 0, argp = 0, mean_anomaly = 0;  // km, rad
   double n = 0;         // mean motion [rad/s]
   double epoch_jd = 0;  // element epoch
+  CircularOrbit plane;  // the circular planning orbit with u0 = 0 (its plane is fixed)
 };
 
 // The filtered catalogue a scenario samples from (immutable; shared by environments and clones).
@@ -29,10 +31,21 @@ struct Catalogue {
   double mean_plane_i = 0;     // the cloud's mean plane: mean inclination, circular mean RAAN
   double mean_plane_raan = 0;
   int records_read = 0;        // before filtering
+  // The Hohmann leg between every ordered pair of objects, hohmann_plane_change(a_i, a_j, angle
+  // between the planes), row-major [from * size + to]: planes and radii never change, so the
+  // environment's transfer costs between debris reuse it. Empty for catalogues larger than
+  // MAX_PAIR_TABLE objects (the legs are then computed as needed).
+  static constexpr std::size_t MAX_PAIR_TABLE = 1024;
+  std::vector<astro::HohmannPlaneChangeResult> pair_legs;
+  [[nodiscard]] const astro::HohmannPlaneChangeResult* leg(int from, int to) const {
+    if (pair_legs.empty() || from < 0 || to < 0) return nullptr;
+    return &pair_legs[static_cast<std::size_t>(from) * objects.size() + static_cast<std::size_t>(to)];
+  }
 };
 
 struct Debris {
   int index = 0;     // position in the scenario (action index)
+  int catalogue_index = -1;  // position in Catalogue::objects (-1: synthetic)
   int norad_id = 0;
   double e = 0.0;    // catalogue eccentricity (the planning orbit is circular)
   CircularOrbit orbit;

@@ -6,6 +6,7 @@
 #include <array>
 #include <limits>
 
+#include "kessler/astro/maneuvers.hpp"
 #include "kessler/mission/config.hpp"
 #include "kessler/mission/orbit.hpp"
 
@@ -64,6 +65,15 @@ struct TransferPlan {
 // bit-identical, without building the arcs and burns (the environment's per-step cost table).
 void transfer_cost(const CircularOrbit& from, const CircularOrbit& to, double t, const Config& config, double& dv,
                    double& duration);
+// The direct transfer's Hohmann leg, which depends on the two orbits' radii and planes only (not
+// on the time): hohmann_plane_change(from.a, to.a, angle between the planes).
+[[nodiscard]] astro::HohmannPlaneChangeResult transfer_leg(const CircularOrbit& from, const CircularOrbit& to);
+// plan_transfer and transfer_cost without a detour, given transfer_leg(from, to) (a cached value,
+// Catalogue::leg): bit-identical results.
+[[nodiscard]] TransferPlan plan_transfer(const CircularOrbit& from, const CircularOrbit& to, double t,
+                                         const Config& config, const astro::HohmannPlaneChangeResult& leg);
+void transfer_cost(const CircularOrbit& from, const CircularOrbit& to, double t, const Config& config,
+                   const astro::HohmannPlaneChangeResult& leg, double& dv, double& duration);
 
 struct PhasingChoice {
   bool feasible = false;
