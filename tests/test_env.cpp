@@ -242,6 +242,15 @@ TEST(Env, CachedCostsEqualFreshPlans) {
         ASSERT_EQ(e.transfer(j).dv, p.dv);
         ++checked;
       }
+      // the way to the depot (cached legs from a debris orbit)
+      double depot_dv;
+      const int d = e.nearest_depot(&depot_dv);
+      const auto to_depot = plan_transfer(e.servicer_orbit(), e.scenario().depots[d], e.time(), e.config());
+      ASSERT_EQ(depot_dv, to_depot.dv);
+      if (e.valid(e.n_debris())) {
+        ASSERT_EQ(e.action_plan(e.n_debris())->dv, to_depot.dv);
+        ASSERT_EQ(e.action_plan(e.n_debris())->duration, to_depot.duration);
+      }
       const int refuel = e.n_debris();
       const int a = e.valid(refuel) && rng.uniform() < 0.5 ? refuel : random_valid(e, rng);
       refuels += a == refuel;

@@ -31,6 +31,23 @@ Env::Env(const Config& config, std::shared_ptr<const Catalogue> catalogue)
   validate(m_config);
   if (!m_catalogue) throw std::invalid_argument("Env: catalogue is null");
   reset(0, default_hazard_seed(0));
+  // Depot planes do not depend on the scenario seed: the legs between each depot and every
+  // catalogue object are computed once (clones share them).
+  const std::size_t m = m_catalogue->objects.size(), nd = m_scenario.depots.size();
+  if (m > 0 && m <= Catalogue::MAX_PAIR_TABLE) {
+    auto legs = std::make_shared<DepotLegs>();
+    legs->objects = m;
+    legs->depots = nd;
+    legs->from_depot.resize(nd * m);
+    legs->to_depot.resize(m * nd);
+    for (std::size_t d = 0; d < nd; ++d)
+      for (std::size_t o = 0; o < m; ++o) {
+        const CircularOrbit& plane = m_catalogue->objects[o].plane;
+        legs->from_depot[d * m + o] = transfer_leg(m_scenario.depots[d], plane);
+        legs->to_depot[o * nd + d] = transfer_leg(plane, m_scenario.depots[d]);
+      }
+    m_depot_legs = std::move(legs);
+  }
 }
 
 Env::Env(const Config& config) : Env(config, load_catalogue(config)) {}
@@ -44,6 +61,7 @@ void Env::reset(std::uint64_t scenario_seed, std::uint64_t hazard_seed) {
   m_attempts.assign(n, 0);
   m_orbit = m_scenario.depots.front();
   m_orbit_object = -1;
+  m_orbit_depot = 0;
   m_time = 0.0;
   m_fuel = m_config.dv_max();
   m_eligible = false;
@@ -104,7 +122,29 @@ std::string Env::action_label(int action) const {
 }
 
 const astro::HohmannPlaneChangeResult* Env::leg_to(int j) const {
-  return m_catalogue->leg(m_orbit_object, m_scenario.debris[j].catalogue_index);
+  const int o = m_scenario.debris[j].catalogue_index;
+  if (m_orbit_depot >= 0) {
+    if (!m_depot_legs || o < 0) return nullptr;
+    return &m_depot_legs->from_depot[static_cast<std::size_t>(m_orbit_depot) * m_depot_legs->objects + o];
+  }
+  return m_catalogue->leg(m_orbit_object, o);
+}
+
+const astro::HohmannPlaneChangeResult* Env::leg_to_depot(int d) const {
+  if (!m_depot_legs || m_orbit_object < 0) return nullptr;
+  return &m_depot_legs->to_depot[static_cast<std::size_t>(m_orbit_object) * m_depot_legs->depots + d];
+}
+
+void Env::depot_cost(int d, double& dv, double& duration) const {
+  const CircularOrbit& depot = m_scenario.depots[d];
+  if (const auto* leg = leg_to_depot(d)) kessler::transfer_cost(m_orbit, depot, m_time, m_config, *leg, dv, duration);
+  else kessler::transfer_cost(m_orbit, depot, m_time, m_config, dv, duration);
+}
+
+TransferPlan Env::depot_plan(int d) const {
+  const CircularOrbit& depot = m_scenario.depots[d];
+  if (const auto* leg = leg_to_depot(d)) return plan_transfer(m_orbit, depot, m_time, m_config, *leg);
+  return plan_transfer(m_orbit, depot, m_time, m_config);
 }
 
 void Env::direct_cost(int j, double& dv, double& duration) const {
@@ -146,7 +186,7 @@ int Env::nearest_depot(double* dv) const {
     int bi = 0;
     for (size_t d = 0; d < m_scenario.depots.size(); ++d) {
       double dv_d, dur_d;
-      kessler::transfer_cost(m_orbit, m_scenario.depots[d], m_time, m_config, dv_d, dur_d);
+      depot_cost(static_cast<int>(d), dv_d, dur_d);
       if (dv_d < best) { best = dv_d; best_dur = dur_d; bi = static_cast<int>(d); }
     }
     m_depot_index = bi;
@@ -162,8 +202,7 @@ std::optional<TransferPlan> Env::action_plan(int action) const {
   switch (a.kind) {
     case ActionKind::visit: return transfer(a.debris);
     case ActionKind::refuel: {
-      const int d = nearest_depot();
-      return plan_transfer(m_orbit, m_scenario.depots[d], m_time, m_config);
+      return depot_plan(nearest_depot());
     }
     case ActionKind::ca_above:
     case ActionKind::ca_below: {
@@ -295,7 +334,8 @@ void Env::record(int action, const StepResult& r, bool executed) {
   m_trace.push_back(std::move(e));
 }
 
-void Env::execute(int action, const TransferPlan& plan, double duration, const CircularOrbit& target, StepResult& r) {
+void Env::execute(int action, const TransferPlan& plan, double duration, const CircularOrbit& target, int target_depot,
+                  StepResult& r) {
   const Action a = decode(action);
   const double dv = plan.dv;
   m_applied = false;
@@ -316,6 +356,7 @@ void Env::execute(int action, const TransferPlan& plan, double duration, const C
   m_total_dv += dv;
   m_orbit = target;
   m_orbit_object = a.kind == ActionKind::refuel ? -1 : m_scenario.debris[a.debris].catalogue_index;
+  m_orbit_depot = target_depot;
   clear_hazards();
   invalidate();
   if (m_record) m_executed.push_back(plan);
@@ -370,15 +411,15 @@ StepResult Env::step(int action) {
         }
         const TransferPlan p = transfer(j);
         executed = true;
-        execute(action, p, p.duration, m_scenario.debris[j].orbit, r);
+        execute(action, p, p.duration, m_scenario.debris[j].orbit, -1, r);
         break;
       }
       case ActionKind::refuel: {
         if (!m_eligible) { invalid(); break; }
         const int d = nearest_depot();
-        const TransferPlan p = plan_transfer(m_orbit, m_scenario.depots[d], m_time, m_config);
+        const TransferPlan p = depot_plan(d);
         executed = true;
-        execute(action, p, p.duration + m_config.depot.service_time_h * 3600.0, m_scenario.depots[d], r);
+        execute(action, p, p.duration + m_config.depot.service_time_h * 3600.0, m_scenario.depots[d], d, r);
         break;
       }
       case ActionKind::ca_above:
@@ -388,7 +429,7 @@ StepResult Env::step(int action) {
         if (!d || !d->valid) { invalid(); break; }
         const TransferPlan p = d->plan;  // copy: executing clears the hazard
         executed = true;
-        execute(action, p, p.duration, m_scenario.debris[a.debris].orbit, r);
+        execute(action, p, p.duration, m_scenario.debris[a.debris].orbit, -1, r);
         break;
       }
     }
@@ -424,6 +465,8 @@ std::size_t Env::memory_bytes() const {
   b += m_refuel_times.capacity() * sizeof(double);
   b += m_trace.capacity() * sizeof(TraceEntry) + m_executed.capacity() * sizeof(TransferPlan);
   b += m_costs.capacity() * sizeof(Cost) + m_mask.capacity();
+  if (m_depot_legs)  // shared by clones, counted in full
+    b += sizeof(DepotLegs) + (m_depot_legs->from_depot.capacity() + m_depot_legs->to_depot.capacity()) * sizeof(astro::HohmannPlaneChangeResult);
   return b;
 }
 

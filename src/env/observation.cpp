@@ -46,9 +46,10 @@ void Env::observe(float* out) const {
   *p++ = clip(fuel_fraction(), 0.0, 1.0);
   *p++ = clip(1.0 - m_time / tmax, 0.0, 1.0);
   *p++ = m_eligible ? 1.0f : 0.0f;
-  for (const auto& d : m_scenario.depots) {
+  for (int k = 0; k < static_cast<int>(m_scenario.depots.size()); ++k) {
+    const CircularOrbit& d = m_scenario.depots[k];
     double dv_d, dur_d;
-    kessler::transfer_cost(m_orbit, d, m_time, m_config, dv_d, dur_d);
+    depot_cost(k, dv_d, dur_d);
     *p++ = clip((d.position(m_time) - r).norm() / DIST_SCALE, 0.0, 1.0);
     *p++ = clip(dv_d / (2.0 * dvmax), 0.0, 1.0);
     *p++ = clip((m_fuel - dv_d) / dvmax, -1.0, 1.0);  // fuel left on arrival at the depot

@@ -143,6 +143,9 @@ class Env {
   void invalidate();
   // The cached Hohmann leg from the servicer's orbit to debris j, when both are catalogue objects.
   [[nodiscard]] const astro::HohmannPlaneChangeResult* leg_to(int j) const;
+  [[nodiscard]] const astro::HohmannPlaneChangeResult* leg_to_depot(int d) const;
+  void depot_cost(int d, double& dv, double& duration) const;
+  [[nodiscard]] TransferPlan depot_plan(int d) const;
   void direct_cost(int j, double& dv, double& duration) const;
   void ensure_transfers() const;
   void compute_mask() const;
@@ -152,7 +155,9 @@ class Env {
   void clear_hazards();
   void finish(StepResult& r, Reason why, double reward);
   bool collides_with_pending(const TransferPlan& p, int skip) const;
-  void execute(int action, const TransferPlan& plan, double duration, const CircularOrbit& target, StepResult& r);
+  // target_depot: the depot index when the target orbit is a depot, else -1.
+  void execute(int action, const TransferPlan& plan, double duration, const CircularOrbit& target, int target_depot,
+               StepResult& r);
   void record(int action, const StepResult& r, bool executed);
 
   Config m_config;
@@ -164,6 +169,14 @@ class Env {
   std::vector<std::uint16_t> m_attempts;
   CircularOrbit m_orbit;  // servicer's planning orbit
   int m_orbit_object = -1;  // its catalogue object (-1: a depot, or a synthetic scenario)
+  int m_orbit_depot = -1;   // or its depot
+  // Hohmann legs between each depot and every catalogue object (from_depot[d * objects + o],
+  // to_depot[o * depots + d]); shared by copies.
+  struct DepotLegs {
+    std::size_t objects = 0, depots = 0;
+    std::vector<astro::HohmannPlaneChangeResult> from_depot, to_depot;
+  };
+  std::shared_ptr<const DepotLegs> m_depot_legs;
   double m_time = 0.0, m_fuel = 0.0;
   bool m_eligible = false, m_done = true, m_record = true, m_applied = false;
   Reason m_reason = Reason::none;
