@@ -109,6 +109,30 @@ TEST(Elements, KeplerEquation) {
       EXPECT_NEAR(true_to_mean(mean_to_true(M, e), e), M, 1e-10);
 }
 
+// wrap_two_pi's fused multiply-add path against the exact fmod definition, bit for bit.
+TEST(Elements, WrapTwoPiIsExact) {
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  auto reference = [](double x) {
+    double y = std::fmod(x, TWO_PI);
+    if (y < 0.0) y += TWO_PI;
+    if (y >= TWO_PI) y = 0.0;
+    return y;
+  };
+  for (int k = 0; k < 200000; ++k) {
+    const double scale = std::pow(10.0, -3.0 + 12.0 * u(rng));
+    const double x = (k % 5 == 0 ? -1.0 : 1.0) * scale * u(rng);
+    ASSERT_EQ(wrap_two_pi(x), reference(x)) << x;
+  }
+  // multiples of 2pi and their neighbours, where the rounded quotient may be off by one
+  for (int m = 0; m < 100000; m += 7) {
+    const double x = m * TWO_PI;
+    for (double y : {x, std::nextafter(x, 0.0), std::nextafter(x, 1e300)}) ASSERT_EQ(wrap_two_pi(y), reference(y)) << y;
+  }
+  EXPECT_EQ(wrap_two_pi(TWO_PI), 0.0);
+  EXPECT_EQ(wrap_two_pi(-1e-300), reference(-1e-300));
+}
+
 // Vallado Example 2-4.
 TEST(Propagate, ValladoExample2_4) {
   const Vec3 r0(1131.340, -2282.343, 6672.423), v0(-5.64305, 4.30333, 2.42879);
