@@ -214,6 +214,15 @@ TEST(Propagate, KeplerArcAgreesWithUniversalVariables) {
       ASSERT_TRUE(hot.converged);
       EXPECT_LT(rel(hot.r, propagate(s.r, s.v, dt).r), 1e-10) << k << " dt " << dt;
     }
+    // short steps either side of the start (the series branch for small anomaly changes)
+    KeplerArc::Warm near;
+    for (double dt : {-40.0, -3.0, -1e-3, 0.0, 1e-6, 0.5, 2.0, 7.5, 31.0, 60.0}) {
+      const auto hot = arc.at(dt, &near);
+      const auto ref = propagate(s.r, s.v, dt);
+      EXPECT_LT(rel(hot.r, ref.r), 1e-12) << k << " dt " << dt;
+      EXPECT_LT(rel(hot.v, ref.v), 1e-11) << k << " dt " << dt;
+      EXPECT_LT(rel(arc.position(dt), ref.r), 1e-12) << k << " dt " << dt;
+    }
     // the speed bound holds at a few points
     for (double dt : {0.1 * period, 0.5 * period, 0.77 * period}) EXPECT_LE(arc.at(dt).v.norm(), arc.max_speed() * (1 + 1e-12));
   }

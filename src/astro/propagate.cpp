@@ -133,6 +133,8 @@ KeplerArc::KeplerArc(const Vec3& r0, const Vec3& v0, double mu) : m_r0(r0), m_v0
   m_A = r0.dot(v0) / m_sqrt_mu_a;  // e sin E0
   m_B = 1.0 - m_r0n / m_a;         // e cos E0
   m_e = std::sqrt(m_A * m_A + m_B * m_B);
+  m_a_r0 = m_a / m_r0n;
+  m_inv_n = 1.0 / m_n;
 }
 
 double KeplerArc::max_speed() const {
@@ -140,12 +142,25 @@ double KeplerArc::max_speed() const {
   return std::sqrt(m_mu * (1.0 + m_e) / (m_a * std::max(1e-300, 1.0 - m_e)));
 }
 
-PropagateResult KeplerArc::at(double dt, Warm* warm) const {
-  if (!m_elliptic) return propagate(m_r0, m_v0, dt, m_mu);
+namespace {
+// sin and cos; near zero (short arcs: the refinement around a closest approach) by their Taylor
+// series, whose first omitted terms are below 1e-21 for |x| <= 0.05.
+inline void sin_cos(double x, double& s, double& c) {
+  if (std::abs(x) <= 0.05) {
+    const double x2 = x * x;
+    s = x * (1.0 - x2 / 6.0 * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0 * (1.0 - x2 / 72.0))));
+    c = 1.0 - x2 / 2.0 * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0 * (1.0 - x2 / 56.0 * (1.0 - x2 / 90.0))));
+    return;
+  }
+  s = std::sin(x);
+  c = std::cos(x);
+}
+}  // namespace
+
+double KeplerArc::solve(double dt, Warm* warm, double& t, double& s, double& c, bool& converged) const {
   if (!std::isfinite(dt)) throw std::domain_error("KeplerArc: dt must be finite");
-  PropagateResult out;
   // Whole periods change nothing: reduce dt to [0, period).
-  double t = dt;
+  t = dt;
   if (t < 0.0 || t >= m_period) {
     t = std::fmod(dt, m_period);
     if (t < 0.0) t += m_period;
@@ -159,15 +174,14 @@ PropagateResult KeplerArc::at(double dt, Warm* warm) const {
     const double g = warm->x + (M - warm->M) * warm->dxdM;
     if (g > lo && g < hi) x = g;
   }
-  double s = 0.0, c = 1.0, fp = 1.0;
-  int it = 0;
-  for (; it < 60; ++it) {
-    s = std::sin(x);
-    c = std::cos(x);
+  double inv_fp = 1.0;
+  converged = false;
+  for (int it = 0; it < 60; ++it) {
+    sin_cos(x, s, c);
     const double f = x - m_B * s + m_A * (1.0 - c) - M;
-    fp = 1.0 - m_B * c + m_A * s;
+    inv_fp = 1.0 / (1.0 - m_B * c + m_A * s);
     if (f > 0.0) hi = x; else lo = x;
-    double xn = x - f / fp;
+    double xn = x - f * inv_fp;
     if (!(xn >= lo && xn <= hi)) xn = 0.5 * (lo + hi);
     const double dx = xn - x;
     x = xn;
@@ -177,22 +191,38 @@ PropagateResult KeplerArc::at(double dt, Warm* warm) const {
       const double s0 = s;
       s = s0 + dx * (c - 0.5 * dx * s0);
       c = c - dx * (s0 + 0.5 * dx * c);
-      out.converged = true;
-      ++it;
+      converged = true;
       break;
     }
   }
-  if (!out.converged) { s = std::sin(x); c = std::cos(x); }
+  if (!converged) { s = std::sin(x); c = std::cos(x); }
+  if (warm) *warm = Warm{M, x, inv_fp, true};  // dE/dM = a / r
+  return x;
+}
+
+PropagateResult KeplerArc::at(double dt, Warm* warm) const {
+  if (!m_elliptic) return propagate(m_r0, m_v0, dt, m_mu);
+  PropagateResult out;
+  double t, s, c;
+  const double x = solve(dt, warm, t, s, c, out.converged);
   const double r = m_a + (m_r0n - m_a) * c + m_A * m_a * s;  // A a = sigma0 sqrt(a)
-  if (warm) *warm = Warm{M, x, m_a / r, true};
-  const double f = 1.0 - m_a / m_r0n * (1.0 - c);
-  const double g = t - (x - s) / m_n;
+  const double f = 1.0 - m_a_r0 * (1.0 - c);
+  const double g = t - (x - s) * m_inv_n;
   const double fdot = -m_sqrt_mu_a * s / (r * m_r0n);
   const double gdot = 1.0 - m_a / r * (1.0 - c);
   out.r = f * m_r0 + g * m_v0;
   out.v = fdot * m_r0 + gdot * m_v0;
-  out.iterations = it;
   return out;
+}
+
+Vec3 KeplerArc::position(double dt, Warm* warm) const {
+  if (!m_elliptic) return propagate(m_r0, m_v0, dt, m_mu).r;
+  double t, s, c;
+  bool converged;
+  const double x = solve(dt, warm, t, s, c, converged);
+  const double f = 1.0 - m_a_r0 * (1.0 - c);
+  const double g = t - (x - s) * m_inv_n;
+  return f * m_r0 + g * m_v0;
 }
 
 }  // namespace kessler::astro

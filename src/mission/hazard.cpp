@@ -51,6 +51,7 @@ class ArcSampler {
     const auto p = m_kepler.at(t - m_arc.t0, &m_warm);
     return {p.r, p.v};
   }
+  Vec3 position(double t) { return m_kepler.position(t - m_arc.t0, &m_warm); }
   [[nodiscard]] double max_speed() const { return m_kepler.max_speed(); }
 
  private:
@@ -81,7 +82,7 @@ ClosestApproach closest_approach(const Arc& arc, const Zone& z, const Keepout& k
   double best_d2 = 1e300, best_t = arc.t0;
   ArcSampler at(arc);
   auto sample = [&](double t) {
-    const Vec3 x = at(t).r;
+    const Vec3 x = at.position(t);
     const double m = overlap_metric(z, k, x);
     ++best.samples;
     if (m < best.metric) { best.metric = m; best.t = t; }
@@ -120,22 +121,25 @@ ClosestApproach closest_approach(const Arc& arc, const Zone& z, const Keepout& k
     t = tn;
   }
   // Golden section on the metric around it (a box is not a point: its closest time differs by
-  // about the box size over the speed).
-  const Vec3 vv = at(t).v;
-  const double span = 4.0 * (z.half + std::max({k.r, k.t, k.n})) / std::max(1e-9, vv.norm());
+  // about the box size over the speed), propagating from the Newton point: the steps are short.
+  const ArcEval mid = at(t);
+  const KeplerArc local(mid.r, mid.v);
+  KeplerArc::Warm warm;
+  auto metric_at = [&](double tt) { return overlap_metric(z, k, local.position(tt - t, &warm)); };
+  const double span = 4.0 * (z.half + std::max({k.r, k.t, k.n})) / std::max(1e-9, mid.v.norm());
   double a = std::max(lo, t - span), b = std::min(hi, t + span);
   constexpr double gr = 0.6180339887498949;
   double x1 = b - gr * (b - a), x2 = a + gr * (b - a);
-  double f1 = overlap_metric(z, k, at(x1).r), f2 = overlap_metric(z, k, at(x2).r);
+  double f1 = metric_at(x1), f2 = metric_at(x2);
   best.samples += 2;
   for (int it = 0; it < 24 && b - a > 1e-3; ++it) {
-    if (f1 < f2) { b = x2; x2 = x1; f2 = f1; x1 = b - gr * (b - a); f1 = overlap_metric(z, k, at(x1).r); }
-    else { a = x1; x1 = x2; f1 = f2; x2 = a + gr * (b - a); f2 = overlap_metric(z, k, at(x2).r); }
+    if (f1 < f2) { b = x2; x2 = x1; f2 = f1; x1 = b - gr * (b - a); f1 = metric_at(x1); }
+    else { a = x1; x1 = x2; f1 = f2; x2 = a + gr * (b - a); f2 = metric_at(x2); }
     ++best.samples;
   }
   const double fm = std::min(f1, f2);
   if (fm < best.metric) { best.metric = fm; best.t = f1 < f2 ? x1 : x2; }
-  const double ft = overlap_metric(z, k, at(t).r);
+  const double ft = overlap_metric(z, k, mid.r);
   if (ft < best.metric) { best.metric = ft; best.t = t; }
   return best;
 }

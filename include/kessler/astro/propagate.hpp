@@ -42,13 +42,19 @@ class KeplerArc {
   KeplerArc(const Vec3& r0, const Vec3& v0, double mu = MU_EARTH);
   // State at t0 + dt (warm started when `warm` is given; it then receives this call's solution).
   [[nodiscard]] PropagateResult at(double dt, Warm* warm = nullptr) const;
+  // The position alone (cheaper).
+  [[nodiscard]] Vec3 position(double dt, Warm* warm = nullptr) const;
   [[nodiscard]] bool elliptic() const { return m_elliptic; }
   // Largest speed on the orbit (at periapsis) [km/s]; infinite when not elliptic.
   [[nodiscard]] double max_speed() const;
 
  private:
+  // Eccentric-anomaly change at t0 + dt (dt reduced to t in [0, period)) with its sine and cosine.
+  double solve(double dt, Warm* warm, double& t, double& s, double& c, bool& converged) const;
+
   Vec3 m_r0, m_v0;
   double m_mu, m_r0n, m_a = 0, m_n = 0, m_period = 0, m_A = 0, m_B = 0, m_e = 0, m_sqrt_mu_a = 0;
+  double m_a_r0 = 0, m_inv_n = 0;
   bool m_elliptic = false;
 };
 
