@@ -143,18 +143,18 @@ double KeplerArc::max_speed() const {
 }
 
 namespace {
-// sin and cos; near zero (short arcs: the refinement around a closest approach) by their Taylor
-// series, whose first omitted terms are below 1e-21 for |x| <= 0.05.
-inline void sin_cos(double x, double& s, double& c) {
-  if (std::abs(x) <= 0.05) {
-    const double x2 = x * x;
-    s = x * (1.0 - x2 / 6.0 * (1.0 - x2 / 20.0 * (1.0 - x2 / 42.0 * (1.0 - x2 / 72.0))));
-    c = 1.0 - x2 / 2.0 * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0 * (1.0 - x2 / 56.0 * (1.0 - x2 / 90.0))));
-    return;
-  }
-  s = std::sin(x);
-  c = std::cos(x);
+// sin and cos of |d| <= 0.1 by their Taylor series (first omitted terms below 2e-23).
+inline void series_sin_cos(double d, double& s, double& c) {
+  const double d2 = d * d;
+  // Horner in d^2 with the coefficients 1 / (2k + 1)! and 1 / (2k)!.
+  constexpr double s3 = -1.0 / 6.0, s5 = 1.0 / 120.0, s7 = -1.0 / 5040.0, s9 = 1.0 / 362880.0, s11 = -1.0 / 39916800.0;
+  constexpr double c2 = -0.5, c4 = 1.0 / 24.0, c6 = -1.0 / 720.0, c8 = 1.0 / 40320.0, c10 = -1.0 / 3628800.0,
+                   c12 = 1.0 / 479001600.0;
+  s = d + d * d2 * (s3 + d2 * (s5 + d2 * (s7 + d2 * (s9 + d2 * s11))));
+  c = 1.0 + d2 * (c2 + d2 * (c4 + d2 * (c6 + d2 * (c8 + d2 * (c10 + d2 * c12)))));
 }
+constexpr double SERIES_MAX = 0.1;
+constexpr int CHAIN_MAX = 8;  // angle additions before a fresh sin, cos (bounds the round-off)
 }  // namespace
 
 double KeplerArc::solve(double dt, Warm* warm, double& t, double& s, double& c, bool& converged) const {
@@ -170,14 +170,40 @@ double KeplerArc::solve(double dt, Warm* warm, double& t, double& s, double& c, 
   // [M - 2e, M + 2e]; Newton kept inside that bracket.
   double lo = M - 2.0 * m_e - 1e-12, hi = M + 2.0 * m_e + 1e-12;
   double x = M;
+  // The sine and cosine of the last point are kept: a nearby one follows by the angle-addition
+  // formulas with the series of the (small) difference, a fresh evaluation every CHAIN_MAX.
+  double xr = 0.0, sr = 0.0, cr = 1.0;
+  int chain = 0;
+  bool ref = false;
   if (warm && warm->set) {
     const double g = warm->x + (M - warm->M) * warm->dxdM;
     if (g > lo && g < hi) x = g;
+    xr = warm->x; sr = warm->s; cr = warm->c; chain = warm->chain;
+    ref = true;
   }
+  auto sin_cos = [&](double y) {
+    const double d = y - xr;
+    if (ref && chain < CHAIN_MAX && std::abs(d) <= SERIES_MAX) {
+      double sd, cd;
+      series_sin_cos(d, sd, cd);
+      s = sr * cd + cr * sd;
+      c = cr * cd - sr * sd;
+      ++chain;
+    } else if (std::abs(y) <= SERIES_MAX) {
+      series_sin_cos(y, s, c);
+      chain = 0;
+    } else {
+      s = std::sin(y);
+      c = std::cos(y);
+      chain = 0;
+    }
+    xr = y; sr = s; cr = c;
+    ref = true;
+  };
   double inv_fp = 1.0;
   converged = false;
   for (int it = 0; it < 60; ++it) {
-    sin_cos(x, s, c);
+    sin_cos(x);
     const double f = x - m_B * s + m_A * (1.0 - c) - M;
     inv_fp = 1.0 / (1.0 - m_B * c + m_A * s);
     if (f > 0.0) hi = x; else lo = x;
@@ -195,8 +221,8 @@ double KeplerArc::solve(double dt, Warm* warm, double& t, double& s, double& c, 
       break;
     }
   }
-  if (!converged) { s = std::sin(x); c = std::cos(x); }
-  if (warm) *warm = Warm{M, x, inv_fp, true};  // dE/dM = a / r
+  if (!converged) { s = std::sin(x); c = std::cos(x); chain = 0; }
+  if (warm) *warm = Warm{M, x, inv_fp, s, c, chain, true};  // dE/dM = a / r
   return x;
 }
 

@@ -37,6 +37,8 @@ class KeplerArc {
   // extrapolation (dE/dM = a / r) and usually needs a single Newton step.
   struct Warm {
     double M = 0.0, x = 0.0, dxdM = 0.0;
+    double s = 0.0, c = 1.0;  // sin x, cos x
+    int chain = 0;            // angle additions since the last fresh sin, cos
     bool set = false;
   };
   KeplerArc(const Vec3& r0, const Vec3& v0, double mu = MU_EARTH);
