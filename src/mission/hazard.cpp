@@ -59,6 +59,20 @@ class ArcSampler {
   KeplerArc m_kepler;
   KeplerArc::Warm m_warm;
 };
+
+// overlap_metric squared, with the semi-axes inverted once (the search compares squares).
+struct SquaredMetric {
+  const Zone& z;
+  double ir, it, in;
+  SquaredMetric(const Zone& zone, const Keepout& k) : z(zone), ir(1.0 / k.r), it(1.0 / k.t), in(1.0 / k.n) {}
+  double operator()(const Vec3& x) const {
+    const Vec3 d = x - z.centre;
+    const double er = std::max(0.0, std::abs(d.dot(z.axis_r)) - z.half) * ir;
+    const double et = std::max(0.0, std::abs(d.dot(z.axis_t)) - z.half) * it;
+    const double en = std::max(0.0, std::abs(d.dot(z.axis_n)) - z.half) * in;
+    return er * er + et * et + en * en;
+  }
+};
 }  // namespace
 
 ClosestApproach closest_approach(const Arc& arc, const Zone& z, const Keepout& k, double step, Refine refine,
@@ -80,12 +94,18 @@ ClosestApproach closest_approach(const Arc& arc, const Zone& z, const Keepout& k
   const long long i_lo = std::max(0LL, static_cast<long long>(std::floor((t_est - w) / step)));
   const long long i_hi = std::min(static_cast<long long>(std::floor(dur / step)), static_cast<long long>(std::ceil((t_est + w) / step)));
   double best_d2 = 1e300, best_t = arc.t0;
+  double best_m2 = INFINITY;  // squared metric of best.t
+  const SquaredMetric metric2(z, k);
+  auto result = [&] {
+    if (best_m2 < INFINITY) best.metric = std::sqrt(best_m2);
+    return best;
+  };
   ArcSampler at(arc);
   auto sample = [&](double t) {
     const Vec3 x = at.position(t);
-    const double m = overlap_metric(z, k, x);
+    const double m2 = metric2(x);
     ++best.samples;
-    if (m < best.metric) { best.metric = m; best.t = t; }
+    if (m2 < best_m2) { best_m2 = m2; best.t = t; }
     const double d2 = (x - z.centre).squaredNorm();
     if (d2 < best_d2) { best_d2 = d2; best_t = t; }
   };
@@ -95,15 +115,15 @@ ClosestApproach closest_approach(const Arc& arc, const Zone& z, const Keepout& k
     sample(arc.t0);
     sample(arc.t1);
   }
-  if (refine == Refine::none) return best;
+  if (refine == Refine::none) return result();
   // Every refined point lies within one step of the closest sample, so within (largest speed x
   // step) of it; its metric is at least (distance to the centre - half diagonal) / largest
   // semi-axis. When that bound and the samples are above the cutoff, refining changes nothing
   // the caller needs.
   const double bound = (std::sqrt(best_d2) - at.max_speed() * step - std::sqrt(3.0) * z.half) / std::max({k.r, k.t, k.n});
-  if (bound > cutoff && best.metric > cutoff) {
+  if (bound > cutoff && std::sqrt(best_m2) > cutoff) {
     best.bounded = true;
-    return best;
+    return result();
   }
   // Newton on d/dt |x - c|^2 = 0 from the closest sample, kept within one step of it.
   double t = best_t;
@@ -125,7 +145,7 @@ ClosestApproach closest_approach(const Arc& arc, const Zone& z, const Keepout& k
   const ArcEval mid = at(t);
   const KeplerArc local(mid.r, mid.v);
   KeplerArc::Warm warm;
-  auto metric_at = [&](double tt) { return overlap_metric(z, k, local.position(tt - t, &warm)); };
+  auto metric_at = [&](double tt) { return metric2(local.position(tt - t, &warm)); };
   const double span = 4.0 * (z.half + std::max({k.r, k.t, k.n})) / std::max(1e-9, mid.v.norm());
   double a = std::max(lo, t - span), b = std::min(hi, t + span);
   constexpr double gr = 0.6180339887498949;
@@ -138,10 +158,10 @@ ClosestApproach closest_approach(const Arc& arc, const Zone& z, const Keepout& k
     ++best.samples;
   }
   const double fm = std::min(f1, f2);
-  if (fm < best.metric) { best.metric = fm; best.t = f1 < f2 ? x1 : x2; }
-  const double ft = overlap_metric(z, k, mid.r);
-  if (ft < best.metric) { best.metric = ft; best.t = t; }
-  return best;
+  if (fm < best_m2) { best_m2 = fm; best.t = f1 < f2 ? x1 : x2; }
+  const double ft = metric2(mid.r);
+  if (ft < best_m2) { best_m2 = ft; best.t = t; }
+  return result();
 }
 
 ClosestApproach closest_approach(const TransferPlan& plan, const Zone& z, const Keepout& k, double step, bool include_phasing,
