@@ -223,6 +223,16 @@ TEST(Propagate, KeplerArcAgreesWithUniversalVariables) {
       EXPECT_LT(rel(hot.v, ref.v), 1e-11) << k << " dt " << dt;
       EXPECT_LT(rel(arc.position(dt), ref.r), 1e-12) << k << " dt " << dt;
     }
+    // time_to_angle inverts the motion: the position at that time has turned by the angle
+    const Vec3 hh = s.r.cross(s.v).normalized(), e1 = s.r.normalized(), e2 = hh.cross(e1);
+    for (double ang : {0.0, 0.3, 1.7, 3.1, 4.4, 6.2}) {
+      const double tt = arc.time_to_angle(ang);
+      EXPECT_GE(tt, -1e-9);
+      EXPECT_LT(tt, period * (1 + 1e-12));
+      const Vec3 x = propagate(s.r, s.v, tt).r;
+      const double got = wrap_two_pi(std::atan2(x.dot(e2), x.dot(e1)));
+      EXPECT_LT(std::abs(wrap_pi(got - ang)), 1e-9) << k << " angle " << ang;
+    }
     // the speed bound holds at a few points
     for (double dt : {0.1 * period, 0.5 * period, 0.77 * period}) EXPECT_LE(arc.at(dt).v.norm(), arc.max_speed() * (1 + 1e-12));
   }

@@ -331,6 +331,28 @@ TEST(Hazard, SkippedRefinementChangesNothing) {
   EXPECT_GT(collide, 10);  // the nominal arcs collide
 }
 
+TEST(Hazard, EccentricArcSamplesTheRightWindow) {
+  // On an e = 0.3 arc from periapsis the angular rate falls fourfold: the time the arc passes the
+  // zone's direction must come from Kepler's equation, not from the starting rate (which puts it
+  // 1,240 s early here, far outside the +-3 samples).
+  Elements el;
+  el.a = 8000; el.e = 0.3; el.i = 0.5; el.raan = 1.0; el.argp = 0.3; el.nu = 0.0;
+  const State s0 = coe_to_rv(el);
+  const double period = TWO_PI * std::sqrt(el.a * el.a * el.a / MU_EARTH);
+  const Arc arc{ArcKind::transfer, 0.0, 0.5 * period, s0.r, s0.v};
+  const double t_zone = 0.4 * period + 17.0;
+  const Vec3 c = propagate(arc.r0, arc.v0, t_zone).r;
+  Zone z;
+  z.centre = c;
+  z.axis_r = c.normalized();
+  z.axis_n = s0.r.cross(s0.v).normalized();
+  z.axis_t = z.axis_n.cross(z.axis_r);
+  const Keepout k{5, 5, 5};
+  const auto ca = closest_approach(arc, z, k, 60.0);
+  EXPECT_EQ(ca.metric, 0.0);  // the arc passes through the zone's centre
+  EXPECT_NEAR(ca.t, t_zone, 1.0);
+}
+
 TEST(Hazard, PassBetweenSamplesIsCaught) {
   // A circular arc at 7.5 km/s: put a zone on the arc halfway between two 60 s samples.
   const double r = R_EARTH + 700, v = std::sqrt(MU_EARTH / r);

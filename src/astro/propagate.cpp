@@ -226,6 +226,19 @@ double KeplerArc::solve(double dt, Warm* warm, double& t, double& s, double& c, 
   return x;
 }
 
+double KeplerArc::time_to_angle(double angle) const {
+  if (!m_elliptic) throw std::domain_error("KeplerArc::time_to_angle: the orbit is not elliptic");
+  // Eccentric anomaly at the start from (e sin E0, e cos E0), then true anomalies through the
+  // half-angle relation tan(E/2) = sqrt((1 - e) / (1 + e)) tan(nu/2) (e = 0: all three agree).
+  const double E0 = m_e > 0.0 ? std::atan2(m_A, m_B) : 0.0;
+  const double sp = std::sqrt(1.0 + m_e), sm = std::sqrt(1.0 - m_e);
+  const double nu0 = 2.0 * std::atan2(sp * std::sin(0.5 * E0), sm * std::cos(0.5 * E0));
+  const double nu = nu0 + angle;
+  const double E = 2.0 * std::atan2(sm * std::sin(0.5 * nu), sp * std::cos(0.5 * nu));
+  const double dE = wrap_two_pi(E - E0);
+  return (dE - m_B * std::sin(dE) + m_A * (1.0 - std::cos(dE))) * m_inv_n;
+}
+
 PropagateResult KeplerArc::at(double dt, Warm* warm) const {
   if (!m_elliptic) return propagate(m_r0, m_v0, dt, m_mu);
   PropagateResult out;

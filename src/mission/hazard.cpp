@@ -53,6 +53,8 @@ class ArcSampler {
   }
   Vec3 position(double t) { return m_kepler.position(t - m_arc.t0, &m_warm); }
   [[nodiscard]] double max_speed() const { return m_kepler.max_speed(); }
+  [[nodiscard]] bool elliptic() const { return m_kepler.elliptic(); }
+  [[nodiscard]] double time_to_angle(double a) const { return m_kepler.time_to_angle(a); }
 
  private:
   const Arc& m_arc;
@@ -80,17 +82,23 @@ ClosestApproach closest_approach(const Arc& arc, const Zone& z, const Keepout& k
   ClosestApproach best;
   const double dur = arc.t1 - arc.t0;
   if (!(dur > 0.0)) return best;
-  // Which samples can be near the zone: the arc's angle to the zone centre, as a time estimate
-  // (angle / mean rate), with a window of +-3 steps; samples outside it are farther than one step
-  // of travel from the zone and can't be the closest (docs/model.md).
+  // Which samples can be near the zone: those within +-3 steps of the time the arc passes the
+  // zone centre's direction; the others are farther than a step of travel from the zone and can't
+  // be the closest (docs/model.md).
+  ArcSampler at(arc);
   const double r0n = arc.r0.norm();
   const Vec3 hvec = arc.r0.cross(arc.v0);
   const Vec3 e1 = arc.r0 / r0n, e2 = hvec.normalized().cross(e1);
   double ang = std::atan2(z.centre.dot(e2), z.centre.dot(e1));
   if (ang < 0) ang += TWO_PI;
-  const double rate = hvec.norm() / (r0n * r0n);  // angular rate at the start
-  const double t_est = ang / rate;
-  const double w = 3.0 * step + 0.05 * t_est;  // eccentricity makes t_est approximate
+  double t_est, w = 3.0 * step;
+  if (at.elliptic()) {
+    t_est = at.time_to_angle(ang);  // exact, from Kepler's equation
+  } else {
+    // unbound arcs: the angle over the starting rate, with a wide allowance
+    t_est = ang / (hvec.norm() / (r0n * r0n));
+    w += 0.5 * t_est;
+  }
   const long long i_lo = std::max(0LL, static_cast<long long>(std::floor((t_est - w) / step)));
   const long long i_hi = std::min(static_cast<long long>(std::floor(dur / step)), static_cast<long long>(std::ceil((t_est + w) / step)));
   double best_d2 = 1e300, best_t = arc.t0;
@@ -100,7 +108,6 @@ ClosestApproach closest_approach(const Arc& arc, const Zone& z, const Keepout& k
     if (best_m2 < INFINITY) best.metric = std::sqrt(best_m2);
     return best;
   };
-  ArcSampler at(arc);
   auto sample = [&](double t) {
     const Vec3 x = at.position(t);
     const double m2 = metric2(x);

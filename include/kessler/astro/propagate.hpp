@@ -49,6 +49,9 @@ class KeplerArc {
   [[nodiscard]] bool elliptic() const { return m_elliptic; }
   // Largest speed on the orbit (at periapsis) [km/s]; infinite when not elliptic.
   [[nodiscard]] double max_speed() const;
+  // Time after t0 at which the position vector has turned by `angle` in [0, 2 pi) in the direction
+  // of motion (Kepler's equation from the true-anomaly change); elliptic orbits only.
+  [[nodiscard]] double time_to_angle(double angle) const;
 
  private:
   // Eccentric-anomaly change at t0 + dt (dt reduced to t in [0, period)) with its sine and cosine.
