@@ -125,11 +125,12 @@ TEST(Elements, WrapTwoPiIsExact) {
     ASSERT_EQ(wrap_two_pi(x), reference(x)) << x;
   }
   // multiples of 2pi and their neighbours, where the rounded quotient may be off by one
-  for (int m = 0; m < 100000; m += 7) {
+  for (int m = -100000; m < 100000; m += 7) {
     const double x = m * TWO_PI;
     for (double y : {x, std::nextafter(x, 0.0), std::nextafter(x, 1e300)}) ASSERT_EQ(wrap_two_pi(y), reference(y)) << y;
   }
   EXPECT_EQ(wrap_two_pi(TWO_PI), 0.0);
+  EXPECT_TRUE(std::signbit(wrap_two_pi(-0.0)));  // the sign of zero survives, as with fmod
   EXPECT_EQ(wrap_two_pi(-1e-300), reference(-1e-300));
 }
 

@@ -14,13 +14,17 @@ namespace {
 }  // namespace
 
 double wrap_two_pi(double x) {
-  if (x >= 0.0 && x < 1e15) {
+  if (x == 0.0) return x;  // keeps the sign of zero, as fmod does
+  if (std::abs(x) < 1e15) {
     // fmod is exact: x - q 2pi with q = trunc(x / 2pi) is representable, so one fused
     // multiply-add with that q returns it exactly. A q off by one from the rounded division gives
-    // a result outside [0, 2pi) and falls through to fmod.
-    const double q = std::floor(x / TWO_PI);
-    const double y = std::fma(-q, TWO_PI, x);
-    if (y >= 0.0 && y < TWO_PI) return y;
+    // a remainder outside [0, 2pi) (x >= 0) or (-2pi, 0] (x < 0) and falls through to fmod.
+    double y = std::fma(-std::trunc(x / TWO_PI), TWO_PI, x);
+    if (x >= 0.0 ? (y >= 0.0 && y < TWO_PI) : (y <= 0.0 && y > -TWO_PI)) {
+      if (y < 0.0) y += TWO_PI;
+      if (y >= TWO_PI) y = 0.0;
+      return y;
+    }
   }
   double y = std::fmod(x, TWO_PI);
   if (y < 0.0) y += TWO_PI;

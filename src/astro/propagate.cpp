@@ -135,6 +135,8 @@ KeplerArc::KeplerArc(const Vec3& r0, const Vec3& v0, double mu) : m_r0(r0), m_v0
   m_e = std::sqrt(m_A * m_A + m_B * m_B);
   m_a_r0 = m_a / m_r0n;
   m_inv_n = 1.0 / m_n;
+  // Newton steps below this leave an error under 2e-17 (see solve), at most 1e-6.
+  m_newton_tol = std::min(1e-6, std::sqrt(4e-17 * (1.0 - m_e) / std::max(m_e, 1e-30)));
 }
 
 double KeplerArc::max_speed() const {
@@ -211,9 +213,9 @@ double KeplerArc::solve(double dt, Warm* warm, double& t, double& s, double& c, 
     if (!(xn >= lo && xn <= hi)) xn = 0.5 * (lo + hi);
     const double dx = xn - x;
     x = xn;
-    if (std::abs(dx) <= 1e-9) {
-      // Newton's error after this step is below (e / 2) dx^2 / (1 - e): under an ulp of x. The
-      // sine and cosine at the new iterate by Taylor, with an error below dx^3 / 6.
+    if (std::abs(dx) <= m_newton_tol) {
+      // Newton's error after this step is below (e / 2) dx^2 / (1 - e) <= 2e-17: under an ulp of
+      // x. The sine and cosine at the new iterate by Taylor, with an error below dx^3 / 6.
       const double s0 = s;
       s = s0 + dx * (c - 0.5 * dx * s0);
       c = c - dx * (s0 + 0.5 * dx * c);

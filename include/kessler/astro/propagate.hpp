@@ -24,7 +24,7 @@ void stumpff(double psi, double& c2, double& c3);
 // Repeated propagation of one elliptic orbit from (r0, v0): the quantities that do not depend on
 // dt are computed once, and each call solves Kepler's equation in the difference form
 //   n dt = dE - (1 - r0/a) sin dE + (r0.v0 / sqrt(mu a)) (1 - cos dE)
-// by Newton's method (stopping once a step is below 1e-9 rad: the next would be below 1e-17,
+// by Newton's method (stopping once a step is small enough that the next would be below 2e-17,
 // and sin, cos of the last iterate follow by a second-order Taylor step), then applies the f and
 // g functions in dE (Vallado, "Fundamentals of
 // Astrodynamics and Applications", 4th ed., section 2.3; Battin, "An Introduction to the
@@ -59,7 +59,7 @@ class KeplerArc {
 
   Vec3 m_r0, m_v0;
   double m_mu, m_r0n, m_a = 0, m_n = 0, m_period = 0, m_A = 0, m_B = 0, m_e = 0, m_sqrt_mu_a = 0;
-  double m_a_r0 = 0, m_inv_n = 0;
+  double m_a_r0 = 0, m_inv_n = 0, m_newton_tol = 1e-9;
   bool m_elliptic = false;
 };
 
