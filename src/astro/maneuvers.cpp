@@ -97,9 +97,12 @@ HohmannPlaneChangeResult hohmann_plane_change(double r1, double r2, double dthet
     for (int it = 0; it < 40; ++it) {
       cur = at(x);
       if (cur.g < 0) lo = x; else hi = x;
+      // A Newton step this small converges (quadratically) to the round-off floor of J': taken
+      // as it is, even when it lands on the bracket's edge (bisecting there only wanders).
+      if (cur.gp > 0 && std::abs(cur.g / cur.gp) < 1e-12 * (1.0 + dtheta)) { x -= cur.g / cur.gp; break; }
       double xn = (cur.gp > 0) ? x - cur.g / cur.gp : 0.5 * (lo + hi);
       if (!(xn > lo && xn < hi)) xn = 0.5 * (lo + hi);
-      if (std::abs(xn - x) < 1e-15 * (1.0 + dtheta) || hi - lo < 1e-15) { x = xn; break; }
+      if (hi - lo < 1e-15) { x = xn; break; }
       x = xn;
     }
     cur = at(x);
