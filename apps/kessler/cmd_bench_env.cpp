@@ -1,4 +1,5 @@
 // Environment and planner figures for kessler bench.
+#include <algorithm>
 #include <chrono>
 
 #include "bench_registry.hpp"
@@ -13,35 +14,47 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-// Random valid steps per second on one environment, with or without observations.
+// Random valid steps per second on one environment, with or without observations: the median
+// of five runs of `steps` steps (the same episodes each time), after a warm-up run.
 double env_steps_per_s(const Config& c, std::shared_ptr<const Catalogue> cat, bool observe, int steps) {
   Env e(c, cat);
   e.set_recording(false);
-  RandomPlanner rnd;
-  rnd.begin_episode(1);
   std::vector<float> obs(e.obs_size());
-  std::uint64_t seed = 0;
-  e.reset(seed, seed);
-  const auto t0 = std::chrono::steady_clock::now();
-  for (int k = 0; k < steps; ++k) {
-    if (e.done() || e.n_valid() == 0) { ++seed; e.reset(seed, seed); }
-    (void)e.step(rnd.choose(e));
-    if (observe) e.observe(obs.data());
+  std::vector<double> rates;
+  for (int rep = 0; rep < 6; ++rep) {
+    RandomPlanner rnd;
+    rnd.begin_episode(1);
+    std::uint64_t seed = 0;
+    e.reset(seed, seed);
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int k = 0; k < steps; ++k) {
+      if (e.done() || e.n_valid() == 0) { ++seed; e.reset(seed, seed); }
+      (void)e.step(rnd.choose(e));
+      if (observe) e.observe(obs.data());
+    }
+    if (rep > 0) rates.push_back(steps / seconds_since(t0));
   }
-  return steps / seconds_since(t0);
+  std::sort(rates.begin(), rates.end());
+  return rates[rates.size() / 2];
 }
 
+// Steps per second of a 16-environment vector env (random valid actions): median of three runs.
 double vector_steps_per_s(const Config& c, std::shared_ptr<const Catalogue> cat, int threads, int iters) {
-  VectorEnv v(16, c, 0, threads, cat, true);
-  RandomPlanner rnd;
-  rnd.begin_episode(2);
-  std::vector<int> act(16);
-  const auto t0 = std::chrono::steady_clock::now();
-  for (int it = 0; it < iters; ++it) {
-    for (int i = 0; i < 16; ++i) act[i] = rnd.choose(v.env(i));
-    v.step(act.data());
+  std::vector<double> rates;
+  for (int rep = 0; rep < 3; ++rep) {
+    VectorEnv v(16, c, 0, threads, cat, true);
+    RandomPlanner rnd;
+    rnd.begin_episode(2);
+    std::vector<int> act(16);
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int it = 0; it < iters; ++it) {
+      for (int i = 0; i < 16; ++i) act[i] = rnd.choose(v.env(i));
+      v.step(act.data());
+    }
+    rates.push_back(16.0 * iters / seconds_since(t0));
   }
-  return 16.0 * iters / seconds_since(t0);
+  std::sort(rates.begin(), rates.end());
+  return rates[1];
 }
 
 double decision_ms(Planner& p, const Config& c, std::shared_ptr<const Catalogue> cat, int decisions) {
@@ -78,6 +91,17 @@ struct Register {
         double dv, dur;
         for (int k = 0; k < n; ++k) {
           transfer_cost(s.debris[k % 50].orbit, s.debris[(k + 7) % 50].orbit, 1000.0 + k, paper, dv, dur);
+          sink(dv + dur);
+        }
+      }, quick ? 20000 : 100000, 5);
+      // the same from the catalogue's pair table of Hohmann legs, as the environment evaluates
+      // its cost table between debris
+      j["transfer_cached_ns"] = time_ns_per_call([&](int n) {
+        double dv, dur;
+        for (int k = 0; k < n; ++k) {
+          const auto& a = s.debris[k % 50];
+          const auto& b = s.debris[(k + 7) % 50];
+          transfer_cost(a.orbit, b.orbit, 1000.0 + k, paper, *cat->leg(a.catalogue_index, b.catalogue_index), dv, dur);
           sink(dv + dur);
         }
       }, quick ? 20000 : 100000, 5);

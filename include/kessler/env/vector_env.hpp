@@ -35,9 +35,12 @@ class ThreadPool {
   std::mutex m_mutex;
   std::condition_variable m_cv, m_done_cv;
   const std::function<void(int, int)>* m_fn = nullptr;
-  int m_n = 0, m_pending = 0;
-  std::uint64_t m_generation = 0;
-  bool m_stop = false;
+  int m_n = 0;
+  // Waiting first spins for a short while (a vector step is often followed by the next within
+  // microseconds, and waking a blocked thread costs tens of microseconds), then blocks.
+  std::atomic<int> m_pending{0};
+  std::atomic<std::uint64_t> m_generation{0};
+  std::atomic<bool> m_stop{false};
 };
 
 class VectorEnv {
