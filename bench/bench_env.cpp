@@ -37,6 +37,23 @@ static void BM_TransferCost(benchmark::State& st) {
 }
 BENCHMARK(BM_TransferCost);
 
+// The same with the catalogue's cached Hohmann leg, as the environment's cost table evaluates it.
+static void BM_TransferCostCached(benchmark::State& st) {
+  Config c;
+  const Scenario s = make_scenario(c, *cat(), 1);
+  int k = 0;
+  double dv, dur;
+  for (auto _ : st) {
+    const auto& a = s.debris[k % 50];
+    const auto& b = s.debris[(k + 7) % 50];
+    transfer_cost(a.orbit, b.orbit, 1000.0 + k, c, *cat()->leg(a.catalogue_index, b.catalogue_index), dv, dur);
+    benchmark::DoNotOptimize(dv);
+    benchmark::DoNotOptimize(dur);
+    ++k;
+  }
+}
+BENCHMARK(BM_TransferCostCached);
+
 static void BM_EnvStep(benchmark::State& st) {
   Config c;
   c.env.mask_infeasible = st.range(0) != 0;
