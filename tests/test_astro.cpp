@@ -248,6 +248,30 @@ TEST(Propagate, KeplerArcAgreesWithUniversalVariables) {
   EXPECT_LT(rel(hyp.at(600.0).r, propagate(Vec3(7000, 0, 0), Vec3(0, 12.0, 0), 600.0).r), 1e-14);
 }
 
+// The Taylor polynomial against the universal-variable propagator within its reach, for nearly
+// circular LEO arcs and eccentric orbits near periapsis and apoapsis.
+TEST(Propagate, TaylorArcAgreesWithinItsReach) {
+  std::mt19937_64 rng(17);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  double worst = 0.0;
+  for (int k = 0; k < 500; ++k) {
+    Elements el;
+    el.e = k % 3 == 0 ? 0.01 * u(rng) : 0.7 * u(rng);
+    el.a = (6700 + 3000 * u(rng)) / (1.0 - el.e);
+    el.i = 3.1 * u(rng); el.raan = TWO_PI * u(rng); el.argp = TWO_PI * u(rng); el.nu = TWO_PI * u(rng);
+    const State s = coe_to_rv(el);
+    const TaylorArc arc(s.r, s.v);
+    ASSERT_GT(arc.reach(), 0.5);  // LEO: several seconds
+    for (double f : {-1.0, -0.5, -0.1, 0.0, 0.03, 0.4, 0.9, 1.0}) {
+      const double tau = f * arc.reach();
+      const double err = rel(arc.position(tau), propagate(s.r, s.v, tau).r);
+      worst = std::max(worst, err);
+      EXPECT_LT(err, 1e-13) << k << " tau " << tau;
+    }
+  }
+  EXPECT_GT(worst, 0.0);
+}
+
 TEST(Propagate, BadInputsThrow) {
   EXPECT_THROW((void)propagate(Vec3(0, 0, 0), Vec3(1, 0, 0), 10.0), std::domain_error);
   EXPECT_THROW((void)propagate(Vec3(7000, 0, 0), Vec3(0, 7.5, 0), NAN), std::domain_error);

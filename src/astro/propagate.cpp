@@ -266,4 +266,39 @@ Vec3 KeplerArc::position(double dt, Warm* warm) const {
   return f * m_r0 + g * m_v0;
 }
 
+TaylorArc::TaylorArc(const Vec3& r0, const Vec3& v0, double mu) {
+  if (!(mu > 0.0)) throw std::domain_error("TaylorArc: mu must be positive, got " + std::to_string(mu));
+  const double r0n = r0.norm();
+  if (!(r0n > 0.0)) throw std::domain_error("TaylorArc: initial position is zero");
+  constexpr int N = ORDER;
+  double S[N + 1], W[N + 1];
+  m_c[0] = r0;
+  m_c[1] = v0;
+  constexpr double alpha = -1.5;
+  for (int k = 0; k + 2 <= N; ++k) {
+    S[k] = 0.0;
+    for (int j = 0; j <= k; ++j) S[k] += m_c[j].dot(m_c[k - j]);
+    if (k == 0) {
+      W[0] = 1.0 / (S[0] * std::sqrt(S[0]));
+    } else {
+      double acc = 0.0;
+      for (int j = 1; j <= k; ++j) acc += (alpha * j - (k - j)) * S[j] * W[k - j];
+      W[k] = acc / (k * S[0]);
+    }
+    Vec3 a(0, 0, 0);
+    for (int j = 0; j <= k; ++j) a += W[j] * m_c[k - j];
+    m_c[k + 2] = (-mu / ((k + 1.0) * (k + 2.0))) * a;
+  }
+  // The series of a two-body orbit converges within a fraction of the shortest time scale, the
+  // angular rate at the nearest point; |v| / r bounds the rate here from above within the reach.
+  const double rate = v0.norm() / r0n + std::sqrt(mu / (r0n * r0n * r0n));
+  m_reach = 0.05 / rate;
+}
+
+Vec3 TaylorArc::position(double tau) const {
+  Vec3 x = m_c[ORDER];
+  for (int k = ORDER - 1; k >= 0; --k) x = m_c[k] + tau * x;
+  return x;
+}
+
 }  // namespace kessler::astro

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 #include "kessler/astro/constants.hpp"
 #include "kessler/astro/propagate.hpp"
@@ -148,12 +149,15 @@ ClosestApproach closest_approach(const Arc& arc, const Zone& z, const Keepout& k
     t = tn;
   }
   // Golden section on the metric around it (a box is not a point: its closest time differs by
-  // about the box size over the speed), propagating from the Newton point: the steps are short.
+  // about the box size over the speed), propagating from the Newton point: the steps are short,
+  // so a Taylor polynomial there gives the positions (Kepler's equation beyond its reach).
   const ArcEval mid = at(t);
-  const KeplerArc local(mid.r, mid.v);
-  KeplerArc::Warm warm;
-  auto metric_at = [&](double tt) { return metric2(local.position(tt - t, &warm)); };
   const double span = 4.0 * (z.half + std::max({k.r, k.t, k.n})) / std::max(1e-9, mid.v.norm());
+  const TaylorArc series(mid.r, mid.v);
+  std::optional<KeplerArc> local;
+  if (span > series.reach()) local.emplace(mid.r, mid.v);
+  KeplerArc::Warm warm;
+  auto metric_at = [&](double tt) { return metric2(local ? local->position(tt - t, &warm) : series.position(tt - t)); };
   double a = std::max(lo, t - span), b = std::min(hi, t + span);
   constexpr double gr = 0.6180339887498949;
   double x1 = b - gr * (b - a), x2 = a + gr * (b - a);

@@ -63,4 +63,23 @@ class KeplerArc {
   bool m_elliptic = false;
 };
 
+// Two-body motion near t0 as a Taylor polynomial in tau = t - t0, its coefficients from the
+// recurrences of the Taylor-series method (x'' = -mu x s^(-3/2), s = x.x; the power of s by the
+// rule s w' = alpha s' w; Jorba and Zou, "A software package for the numerical integration of
+// ODEs by means of high-order Taylor methods", Experimental Mathematics 14, 2005). One position is
+// a Horner evaluation (no Kepler solve); for |tau| <= reach() the truncation error is below 1e-13
+// of the radius.
+class TaylorArc {
+ public:
+  static constexpr int ORDER = 8;
+  TaylorArc(const Vec3& r0, const Vec3& v0, double mu = MU_EARTH);
+  [[nodiscard]] Vec3 position(double tau) const;
+  // |tau| up to which the polynomial is accurate: 0.05 of the fastest angular rate's inverse.
+  [[nodiscard]] double reach() const { return m_reach; }
+
+ private:
+  Vec3 m_c[ORDER + 1];
+  double m_reach = 0.0;
+};
+
 }  // namespace kessler::astro
