@@ -6,6 +6,7 @@
 
 #include "kessler/astro/maneuvers.hpp"
 #include "kessler/astro/propagate.hpp"
+#include "kessler/env/env.hpp"
 #include "kessler/mission/config.hpp"
 #include "kessler/mission/hazard.hpp"
 #include "kessler/mission/scenario.hpp"
@@ -163,6 +164,28 @@ TEST(Transfer, CachedLegsAreBitIdentical) {
       ASSERT_EQ(dv, fresh.dv);
       ASSERT_EQ(dur, fresh.duration);
     }
+  }
+  // a catalogue filled by hand (no planes, no table) samples the same orbits
+  Catalogue hand = *cat;
+  for (auto& o : hand.objects) o.plane = CircularOrbit{};
+  hand.pair_legs.clear();
+  const Scenario a = make_scenario(c, *cat, 4), b = make_scenario(c, hand, 4);
+  for (int j = 0; j < 50; ++j) {
+    ASSERT_EQ(a.debris[j].orbit.u0, b.debris[j].orbit.u0);
+    ASSERT_EQ(a.debris[j].orbit.h.y(), b.debris[j].orbit.h.y());
+    ASSERT_EQ(a.debris[j].orbit.n, b.debris[j].orbit.n);
+  }
+  EXPECT_EQ(hand.leg(0, 1), nullptr);
+  // and an environment on it gives the same costs (legs computed as needed)
+  Env on_hand(c, std::make_shared<const Catalogue>(hand)), on_cat(c, cat);
+  on_hand.reset(4, 5);
+  on_cat.reset(4, 5);
+  for (int j = 0; j < 50; ++j) {
+    double dv1, t1, dv2, t2;
+    on_hand.transfer_cost(j, dv1, t1);
+    on_cat.transfer_cost(j, dv2, t2);
+    ASSERT_EQ(dv1, dv2);
+    ASSERT_EQ(t1, t2);
   }
   // a synthetic catalogue has no table
   Config syn;

@@ -42,7 +42,7 @@ Env::Env(const Config& config, std::shared_ptr<const Catalogue> catalogue)
     legs->to_depot.resize(m * nd);
     for (std::size_t d = 0; d < nd; ++d)
       for (std::size_t o = 0; o < m; ++o) {
-        const CircularOrbit& plane = m_catalogue->objects[o].plane;
+        const CircularOrbit plane = m_catalogue->plane_of(o);
         legs->from_depot[d * m + o] = transfer_leg(m_scenario.depots[d], plane);
         legs->to_depot[o * nd + d] = transfer_leg(plane, m_scenario.depots[d]);
       }

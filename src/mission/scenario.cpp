@@ -117,7 +117,7 @@ Scenario make_scenario(const Config& config, const Catalogue& cat, std::uint64_t
       d.e = o.e;
       // Two-body motion from the TLE epoch to t0; u = argp + M (circular planning orbit).
       const double dt = (s.epoch_jd - o.epoch_jd) * SECONDS_PER_DAY;
-      d.orbit = o.plane;
+      d.orbit = cat.plane_of(idx[k]);  // plane vectors computed once by load_catalogue
       d.orbit.u0 = wrap_two_pi(o.argp + o.mean_anomaly + o.n * dt);
       s.debris.push_back(d);
     }

@@ -19,7 +19,7 @@ struct CatalogueObject {
   double a = 0, e = 0, i = 0, raan = 0, argp = 0, mean_anomaly = 0;  // km, rad
   double n = 0;         // mean motion [rad/s]
   double epoch_jd = 0;  // element epoch
-  CircularOrbit plane;  // the circular planning orbit with u0 = 0 (its plane is fixed)
+  CircularOrbit plane;  // the circular planning orbit with u0 = 0 (load_catalogue fills it)
 };
 
 // The filtered catalogue a scenario samples from (immutable; shared by environments and clones).
@@ -36,6 +36,13 @@ struct Catalogue {
   // environment's transfer costs between debris reuse it. Empty for catalogues larger than
   // MAX_PAIR_TABLE objects (the legs are then computed as needed).
   static constexpr std::size_t MAX_PAIR_TABLE = 1024;
+  // Object o's circular planning orbit with u0 = 0: its `plane`, or computed when the catalogue
+  // was filled by hand without it.
+  [[nodiscard]] CircularOrbit plane_of(std::size_t o) const {
+    const CatalogueObject& c = objects[o];
+    if (c.plane.a == c.a && c.plane.i == c.i && c.plane.raan == c.raan) return c.plane;
+    return make_circular_orbit(c.a, c.i, c.raan, 0.0);
+  }
   std::vector<astro::HohmannPlaneChangeResult> pair_legs;
   [[nodiscard]] const astro::HohmannPlaneChangeResult* leg(int from, int to) const {
     if (pair_legs.empty() || from < 0 || to < 0) return nullptr;
