@@ -95,3 +95,20 @@ def test_gym_wrapper_contract():
     obs, r, term, trunc, info = out
     assert isinstance(r, float) and isinstance(term, bool) and isinstance(trunc, bool)
     assert env.observation_space.contains(obs)
+
+
+def test_random_policy_script():
+    # scripts/random_policy.py: every episode ends with a reason, the counts add up, and the same
+    # seeds give the same summary.
+    import importlib.util
+    import pathlib
+    path = pathlib.Path(__file__).resolve().parents[2] / "scripts" / "random_policy.py"
+    spec = importlib.util.spec_from_file_location("random_policy", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    r = mod.run("paper", 8)
+    assert r["episodes"] == 8 and sum(r["reasons"].values()) == 8
+    assert "" not in r["reasons"]
+    assert 0 <= r["mean_debris"] <= r["max_debris"] <= 50
+    assert r["mean_steps"] >= 1
+    assert mod.run("paper", 8) == r
