@@ -12,45 +12,41 @@ std::shared_ptr<const Catalogue> cat() {
 }
 }  // namespace
 
-static void BM_Transfer(benchmark::State& st) {
-  Config c;
+// Transfers between the debris pairs (k, k + 7) of one scenario at shifting times.
+template <class Body>
+void over_pairs(benchmark::State& st, Body body) {
+  const Config c;
   const Scenario s = make_scenario(c, *cat(), 1);
   int k = 0;
   for (auto _ : st) {
-    benchmark::DoNotOptimize(plan_transfer(s.debris[k % 50].orbit, s.debris[(k + 7) % 50].orbit, 1000.0 + k, c));
+    body(c, s.debris[k % 50], s.debris[(k + 7) % 50], 1000.0 + k);
     ++k;
   }
+}
+
+static void BM_Transfer(benchmark::State& st) {
+  over_pairs(st, [](const Config& c, const Debris& a, const Debris& b, double t) {
+    benchmark::DoNotOptimize(plan_transfer(a.orbit, b.orbit, t, c));
+  });
 }
 BENCHMARK(BM_Transfer);
 
 static void BM_TransferCost(benchmark::State& st) {
-  Config c;
-  const Scenario s = make_scenario(c, *cat(), 1);
-  int k = 0;
-  double dv, dur;
-  for (auto _ : st) {
-    transfer_cost(s.debris[k % 50].orbit, s.debris[(k + 7) % 50].orbit, 1000.0 + k, c, dv, dur);
-    benchmark::DoNotOptimize(dv);
-    benchmark::DoNotOptimize(dur);
-    ++k;
-  }
+  over_pairs(st, [](const Config& c, const Debris& a, const Debris& b, double t) {
+    double dv, dur;
+    transfer_cost(a.orbit, b.orbit, t, c, dv, dur);
+    benchmark::DoNotOptimize(dv + dur);
+  });
 }
 BENCHMARK(BM_TransferCost);
 
 // The same with the catalogue's cached Hohmann leg, as the environment's cost table evaluates it.
 static void BM_TransferCostCached(benchmark::State& st) {
-  Config c;
-  const Scenario s = make_scenario(c, *cat(), 1);
-  int k = 0;
-  double dv, dur;
-  for (auto _ : st) {
-    const auto& a = s.debris[k % 50];
-    const auto& b = s.debris[(k + 7) % 50];
-    transfer_cost(a.orbit, b.orbit, 1000.0 + k, c, *cat()->leg(a.catalogue_index, b.catalogue_index), dv, dur);
-    benchmark::DoNotOptimize(dv);
-    benchmark::DoNotOptimize(dur);
-    ++k;
-  }
+  over_pairs(st, [](const Config& c, const Debris& a, const Debris& b, double t) {
+    double dv, dur;
+    transfer_cost(a.orbit, b.orbit, t, c, *cat()->leg(a.catalogue_index, b.catalogue_index), dv, dur);
+    benchmark::DoNotOptimize(dv + dur);
+  });
 }
 BENCHMARK(BM_TransferCostCached);
 

@@ -13,20 +13,22 @@ namespace {
 }
 }  // namespace
 
-double wrap_two_pi(double x) {
-  if (x == 0.0) return x;  // keeps the sign of zero, as fmod does
-  if (std::abs(x) < 1e15) {
-    // fmod is exact: x - q 2pi with q = trunc(x / 2pi) is representable, so one fused
-    // multiply-add with that q returns it exactly. A q off by one from the rounded division gives
-    // a remainder outside [0, 2pi) (x >= 0) or (-2pi, 0] (x < 0) and falls through to fmod.
-    double y = std::fma(-std::trunc(x / TWO_PI), TWO_PI, x);
-    if (x >= 0.0 ? (y >= 0.0 && y < TWO_PI) : (y <= 0.0 && y > -TWO_PI)) {
-      if (y < 0.0) y += TWO_PI;
-      if (y >= TWO_PI) y = 0.0;
-      return y;
-    }
+namespace {
+// fmod(x, 2pi). fmod is exact: x - q 2pi with q = trunc(x / 2pi) is representable, so one fused
+// multiply-add with that q returns it exactly. A q off by one from the rounded division gives a
+// remainder outside [0, 2pi) (x > 0) or (-2pi, 0] (x < 0), left to fmod, as are zeros (whose
+// sign fmod keeps) and huge x.
+inline double remainder_two_pi(double x) {
+  if (x != 0.0 && std::abs(x) < 1e15) {
+    const double y = std::fma(-std::trunc(x / TWO_PI), TWO_PI, x);
+    if (x > 0.0 ? (y >= 0.0 && y < TWO_PI) : (y <= 0.0 && y > -TWO_PI)) return y;
   }
-  double y = std::fmod(x, TWO_PI);
+  return std::fmod(x, TWO_PI);
+}
+}  // namespace
+
+double wrap_two_pi(double x) {
+  double y = remainder_two_pi(x);
   if (y < 0.0) y += TWO_PI;
   if (y >= TWO_PI) y = 0.0;  // fmod of -tiny + 2pi can round up to 2pi
   return y;

@@ -79,6 +79,7 @@ void Env::reset(std::uint64_t scenario_seed, std::uint64_t hazard_seed) {
   m_trace.clear();
   m_executed.clear();
   m_costs.assign(n, Cost{0, 0});
+  m_depot_costs.assign(m_scenario.depots.size(), Cost{0, 0});
   m_mask.assign(n_actions(), 0);
   invalidate();
 }
@@ -180,20 +181,20 @@ void Env::transfer_cost(int j, double& dv, double& duration) const {
   direct_cost(j, dv, duration);
 }
 
-int Env::nearest_depot(double* dv) const {
-  if (m_depot_index < 0) {
-    double best = INFINITY, best_dur = 0.0;
-    int bi = 0;
-    for (size_t d = 0; d < m_scenario.depots.size(); ++d) {
-      double dv_d, dur_d;
-      depot_cost(static_cast<int>(d), dv_d, dur_d);
-      if (dv_d < best) { best = dv_d; best_dur = dur_d; bi = static_cast<int>(d); }
-    }
-    m_depot_index = bi;
-    m_depot_dv = best;
-    m_depot_duration = best_dur;
+void Env::ensure_depots() const {
+  if (m_depot_index >= 0) return;
+  double best = INFINITY;
+  int bi = 0;
+  for (int d = 0; d < static_cast<int>(m_scenario.depots.size()); ++d) {
+    depot_cost(d, m_depot_costs[d].dv, m_depot_costs[d].duration);
+    if (m_depot_costs[d].dv < best) { best = m_depot_costs[d].dv; bi = d; }
   }
-  if (dv) *dv = m_depot_dv;
+  m_depot_index = bi;
+}
+
+int Env::nearest_depot(double* dv) const {
+  ensure_depots();
+  if (dv) *dv = m_depot_costs[m_depot_index].dv;
   return m_depot_index;
 }
 
@@ -222,10 +223,12 @@ void Env::action_cost(int action, double& dv, double& duration) const {
   duration = 0.0;
   switch (a.kind) {
     case ActionKind::visit: transfer_cost(a.debris, dv, duration); return;
-    case ActionKind::refuel:
-      nearest_depot(&dv);
-      duration = m_depot_duration + m_config.depot.service_time_h * 3600.0;
+    case ActionKind::refuel: {
+      const Cost& c = m_depot_costs[nearest_depot(&dv)];
+      // no depot reachable: the service time alone (the action is unaffordable anyway)
+      duration = (c.dv < INFINITY ? c.duration : 0.0) + m_config.depot.service_time_h * 3600.0;
       return;
+    }
     case ActionKind::ca_above:
     case ActionKind::ca_below: {
       const PendingHazard* h = hazard(a.debris);
@@ -464,7 +467,7 @@ std::size_t Env::memory_bytes() const {
   b += m_pending.capacity() * sizeof(PendingHazard);
   b += m_refuel_times.capacity() * sizeof(double);
   b += m_trace.capacity() * sizeof(TraceEntry) + m_executed.capacity() * sizeof(TransferPlan);
-  b += m_costs.capacity() * sizeof(Cost) + m_mask.capacity();
+  b += (m_costs.capacity() + m_depot_costs.capacity()) * sizeof(Cost) + m_mask.capacity();
   if (m_depot_legs)  // shared by clones, counted in full
     b += sizeof(DepotLegs) + (m_depot_legs->from_depot.capacity() + m_depot_legs->to_depot.capacity()) * sizeof(astro::HohmannPlaneChangeResult);
   return b;

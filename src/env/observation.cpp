@@ -46,10 +46,10 @@ void Env::observe(float* out) const {
   *p++ = clip(fuel_fraction(), 0.0, 1.0);
   *p++ = clip(1.0 - m_time / tmax, 0.0, 1.0);
   *p++ = m_eligible ? 1.0f : 0.0f;
+  ensure_depots();
   for (int k = 0; k < static_cast<int>(m_scenario.depots.size()); ++k) {
     const CircularOrbit& d = m_scenario.depots[k];
-    double dv_d, dur_d;
-    depot_cost(k, dv_d, dur_d);
+    const double dv_d = m_depot_costs[k].dv;
     *p++ = clip((d.position(m_time) - r).norm() / DIST_SCALE, 0.0, 1.0);
     *p++ = clip(dv_d / (2.0 * dvmax), 0.0, 1.0);
     *p++ = clip((m_fuel - dv_d) / dvmax, -1.0, 1.0);  // fuel left on arrival at the depot

@@ -81,10 +81,10 @@ VectorEnv::VectorEnv(int num_envs, const Config& config, std::uint64_t seed, int
   if (num_envs < 1) throw std::invalid_argument("VectorEnv: num_envs must be >= 1, got " + std::to_string(num_envs));
   if (!catalogue) catalogue = load_catalogue(config);
   m_envs.reserve(num_envs);
-  for (int i = 0; i < num_envs; ++i) {
-    m_envs.emplace_back(config, catalogue);
-    m_envs.back().set_recording(false);
-  }
+  m_envs.emplace_back(config, catalogue);
+  m_envs.back().set_recording(false);
+  // copies share what an environment computes once (the depot legs); reset() seeds each below
+  for (int i = 1; i < num_envs; ++i) m_envs.push_back(m_envs.front());
   m_obs_size = m_envs[0].obs_size();
   m_n_actions = m_envs[0].n_actions();
   m_obs.assign(static_cast<size_t>(num_envs) * m_obs_size, 0.0f);

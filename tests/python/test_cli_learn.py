@@ -35,13 +35,19 @@ def has_train(kessler_bin):
     return "train" in run([kessler_bin, "--help"]).stdout
 
 
-def test_train_resume_eval_report(kessler_bin, tmp_path):
+def train_tiny(kessler_bin, tmp_path, steps, *extra):
+    """Trains the TINY configuration into tmp_path/run; returns (config file, run folder)."""
     if not has_train(kessler_bin):
         pytest.skip("built without LibTorch")
     cfg = tmp_path / "tiny.toml"
     cfg.write_text(TINY)
     out = tmp_path / "run"
-    run([kessler_bin, "train", "--config", str(cfg), "--steps", "128", "--out", str(out), "--quiet", "--threads", "1"])
+    run([kessler_bin, "train", "--config", str(cfg), "--steps", str(steps), "--out", str(out), "--quiet", *extra])
+    return cfg, out
+
+
+def test_train_resume_eval_report(kessler_bin, tmp_path):
+    cfg, out = train_tiny(kessler_bin, tmp_path, 128, "--threads", "1")
     for name in ("config.toml", "checkpoint.kckpt", "policy.kpol", "progress.csv", "validation.csv"):
         assert (out / name).exists(), name
     # a second plain run into the same folder is refused; --resume continues the step count
@@ -65,12 +71,7 @@ def test_train_resume_eval_report(kessler_bin, tmp_path):
 
 
 def test_policy_errors_name_the_file(kessler_bin, tmp_path):
-    if not has_train(kessler_bin):
-        pytest.skip("built without LibTorch")
-    cfg = tmp_path / "tiny.toml"
-    cfg.write_text(TINY)
-    out = tmp_path / "run"
-    run([kessler_bin, "train", "--config", str(cfg), "--steps", "64", "--out", str(out), "--quiet"])
+    cfg, out = train_tiny(kessler_bin, tmp_path, 64)
     # another mission configuration
     p = run([kessler_bin, "eval", "--policy", str(out / "policy.kpol"), "--strategies", "rl-rl", "--cases", "1",
              "--trials", "1", "--out", str(tmp_path / "e"), "--quiet"], ok=False)

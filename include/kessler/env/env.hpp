@@ -148,6 +148,7 @@ class Env {
   [[nodiscard]] TransferPlan depot_plan(int d) const;
   void direct_cost(int j, double& dv, double& duration) const;
   void ensure_transfers() const;
+  void ensure_depots() const;
   void compute_mask() const;
   // Stream of draw number m_attempts[j] of Visit(j): Bernoulli draw first, then the zone.
   [[nodiscard]] Rng hazard_stream(int j) const;
@@ -198,8 +199,8 @@ class Env {
   mutable bool m_costs_ok = false;
   mutable std::vector<std::uint8_t> m_mask;
   mutable bool m_mask_ok = false;
-  mutable int m_depot_index = -1;  // nearest depot for the current state
-  mutable double m_depot_dv = 0.0, m_depot_duration = 0.0;
+  mutable std::vector<Cost> m_depot_costs;  // transfer to each depot, valid with m_depot_index
+  mutable int m_depot_index = -1;           // nearest depot for the current state (-1: not computed)
 };
 
 }  // namespace kessler
