@@ -240,6 +240,10 @@ TEST(Env, CachedCostsEqualFreshPlans) {
         ASSERT_EQ(dv, p.dv);
         ASSERT_EQ(dur, p.duration);
         ASSERT_EQ(e.transfer(j).dv, p.dv);
+        // the way back to a depot after visiting j (the greedy refuel rule)
+        double back, back_dur;
+        transfer_cost(e.scenario().debris[j].orbit, e.scenario().depots[0], e.time() + p.duration, e.config(), back, back_dur);
+        ASSERT_EQ(e.depot_dv_after(j, e.time() + p.duration), back);
         ++checked;
       }
       // the way to the depot (cached legs from a debris orbit)

@@ -131,20 +131,36 @@ const astro::HohmannPlaneChangeResult* Env::leg_to(int j) const {
   return m_catalogue->leg(m_orbit_object, o);
 }
 
-const astro::HohmannPlaneChangeResult* Env::leg_to_depot(int d) const {
-  if (!m_depot_legs || m_orbit_object < 0) return nullptr;
-  return &m_depot_legs->to_depot[static_cast<std::size_t>(m_orbit_object) * m_depot_legs->depots + d];
+const astro::HohmannPlaneChangeResult* Env::leg_to_depot(int object, int d) const {
+  if (!m_depot_legs || object < 0) return nullptr;
+  return &m_depot_legs->to_depot[static_cast<std::size_t>(object) * m_depot_legs->depots + d];
 }
 
 void Env::depot_cost(int d, double& dv, double& duration) const {
+  depot_cost_from(m_orbit, m_orbit_object, m_time, d, dv, duration);
+}
+
+void Env::depot_cost_from(const CircularOrbit& from, int object, double t, int d, double& dv, double& duration) const {
   const CircularOrbit& depot = m_scenario.depots[d];
-  if (const auto* leg = leg_to_depot(d)) kessler::transfer_cost(m_orbit, depot, m_time, m_config, *leg, dv, duration);
-  else kessler::transfer_cost(m_orbit, depot, m_time, m_config, dv, duration);
+  if (const auto* leg = leg_to_depot(object, d)) kessler::transfer_cost(from, depot, t, m_config, *leg, dv, duration);
+  else kessler::transfer_cost(from, depot, t, m_config, dv, duration);
+}
+
+double Env::depot_dv_after(int j, double t) const {
+  if (j < 0 || j >= n_debris()) throw std::out_of_range(fmt::format("Env::depot_dv_after: debris {} outside [0, {})", j, n_debris()));
+  const Debris& deb = m_scenario.debris[j];
+  double best = INFINITY;
+  for (int d = 0; d < static_cast<int>(m_scenario.depots.size()); ++d) {
+    double dv, dur;
+    depot_cost_from(deb.orbit, deb.catalogue_index, t, d, dv, dur);
+    best = std::min(best, dv);
+  }
+  return best;
 }
 
 TransferPlan Env::depot_plan(int d) const {
   const CircularOrbit& depot = m_scenario.depots[d];
-  if (const auto* leg = leg_to_depot(d)) return plan_transfer(m_orbit, depot, m_time, m_config, *leg);
+  if (const auto* leg = leg_to_depot(m_orbit_object, d)) return plan_transfer(m_orbit, depot, m_time, m_config, *leg);
   return plan_transfer(m_orbit, depot, m_time, m_config);
 }
 

@@ -39,14 +39,7 @@ int GreedySequence::choose(const Env& env) {
     bool refuel = best < 0;
     if (!refuel) {
       // dv from the chosen target to the nearest depot, on arrival
-      const auto& target = env.scenario().debris[best].orbit;
-      double back = std::numeric_limits<double>::infinity();
-      for (const auto& d : env.scenario().depots) {
-        double dv_d, dur_d;
-        transfer_cost(target, d, env.time() + best_dur, env.config(), dv_d, dur_d);
-        back = std::min(back, dv_d);
-      }
-      refuel = best_dv + back > env.fuel();
+      refuel = best_dv + env.depot_dv_after(best, env.time() + best_dur) > env.fuel();
     }
     if (refuel && refuel_dv <= env.fuel()) return n;
   }

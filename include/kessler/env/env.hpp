@@ -97,6 +97,8 @@ class Env {
   // infinite dv when it has no plan.
   void action_cost(int action, double& dv, double& duration) const;
   [[nodiscard]] int nearest_depot(double* dv = nullptr) const;
+  // Least dv [km/s] from debris j's orbit at time t to a depot (the way back after visiting j).
+  [[nodiscard]] double depot_dv_after(int j, double t) const;
 
   [[nodiscard]] bool done() const { return m_done; }
   [[nodiscard]] Reason reason() const { return m_reason; }
@@ -143,8 +145,9 @@ class Env {
   void invalidate();
   // The cached Hohmann leg from the servicer's orbit to debris j, when both are catalogue objects.
   [[nodiscard]] const astro::HohmannPlaneChangeResult* leg_to(int j) const;
-  [[nodiscard]] const astro::HohmannPlaneChangeResult* leg_to_depot(int d) const;
+  [[nodiscard]] const astro::HohmannPlaneChangeResult* leg_to_depot(int object, int d) const;
   void depot_cost(int d, double& dv, double& duration) const;
+  void depot_cost_from(const CircularOrbit& from, int object, double t, int d, double& dv, double& duration) const;
   [[nodiscard]] TransferPlan depot_plan(int d) const;
   void direct_cost(int j, double& dv, double& duration) const;
   void ensure_transfers() const;
