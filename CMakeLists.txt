@@ -28,7 +28,7 @@ endif()
 
 # ---- core: astrodynamics, mission model, environment, planners, evaluation (no LibTorch) ----
 file(GLOB KESSLER_CORE_SOURCES CONFIGURE_DEPENDS
-  src/astro/*.cpp src/mission/*.cpp src/env/*.cpp src/plan/*.cpp src/eval/*.cpp)
+  src/util/*.cpp src/astro/*.cpp src/mission/*.cpp src/env/*.cpp src/plan/*.cpp src/eval/*.cpp)
 add_library(kessler_core STATIC ${KESSLER_CORE_SOURCES})
 target_include_directories(kessler_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(kessler_core PUBLIC Eigen3::Eigen Threads::Threads PRIVATE fmt::fmt tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)
@@ -88,6 +88,8 @@ if(KESSLER_BUILD_TESTS)
   if(TARGET kessler_learn_tests)
     gtest_discover_tests(kessler_learn_tests DISCOVERY_TIMEOUT 60)
   endif()
+  add_test(NAME layering COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/check_layers.py
+           ${CMAKE_CURRENT_SOURCE_DIR})
   if(KESSLER_BUILD_PYTHON)
     add_test(NAME python_tests
       COMMAND ${Python_EXECUTABLE} -m pytest -q ${CMAKE_CURRENT_SOURCE_DIR}/tests/python)

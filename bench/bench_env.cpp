@@ -33,9 +33,8 @@ BENCHMARK(BM_Transfer);
 
 static void BM_TransferCost(benchmark::State& st) {
   over_pairs(st, [](const Config& c, const Debris& a, const Debris& b, double t) {
-    double dv, dur;
-    transfer_cost(a.orbit, b.orbit, t, c, dv, dur);
-    benchmark::DoNotOptimize(dv + dur);
+    const TransferCost x = transfer_cost(a.orbit, b.orbit, t, c);
+    benchmark::DoNotOptimize(x.dv + x.duration);
   });
 }
 BENCHMARK(BM_TransferCost);
@@ -43,9 +42,8 @@ BENCHMARK(BM_TransferCost);
 // The same with the catalogue's cached Hohmann leg, as the environment's cost table evaluates it.
 static void BM_TransferCostCached(benchmark::State& st) {
   over_pairs(st, [](const Config& c, const Debris& a, const Debris& b, double t) {
-    double dv, dur;
-    transfer_cost(a.orbit, b.orbit, t, c, *cat()->leg(a.catalogue_index, b.catalogue_index), dv, dur);
-    benchmark::DoNotOptimize(dv + dur);
+    const TransferCost x = transfer_cost(a.orbit, b.orbit, t, c, *cat()->leg(a.catalogue_index, b.catalogue_index));
+    benchmark::DoNotOptimize(x.dv + x.duration);
   });
 }
 BENCHMARK(BM_TransferCostCached);

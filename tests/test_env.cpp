@@ -44,6 +44,20 @@ TEST(Env, ActionSpaceAndInitialMask) {
   EXPECT_EQ(e.action_label(51 + 37), "CA_ABOVE_DEBRIS_37");
   EXPECT_EQ(e.action_label(101 + 37), "CA_BELOW_DEBRIS_37");
   EXPECT_THROW((void)e.step(151), std::out_of_range);
+  // ActionSpace and decode/encode agree on every action
+  const ActionSpace s = e.actions();
+  EXPECT_EQ(s.size(), 151);
+  for (int a = 0; a < s.size(); ++a) {
+    const Action x = e.decode(a);
+    EXPECT_EQ(e.encode(x), a);
+    EXPECT_EQ(s.debris(a), x.debris);
+    EXPECT_EQ(s.is_visit(a), x.kind == ActionKind::visit);
+    EXPECT_EQ(s.is_refuel(a), x.kind == ActionKind::refuel);
+    EXPECT_EQ(s.is_ca(a), x.kind == ActionKind::ca_above || x.kind == ActionKind::ca_below);
+  }
+  EXPECT_EQ(s.ca_above(37), 51 + 37);
+  EXPECT_EQ(s.ca_below(37), 101 + 37);
+  EXPECT_FALSE(s.is_ca(151));
 }
 
 TEST(Env, VisitRefuelEligibilityAndTrace) {
@@ -52,9 +66,8 @@ TEST(Env, VisitRefuelEligibilityAndTrace) {
   double dv = 1e9, dur = 0;
   int cheapest = -1;
   for (int j = 0; j < 50; ++j) {
-    double d, t;
-    e.transfer_cost(j, d, t);
-    if (d < dv) { dv = d; dur = t; cheapest = j; }
+    const TransferCost c = e.transfer_cost(j);
+    if (c.dv < dv) { dv = c.dv; dur = c.duration; cheapest = j; }
   }
   const auto r = e.step(cheapest);
   EXPECT_EQ(r.reward, 1.0);
@@ -64,8 +77,7 @@ TEST(Env, VisitRefuelEligibilityAndTrace) {
   EXPECT_NEAR(e.time(), dur, 1e-9);
   EXPECT_FALSE(e.valid(cheapest));  // visited
   EXPECT_TRUE(e.valid(50));  // eligible after a rendezvous
-  double rdv, rdur;
-  e.action_cost(50, rdv, rdur);
+  const double rdur = e.action_cost(50).duration;
   const auto rr = e.step(50);
   EXPECT_EQ(rr.reward, 0.0);
   EXPECT_NEAR(e.fuel(), 3.0, 1e-12);
@@ -118,20 +130,30 @@ TEST(Env, FuelAndTimeExhaustion) {
 TEST(Env, MaskInfeasibleRemovesUnaffordableActions) {
   Config c = no_hazards();
   c.env.mask_infeasible = true;
-  c.budget.dv_max_kms = 1.3;
+  c.budget.dv_max_kms = 1.45;  // affords some of the first transfers, not all
   Env e(c, catalogue());
   e.reset(3, 4);
+  ASSERT_FALSE(e.done());
+  EXPECT_GT(e.n_valid(), 0);
+  EXPECT_LT(e.n_valid(), 50);
   for (int j = 0; j < 50; ++j) {
-    double dv, dur;
-    e.transfer_cost(j, dv, dur);
-    EXPECT_EQ(e.valid(j), dv <= e.fuel() && dur <= c.t_max()) << j;
+    const TransferCost x = e.transfer_cost(j);
+    EXPECT_EQ(e.valid(j), x.dv <= e.fuel() && x.duration <= c.t_max()) << j;
   }
   Config tiny = c;
   tiny.budget.dv_max_kms = 0.1;
   Env none(tiny, catalogue());
   none.reset(3, 4);
-  // no action affordable from the start: reset leaves it running, the first masked step ends it
+  // no action affordable from the start: MODEL.md section 7 ends the episode at reset
   EXPECT_EQ(none.n_valid(), 0);
+  EXPECT_TRUE(none.done());
+  EXPECT_EQ(none.reason(), Reason::no_feasible_action);
+  EXPECT_THROW((void)none.step(0), std::logic_error);
+  // and a budget that affords something starts a running episode again
+  Env some(c, catalogue());
+  some.reset(3, 4);
+  EXPECT_FALSE(some.done());
+  EXPECT_GT(some.n_valid(), 0);
 }
 
 TEST(Env, HazardFrequencyMatchesProbability) {
@@ -168,8 +190,7 @@ TEST(Env, DetourExecutesAndClearsHazards) {
     e.reset(s, s);
     const auto r = e.step(0);
     if (!r.hazard || !e.valid(51)) continue;
-    double dv, dur;
-    e.action_cost(51, dv, dur);
+    const double dv = e.action_cost(51).dv;
     const auto c = e.step(51);
     if (c.terminated && c.reason != Reason::none) continue;  // out of fuel on the detour
     EXPECT_EQ(c.reward, 1.0);
@@ -234,21 +255,20 @@ TEST(Env, CachedCostsEqualFreshPlans) {
     while (!e.done()) {
       for (int j = 0; j < e.n_debris(); ++j) {
         if (e.visited(j)) continue;
-        double dv, dur;
-        e.transfer_cost(j, dv, dur);
+        const TransferCost x = e.transfer_cost(j);
         const auto p = plan_transfer(e.servicer_orbit(), e.scenario().debris[j].orbit, e.time(), e.config());
-        ASSERT_EQ(dv, p.dv);
-        ASSERT_EQ(dur, p.duration);
+        ASSERT_EQ(x.dv, p.dv);
+        ASSERT_EQ(x.duration, p.duration);
         ASSERT_EQ(e.transfer(j).dv, p.dv);
         // the way back to a depot after visiting j (the greedy refuel rule)
-        double back, back_dur;
-        transfer_cost(e.scenario().debris[j].orbit, e.scenario().depots[0], e.time() + p.duration, e.config(), back, back_dur);
+        const double back = transfer_cost(e.scenario().debris[j].orbit, e.scenario().depots[0], e.time() + p.duration,
+                                          e.config()).dv;
         ASSERT_EQ(e.depot_dv_after(j, e.time() + p.duration), back);
         ++checked;
       }
       // the way to the depot (cached legs from a debris orbit)
-      double depot_dv;
-      const int d = e.nearest_depot(&depot_dv);
+      const auto [d, depot_cost] = e.nearest_depot();
+      const double depot_dv = depot_cost.dv;
       const auto to_depot = plan_transfer(e.servicer_orbit(), e.scenario().depots[d], e.time(), e.config());
       ASSERT_EQ(depot_dv, to_depot.dv);
       if (e.valid(e.n_debris())) {
@@ -308,18 +328,16 @@ TEST(Env, ObservationMarginEntriesFollowTheirDefinition) {
   e.reset(3, 3);
   for (int step = 0; step < 4 && !e.done(); ++step) {
     const auto o = e.observation();
-    double dv_depot = 0.0;
-    (void)e.nearest_depot(&dv_depot);
+    const double dv_depot = e.nearest_depot().cost.dv;
     EXPECT_NEAR(o[11], std::clamp((e.fuel() - dv_depot) / c.dv_max(), -1.0, 1.0), 1e-6);
     const int G = e.obs_global_size(), F = e.obs_per_debris_size();
     ASSERT_EQ(G, 12);
     ASSERT_EQ(F, 22);
     for (int j = 0; j < e.n_debris(); ++j) {
       if (e.visited(j)) continue;
-      double dv, dur;
-      e.transfer_cost(j, dv, dur);
-      EXPECT_NEAR(o[G + F * j + 11], std::clamp((e.fuel() - dv) / c.dv_max(), -1.0, 1.0), 1e-6) << j;
-      EXPECT_NEAR(o[G + F * j + 12], std::clamp((c.t_max() - e.time() - dur) / c.t_max(), -1.0, 1.0), 1e-6) << j;
+      const TransferCost x = e.transfer_cost(j);
+      EXPECT_NEAR(o[G + F * j + 11], std::clamp((e.fuel() - x.dv) / c.dv_max(), -1.0, 1.0), 1e-6) << j;
+      EXPECT_NEAR(o[G + F * j + 12], std::clamp((c.t_max() - e.time() - x.duration) / c.t_max(), -1.0, 1.0), 1e-6) << j;
     }
     (void)e.step(g.choose(e));
   }

@@ -126,11 +126,10 @@ TEST(Transfer, CostOnlyPathIsBitIdenticalToThePlan) {
       const auto& a = k % 10 == 0 ? s.depots[0] : s.debris[rng.below(50)].orbit;
       const auto& b = s.debris[rng.below(50)].orbit;
       const double t = rng.uniform(0, 6e5);
-      double dv, dur;
-      transfer_cost(a, b, t, c, dv, dur);
+      const TransferCost x = transfer_cost(a, b, t, c);
       const TransferPlan p = plan_transfer(a, b, t, c);
-      ASSERT_EQ(dv, p.dv);
-      ASSERT_EQ(dur, p.duration);
+      ASSERT_EQ(x.dv, p.dv);
+      ASSERT_EQ(x.duration, p.duration);
     }
   }
 }
@@ -159,10 +158,9 @@ TEST(Transfer, CachedLegsAreBitIdentical) {
       ASSERT_EQ(cached.dtheta1, fresh.dtheta1);
       ASSERT_EQ(cached.h_transfer.x(), fresh.h_transfer.x());
       for (int q = 0; q < fresh.n_burns; ++q) ASSERT_EQ(cached.burns[q].dv, fresh.burns[q].dv);
-      double dv, dur;
-      transfer_cost(a.orbit, b.orbit, t, c, *leg, dv, dur);
-      ASSERT_EQ(dv, fresh.dv);
-      ASSERT_EQ(dur, fresh.duration);
+      const TransferCost x = transfer_cost(a.orbit, b.orbit, t, c, *leg);
+      ASSERT_EQ(x.dv, fresh.dv);
+      ASSERT_EQ(x.duration, fresh.duration);
     }
   }
   // a catalogue filled by hand (no planes, no table) samples the same orbits
@@ -181,11 +179,9 @@ TEST(Transfer, CachedLegsAreBitIdentical) {
   on_hand.reset(4, 5);
   on_cat.reset(4, 5);
   for (int j = 0; j < 50; ++j) {
-    double dv1, t1, dv2, t2;
-    on_hand.transfer_cost(j, dv1, t1);
-    on_cat.transfer_cost(j, dv2, t2);
-    ASSERT_EQ(dv1, dv2);
-    ASSERT_EQ(t1, t2);
+    const TransferCost x1 = on_hand.transfer_cost(j), x2 = on_cat.transfer_cost(j);
+    ASSERT_EQ(x1.dv, x2.dv);
+    ASSERT_EQ(x1.duration, x2.duration);
   }
   // a synthetic catalogue has no table
   Config syn;

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "kessler/eval/evaluate.hpp"
+#include "kessler/plan/episode.hpp"
 
 using namespace kessler;
 
@@ -50,22 +51,31 @@ TEST(Greedy, FollowsTheRefuelRule) {
     e.reset(s, s);
     while (!e.done()) {
       const int a = g.choose(e);
-      if (e.refuel_eligible()) {
-        // recompute the rule by hand
-        double best = 1e300, dur = 0;
-        int arg = -1;
-        for (int j = 0; j < e.n_debris(); ++j) {
-          if (!e.valid(j)) continue;
-          double dv, d;
-          e.transfer_cost(j, dv, d);
-          if (dv < best) { best = dv; dur = d; arg = j; }
+      const ActionSpace s = e.actions();
+      // The least-dv valid Visit, found by flying each one in a copy of the environment.
+      int cheapest = -1;
+      double cheapest_dv = 1e300;
+      for (int j = 0; j < e.n_debris(); ++j) {
+        if (!e.valid(j)) continue;
+        Env probe = e;
+        const double dv = probe.step(s.visit(j)).dv;
+        if (!probe.done() && dv < cheapest_dv) { cheapest_dv = dv; cheapest = j; }
+      }
+      if (s.is_visit(a) && cheapest >= 0) {
+        EXPECT_EQ(a, cheapest);
+        // it only chains on when the way back to a depot stays affordable (or refuelling is not)
+        Env after = e;
+        (void)after.step(a);
+        if (e.refuel_eligible() && e.affordable(s.refuel()) && !after.done())
+          EXPECT_LE(after.nearest_depot().cost.dv, after.fuel() + 1e-12);
+      } else if (s.is_refuel(a)) {
+        ++refuels;
+        EXPECT_LE(e.action_cost(a).dv, e.fuel());
+        if (cheapest >= 0) {  // flying the cheapest instead would leave a depot out of reach
+          Env after = e;
+          (void)after.step(s.visit(cheapest));
+          EXPECT_GT(after.nearest_depot().cost.dv, after.fuel());
         }
-        double rdv, rdur;
-        e.action_cost(e.n_debris(), rdv, rdur);
-        const double back = plan_transfer(e.scenario().debris[arg].orbit, e.scenario().depots[0], e.time() + dur, c).dv;
-        const bool refuel = best + back > e.fuel() && rdv <= e.fuel();
-        EXPECT_EQ(a == e.n_debris(), refuel);
-        refuels += refuel;
       }
       (void)e.step(a);
     }
@@ -98,8 +108,7 @@ TEST(Planners, FindTheExhaustiveOptimumOnASmallCase) {
   ASSERT_GE(optimum, 2);
   auto play = [&](Planner& p) {
     Env e = root;
-    p.begin_episode(1);
-    while (!e.done()) (void)e.step(p.choose(e));
+    (void)play_episode(e, p, 1);
     return e.visited_count();
   };
   Mcts mcts(MctsParams{3000, 15, 1.5});
@@ -111,8 +120,32 @@ TEST(Planners, FindTheExhaustiveOptimumOnASmallCase) {
 TEST(Eval, CommonRandomNumbersAcrossStrategies) {
   // the same (case, trial) gives every strategy the same seeds, and the first Visit of the same
   // debris draws the same hazard whatever came before
-  EXPECT_EQ(test_hazard_seed(3, 4), test_hazard_seed(3, 4));
-  EXPECT_NE(test_hazard_seed(3, 4), test_hazard_seed(3, 5));
+  // Trials of a case get distinct hazard seeds, and so do the same trial of different cases.
+  std::vector<std::uint64_t> seeds;
+  for (int c = 0; c < 20; ++c)
+    for (int t = 0; t < 10; ++t) seeds.push_back(test_hazard_seed(c, t));
+  std::sort(seeds.begin(), seeds.end());
+  EXPECT_EQ(std::adjacent_find(seeds.begin(), seeds.end()), seeds.end());
+  // The first Visit of each debris draws the same zone in two environments on the same seeds even
+  // when one of them visited other debris first (compared over every debris that draws a hazard).
+  Config always;
+  always.hazard.probability = 1.0;
+  Env fresh(always, catalogue()), other(always, catalogue());
+  int compared = 0;
+  for (int j = 1; j < 50; ++j) {
+    fresh.reset(test_scenario_seed(2), test_hazard_seed(2, 3));
+    other.reset(test_scenario_seed(2), test_hazard_seed(2, 3));
+    (void)other.step(0);  // a hazard on debris 0 first
+    ASSERT_TRUE(fresh.step(j).hazard);
+    ASSERT_TRUE(other.step(j).hazard);
+    const Zone& z1 = fresh.hazard(j)->zone;
+    const Zone& z2 = other.hazard(j)->zone;
+    EXPECT_EQ(z1.nu, z2.nu);
+    EXPECT_EQ(z1.offset, z2.offset);
+    EXPECT_EQ(z1.centre.x(), z2.centre.x());
+    ++compared;
+  }
+  EXPECT_EQ(compared, 49);
   Env a(Config{}, catalogue()), b(Config{}, catalogue());
   a.reset(test_scenario_seed(1), test_hazard_seed(1, 0));
   b.reset(test_scenario_seed(1), test_hazard_seed(1, 0));

@@ -88,21 +88,19 @@ struct Register {
       const Scenario s = make_scenario(paper, *cat, 1);
       // one transfer evaluation: the cost (dv, duration) the environment computes per debris and step
       j["transfer_ns"] = time_ns_per_call([&](int n) {
-        double dv, dur;
         for (int k = 0; k < n; ++k) {
-          transfer_cost(s.debris[k % 50].orbit, s.debris[(k + 7) % 50].orbit, 1000.0 + k, paper, dv, dur);
-          sink(dv + dur);
+          const TransferCost c = transfer_cost(s.debris[k % 50].orbit, s.debris[(k + 7) % 50].orbit, 1000.0 + k, paper);
+          sink(c.dv + c.duration);
         }
       }, quick ? 20000 : 100000, 5);
       // the same from the catalogue's pair table of Hohmann legs, as the environment evaluates
       // its cost table between debris
       j["transfer_cached_ns"] = time_ns_per_call([&](int n) {
-        double dv, dur;
         for (int k = 0; k < n; ++k) {
           const auto& a = s.debris[k % 50];
           const auto& b = s.debris[(k + 7) % 50];
-          transfer_cost(a.orbit, b.orbit, 1000.0 + k, paper, *cat->leg(a.catalogue_index, b.catalogue_index), dv, dur);
-          sink(dv + dur);
+          const TransferCost c = transfer_cost(a.orbit, b.orbit, 1000.0 + k, paper, *cat->leg(a.catalogue_index, b.catalogue_index));
+          sink(c.dv + c.duration);
         }
       }, quick ? 20000 : 100000, 5);
       // the full plan with burns and arcs (executed actions, drawing)

@@ -52,7 +52,7 @@ Env::Env(const Config& config, std::shared_ptr<const Catalogue> catalogue)
 
 Env::Env(const Config& config) : Env(config, load_catalogue(config)) {}
 
-std::uint64_t Env::default_hazard_seed(std::uint64_t scenario_seed) { return derive_seed(scenario_seed, 0x4A2A4D); }
+std::uint64_t Env::default_hazard_seed(std::uint64_t scenario_seed) { return derive_seed(scenario_seed, Stream::default_hazard); }
 
 void Env::reset(std::uint64_t scenario_seed, std::uint64_t hazard_seed) {
   m_scenario = make_scenario(m_config, *m_catalogue, scenario_seed);
@@ -78,10 +78,17 @@ void Env::reset(std::uint64_t scenario_seed, std::uint64_t hazard_seed) {
   m_refuel_times.clear();
   m_trace.clear();
   m_executed.clear();
-  m_costs.assign(n, Cost{0, 0});
-  m_depot_costs.assign(m_scenario.depots.size(), Cost{0, 0});
+  m_costs.assign(n, TransferCost{0, 0});
+  m_depot_costs.assign(m_scenario.depots.size(), TransferCost{0, 0});
   m_mask.assign(n_actions(), 0);
   invalidate();
+  // MODEL.md section 7: an episode with no valid action ends at once (an empty scenario, or a
+  // budget that masks every transfer with mask_infeasible).
+  if (n_valid() == 0) {
+    m_done = true;
+    m_reason = Reason::no_feasible_action;
+    m_mask_ok = false;
+  }
 }
 
 void Env::invalidate() {
@@ -91,22 +98,21 @@ void Env::invalidate() {
 }
 
 Action Env::decode(int action) const {
-  const int n = n_debris();
-  if (action < 0 || action >= n_actions())
-    throw std::out_of_range(fmt::format("Env: action {} outside [0, {})", action, n_actions()));
-  if (action < n) return {ActionKind::visit, action};
-  if (action == n) return {ActionKind::refuel, -1};
-  if (action < 2 * n + 1) return {ActionKind::ca_above, action - n - 1};
-  return {ActionKind::ca_below, action - 2 * n - 1};
+  const ActionSpace s = actions();
+  if (action < 0 || action >= s.size())
+    throw std::out_of_range(fmt::format("Env: action {} outside [0, {})", action, s.size()));
+  if (s.is_visit(action)) return {ActionKind::visit, action};
+  if (s.is_refuel(action)) return {ActionKind::refuel, -1};
+  return {action < s.ca_below(0) ? ActionKind::ca_above : ActionKind::ca_below, s.debris(action)};
 }
 
 int Env::encode(const Action& a) const {
-  const int n = n_debris();
+  const ActionSpace s = actions();
   switch (a.kind) {
-    case ActionKind::visit: return a.debris;
-    case ActionKind::refuel: return n;
-    case ActionKind::ca_above: return n + 1 + a.debris;
-    case ActionKind::ca_below: return 2 * n + 1 + a.debris;
+    case ActionKind::visit: return s.visit(a.debris);
+    case ActionKind::refuel: return s.refuel();
+    case ActionKind::ca_above: return s.ca_above(a.debris);
+    case ActionKind::ca_below: return s.ca_below(a.debris);
   }
   return -1;
 }
@@ -136,25 +142,20 @@ const astro::HohmannPlaneChangeResult* Env::leg_to_depot(int object, int d) cons
   return &m_depot_legs->to_depot[static_cast<std::size_t>(object) * m_depot_legs->depots + d];
 }
 
-void Env::depot_cost(int d, double& dv, double& duration) const {
-  depot_cost_from(m_orbit, m_orbit_object, m_time, d, dv, duration);
-}
+TransferCost Env::depot_cost(int d) const { return depot_cost_from(m_orbit, m_orbit_object, m_time, d); }
 
-void Env::depot_cost_from(const CircularOrbit& from, int object, double t, int d, double& dv, double& duration) const {
+TransferCost Env::depot_cost_from(const CircularOrbit& from, int object, double t, int d) const {
   const CircularOrbit& depot = m_scenario.depots[d];
-  if (const auto* leg = leg_to_depot(object, d)) kessler::transfer_cost(from, depot, t, m_config, *leg, dv, duration);
-  else kessler::transfer_cost(from, depot, t, m_config, dv, duration);
+  if (const auto* leg = leg_to_depot(object, d)) return kessler::transfer_cost(from, depot, t, m_config, *leg);
+  return kessler::transfer_cost(from, depot, t, m_config);
 }
 
 double Env::depot_dv_after(int j, double t) const {
   if (j < 0 || j >= n_debris()) throw std::out_of_range(fmt::format("Env::depot_dv_after: debris {} outside [0, {})", j, n_debris()));
   const Debris& deb = m_scenario.debris[j];
   double best = INFINITY;
-  for (int d = 0; d < static_cast<int>(m_scenario.depots.size()); ++d) {
-    double dv, dur;
-    depot_cost_from(deb.orbit, deb.catalogue_index, t, d, dv, dur);
-    best = std::min(best, dv);
-  }
+  for (int d = 0; d < static_cast<int>(m_scenario.depots.size()); ++d)
+    best = std::min(best, depot_cost_from(deb.orbit, deb.catalogue_index, t, d).dv);
   return best;
 }
 
@@ -164,18 +165,15 @@ TransferPlan Env::depot_plan(int d) const {
   return plan_transfer(m_orbit, depot, m_time, m_config);
 }
 
-void Env::direct_cost(int j, double& dv, double& duration) const {
-  if (const auto* leg = leg_to(j))
-    kessler::transfer_cost(m_orbit, m_scenario.debris[j].orbit, m_time, m_config, *leg, dv, duration);
-  else
-    kessler::transfer_cost(m_orbit, m_scenario.debris[j].orbit, m_time, m_config, dv, duration);
+TransferCost Env::direct_cost(int j) const {
+  if (const auto* leg = leg_to(j)) return kessler::transfer_cost(m_orbit, m_scenario.debris[j].orbit, m_time, m_config, *leg);
+  return kessler::transfer_cost(m_orbit, m_scenario.debris[j].orbit, m_time, m_config);
 }
 
 void Env::ensure_transfers() const {
   if (m_costs_ok) return;
   for (int j = 0; j < n_debris(); ++j) {
-    if (m_visited[j]) { m_costs[j] = Cost{0, 0}; continue; }
-    direct_cost(j, m_costs[j].dv, m_costs[j].duration);
+    m_costs[j] = m_visited[j] ? TransferCost{0, 0} : direct_cost(j);
   }
   m_costs_ok = true;
 }
@@ -186,15 +184,13 @@ TransferPlan Env::transfer(int j) const {
   return plan_transfer(m_orbit, m_scenario.debris[j].orbit, m_time, m_config);
 }
 
-void Env::transfer_cost(int j, double& dv, double& duration) const {
+TransferCost Env::transfer_cost(int j) const {
   if (j < 0 || j >= n_debris()) throw std::out_of_range(fmt::format("Env::transfer_cost: debris {} outside [0, {})", j, n_debris()));
   if (m_costs_ok || m_visited[j]) {
     ensure_transfers();
-    dv = m_costs[j].dv;
-    duration = m_costs[j].duration;
-    return;
+    return m_costs[j];
   }
-  direct_cost(j, dv, duration);
+  return direct_cost(j);
 }
 
 void Env::ensure_depots() const {
@@ -202,16 +198,15 @@ void Env::ensure_depots() const {
   double best = INFINITY;
   int bi = 0;
   for (int d = 0; d < static_cast<int>(m_scenario.depots.size()); ++d) {
-    depot_cost(d, m_depot_costs[d].dv, m_depot_costs[d].duration);
+    m_depot_costs[d] = depot_cost(d);
     if (m_depot_costs[d].dv < best) { best = m_depot_costs[d].dv; bi = d; }
   }
   m_depot_index = bi;
 }
 
-int Env::nearest_depot(double* dv) const {
+DepotChoice Env::nearest_depot() const {
   ensure_depots();
-  if (dv) *dv = m_depot_costs[m_depot_index].dv;
-  return m_depot_index;
+  return {m_depot_index, m_depot_costs[m_depot_index]};
 }
 
 std::optional<TransferPlan> Env::action_plan(int action) const {
@@ -219,7 +214,7 @@ std::optional<TransferPlan> Env::action_plan(int action) const {
   switch (a.kind) {
     case ActionKind::visit: return transfer(a.debris);
     case ActionKind::refuel: {
-      return depot_plan(nearest_depot());
+      return depot_plan(nearest_depot().depot);
     }
     case ActionKind::ca_above:
     case ActionKind::ca_below: {
@@ -233,29 +228,31 @@ std::optional<TransferPlan> Env::action_plan(int action) const {
   return std::nullopt;
 }
 
-void Env::action_cost(int action, double& dv, double& duration) const {
+TransferCost Env::action_cost(int action) const {
   const Action a = decode(action);
-  dv = INFINITY;
-  duration = 0.0;
   switch (a.kind) {
-    case ActionKind::visit: transfer_cost(a.debris, dv, duration); return;
+    case ActionKind::visit: return transfer_cost(a.debris);
     case ActionKind::refuel: {
-      const Cost& c = m_depot_costs[nearest_depot(&dv)];
+      const TransferCost c = nearest_depot().cost;
       // no depot reachable: the service time alone (the action is unaffordable anyway)
-      duration = (c.dv < INFINITY ? c.duration : 0.0) + m_config.depot.service_time_h * 3600.0;
-      return;
+      return {c.dv, (c.dv < INFINITY ? c.duration : 0.0) + m_config.depot.service_time_h * 3600.0};
     }
     case ActionKind::ca_above:
     case ActionKind::ca_below: {
       const PendingHazard* h = hazard(a.debris);
-      if (!h) return;
+      if (!h) return {};
       const Detour& d = a.kind == ActionKind::ca_above ? h->above : h->below;
-      if (!d.valid) return;
-      dv = d.plan.dv;
-      duration = d.plan.duration;
-      return;
+      if (!d.valid) return {};
+      return d.plan.cost();
     }
   }
+  return {};
+}
+
+bool Env::affordable(int action) const {
+  if (!valid(action)) return false;
+  const TransferCost c = action_cost(action);
+  return c.dv <= m_fuel && m_time + c.duration <= m_config.t_max();
 }
 
 void Env::compute_mask() const {
@@ -265,9 +262,8 @@ void Env::compute_mask() const {
   const bool inf = m_config.env.mask_infeasible;
   const double tmax = m_config.t_max();
   auto feasible = [&](int action) {
-    double dv, dur;
-    action_cost(action, dv, dur);
-    return dv <= m_fuel && m_time + dur <= tmax;
+    const TransferCost c = action_cost(action);
+    return c.dv <= m_fuel && m_time + c.duration <= tmax;
   };
   if (inf) ensure_transfers();
   for (int j = 0; j < n; ++j) {
@@ -275,10 +271,11 @@ void Env::compute_mask() const {
     m_mask[j] = ok && (!inf || feasible(j));
   }
   m_mask[n] = m_eligible && (!inf || feasible(n));
+  const ActionSpace s = actions();
   for (const auto& h : m_pending) {
     const int j = h.debris;
-    m_mask[n + 1 + j] = h.above.valid && (!inf || feasible(n + 1 + j));
-    m_mask[2 * n + 1 + j] = h.below.valid && (!inf || feasible(2 * n + 1 + j));
+    m_mask[s.ca_above(j)] = h.above.valid && (!inf || feasible(s.ca_above(j)));
+    m_mask[s.ca_below(j)] = h.below.valid && (!inf || feasible(s.ca_below(j)));
   }
   m_mask_ok = true;
 }
@@ -294,7 +291,7 @@ int Env::n_valid() const {
 }
 
 Rng Env::hazard_stream(int j) const {
-  return Rng(derive_seed(m_hazard_seed ^ (0x9E37ULL * static_cast<std::uint64_t>(j + 1)), 0x20E + m_attempts[j]));
+  return Rng(derive_seed(m_hazard_seed ^ (0x9E37ULL * static_cast<std::uint64_t>(j + 1)), Stream::hazard_draw, m_attempts[j]));
 }
 
 void Env::draw_hazard(int j) {
@@ -435,7 +432,7 @@ StepResult Env::step(int action) {
       }
       case ActionKind::refuel: {
         if (!m_eligible) { invalid(); break; }
-        const int d = nearest_depot();
+        const int d = nearest_depot().depot;
         const TransferPlan p = depot_plan(d);
         executed = true;
         execute(action, p, p.duration + m_config.depot.service_time_h * 3600.0, m_scenario.depots[d], d, r);
@@ -483,7 +480,7 @@ std::size_t Env::memory_bytes() const {
   b += m_pending.capacity() * sizeof(PendingHazard);
   b += m_refuel_times.capacity() * sizeof(double);
   b += m_trace.capacity() * sizeof(TraceEntry) + m_executed.capacity() * sizeof(TransferPlan);
-  b += (m_costs.capacity() + m_depot_costs.capacity()) * sizeof(Cost) + m_mask.capacity();
+  b += (m_costs.capacity() + m_depot_costs.capacity()) * sizeof(TransferCost) + m_mask.capacity();
   if (m_depot_legs)  // shared by clones, counted in full
     b += sizeof(DepotLegs) + (m_depot_legs->from_depot.capacity() + m_depot_legs->to_depot.capacity()) * sizeof(astro::HohmannPlaneChangeResult);
   return b;

@@ -1,5 +1,7 @@
 #include "kessler/eval/evaluate.hpp"
 
+#include "kessler/plan/episode.hpp"
+
 #include <fmt/core.h>
 #include <fmt/format.h>
 
@@ -38,7 +40,7 @@ std::unique_ptr<Planner> make_planner(const std::string& s, const StrategyParams
 bool needs_policy(const std::string& s) { return s == "rl-rl" || s == "rl-greedy" || s == "greedy-rl"; }
 
 std::uint64_t test_scenario_seed(int c) { return TEST_SEED_BASE + static_cast<std::uint64_t>(c); }
-std::uint64_t test_hazard_seed(int c, int trial) { return derive_seed(test_scenario_seed(c), 0x7E57 + static_cast<std::uint64_t>(trial)); }
+std::uint64_t test_hazard_seed(int c, int trial) { return derive_seed(test_scenario_seed(c), Stream::test_hazard, static_cast<std::uint64_t>(trial)); }
 
 EpisodeResult run_episode(const Env& prototype, Planner& planner, const std::string& strategy, int c, int trial, Env* final_state) {
   Env env = prototype;
@@ -49,15 +51,9 @@ EpisodeResult run_episode(const Env& prototype, Planner& planner, const std::str
   r.scenario_seed = test_scenario_seed(c);
   r.hazard_seed = test_hazard_seed(c, trial);
   env.reset(r.scenario_seed, r.hazard_seed);
-  planner.begin_episode(derive_seed(r.hazard_seed, 0x91A7));
-  double wall = 0.0;
-  while (!env.done()) {
-    const auto t0 = std::chrono::steady_clock::now();
-    const int a = planner.choose(env);
-    wall += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    ++r.decisions;
-    (void)env.step(a);
-  }
+  const EpisodeRun run = play_episode(env, planner, derive_seed(r.hazard_seed, Stream::planner));
+  r.decisions = run.decisions;
+  const double wall = run.decision_ms;
   r.debris_visited = env.visited_count();
   r.mission_time_h = env.mission_time() / 3600.0;
   r.total_dv_kms = env.total_dv();
@@ -188,21 +184,6 @@ std::string summary_markdown(const std::vector<StrategySummary>& ss) {
                      x.episodes, x.avg, x.max, x.min, x.mean_time_h, x.mean_dv, x.mean_collisions, x.mean_refuels, x.mean_ca,
                      x.mean_hazards, x.mean_decision_ms);
   return s;
-}
-
-void write_atomic(const std::string& path, const std::string& text) {
-  namespace fs = std::filesystem;
-  const fs::path p(path);
-  if (p.has_parent_path()) fs::create_directories(p.parent_path());
-  const fs::path tmp = p.string() + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-    if (!f) throw std::runtime_error("cannot write '" + tmp.string() + "'");
-    f << text;
-    f.flush();
-    if (!f) throw std::runtime_error("write failed for '" + tmp.string() + "'");
-  }
-  fs::rename(tmp, p);
 }
 
 }  // namespace kessler

@@ -17,7 +17,7 @@
 
 #include "kessler/env/vector_env.hpp"
 #include "kessler/eval/evaluate.hpp"
-#include "kessler/plan/planner.hpp"
+#include "kessler/plan/episode.hpp"
 #include "kessler/util/framed_file.hpp"
 
 namespace kessler::learn {
@@ -64,7 +64,7 @@ Trainer::Trainer(const Config& config, TrainOptions opt) : m_config(config), m_o
   kessler::validate(m_config, "training configuration");
   torch::manual_seed(m_opt.seed);
   torch::set_num_threads(std::max(1, m_opt.threads));
-  m_rng.reseed(derive_seed(m_opt.seed, 0x9907));
+  m_rng.reseed(derive_seed(m_opt.seed, Stream::trainer_sampler));
   const auto& p = m_config.ppo;
   m_catalogue = load_catalogue(m_config);
   m_net = ActorCritic(network_shape(m_config, m_catalogue), p.ortho_init);
@@ -86,7 +86,7 @@ Trainer::~Trainer() = default;
 
 void Trainer::make_envs() {
   const auto& p = m_config.ppo;
-  const std::uint64_t base = derive_seed(m_opt.seed, 0xE11 + m_env_generation);
+  const std::uint64_t base = derive_seed(m_opt.seed, Stream::trainer_envs, m_env_generation);
   m_venv = std::make_unique<VectorEnv>(p.num_envs, m_config, base, m_opt.threads, m_catalogue, true);
   m_venv->set_seed_modulus(static_cast<std::uint64_t>(p.train_seeds));
   m_venv->reset();
@@ -266,7 +266,7 @@ Trainer::CloneStats Trainer::clone_greedy() {
   };
   std::vector<Episode> eps(p.bc_episodes);
   const auto& cat = m_catalogue;
-  const std::uint64_t base = derive_seed(m_opt.seed, 0xBC);
+  const std::uint64_t base = derive_seed(m_opt.seed, Stream::cloning);
   auto collect = [&](int b, int e) {
     Env env(m_config, cat);
     env.set_recording(false);
@@ -277,17 +277,17 @@ Trainer::CloneStats Trainer::clone_greedy() {
       Episode& ep = eps[k];
       const std::uint64_t raw = base + static_cast<std::uint64_t>(k);
       env.reset(raw % static_cast<std::uint64_t>(p.train_seeds), Env::default_hazard_seed(raw));
-      teacher->begin_episode(raw);
       rew.clear();
-      while (!env.done() && env.n_valid() > 0) {
-        env.observe(o.data());
-        const int a = teacher->choose(env);
+      EpisodeHooks hooks;
+      hooks.before_step = [&](const Env& now, int a) {
+        now.observe(o.data());
         ep.obs.insert(ep.obs.end(), o.begin(), o.end());
-        const auto& m = env.action_mask();
+        const auto& m = now.action_mask();
         ep.mask.insert(ep.mask.end(), m.begin(), m.end());
         ep.act.push_back(a);
-        rew.push_back(static_cast<float>(env.step(a).reward));
-      }
+      };
+      hooks.after_step = [&](const StepResult& r) { rew.push_back(static_cast<float>(r.reward)); };
+      (void)play_episode(env, *teacher, raw, hooks);
       ep.ret.resize(rew.size());
       double run = 0.0;
       for (int t = static_cast<int>(rew.size()) - 1; t >= 0; --t) ep.ret[t] = static_cast<float>(run = rew[t] + p.gamma * run);
@@ -380,8 +380,7 @@ double validation_mean(const Config& config, std::shared_ptr<const Catalogue> ca
   for (int c = 0; c < cases; ++c) {
     const std::uint64_t s = VALIDATION_SEED_BASE + static_cast<std::uint64_t>(c);
     env.reset(s, Env::default_hazard_seed(s));
-    planner.begin_episode(s);
-    while (!env.done()) (void)env.step(planner.choose(env));
+    (void)play_episode(env, planner, s);
     sum += env.visited_count();
   }
   return sum / std::max(1, cases);

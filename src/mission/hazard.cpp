@@ -22,10 +22,9 @@ double overlap_metric(const Zone& z, const Keepout& k, const Vec3& x) {
 
 Zone make_zone(const TransferPlan& nominal, double nu, double offset, double size) {
   Zone z;
-  Vec3 r, R, T, N;
-  nominal.hohmann_point(nu, r, R, T, N);
-  z.axis_r = R; z.axis_t = T; z.axis_n = N;
-  z.centre = r + offset * R;
+  const LegPoint q = nominal.hohmann_point(nu);
+  z.axis_r = q.R; z.axis_t = q.T; z.axis_n = q.N;
+  z.centre = q.r + offset * q.R;
   z.half = 0.5 * size;
   z.nu = nu;
   z.offset = offset;

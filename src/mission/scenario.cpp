@@ -84,7 +84,7 @@ std::shared_ptr<const Catalogue> load_catalogue(const Config& config) {
 Scenario make_scenario(const Config& config, const Catalogue& cat, std::uint64_t seed) {
   Scenario s;
   s.seed = seed;
-  Rng rng(derive_seed(seed, 0x5CE7A210));
+  Rng rng(derive_seed(seed, Stream::scenario));
   const int n = config.scenario.n_debris;
   s.debris.reserve(n);
   if (cat.source == "synthetic") {

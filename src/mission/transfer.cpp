@@ -124,7 +124,7 @@ Vec3 TransferPlan::position(double t) const {
   return propagate(a->r0, a->v0, tt - a->t0).r;
 }
 
-void TransferPlan::hohmann_point(double nu, Vec3& r, Vec3& R, Vec3& T, Vec3& N) const {
+LegPoint TransferPlan::hohmann_point(double nu) const {
   // Departure is an apsis of the leg: periapsis when climbing, apoapsis when descending.
   const double ra = r_depart, rb = r_leg;
   const double e = std::abs(rb - ra) / (ra + rb);
@@ -132,10 +132,12 @@ void TransferPlan::hohmann_point(double nu, Vec3& r, Vec3& R, Vec3& T, Vec3& N) 
   const double s = rb >= ra ? 1.0 : -1.0;
   const double rad = p / (1.0 + s * e * std::cos(nu));
   const Vec3 e1 = d_depart, e2 = h_transfer.cross(d_depart);
-  R = std::cos(nu) * e1 + std::sin(nu) * e2;
-  r = rad * R;
-  N = h_transfer;
-  T = N.cross(R);
+  LegPoint q;
+  q.R = std::cos(nu) * e1 + std::sin(nu) * e2;
+  q.r = rad * q.R;
+  q.N = h_transfer;
+  q.T = q.N.cross(q.R);
+  return q;
 }
 
 namespace {
@@ -264,17 +266,13 @@ TransferPlan plan_transfer(const CircularOrbit& from, const CircularOrbit& to, d
   return transfer_impl<true>(from, to, t, c, 0.0, &leg);
 }
 
-void transfer_cost(const CircularOrbit& from, const CircularOrbit& to, double t, const Config& c, double& dv, double& duration) {
-  const TransferPlan p = transfer_impl<false>(from, to, t, c, 0.0, nullptr);
-  dv = p.dv;
-  duration = p.duration;
+TransferCost transfer_cost(const CircularOrbit& from, const CircularOrbit& to, double t, const Config& c) {
+  return transfer_impl<false>(from, to, t, c, 0.0, nullptr).cost();
 }
 
-void transfer_cost(const CircularOrbit& from, const CircularOrbit& to, double t, const Config& c,
-                   const HohmannPlaneChangeResult& leg, double& dv, double& duration) {
-  const TransferPlan p = transfer_impl<false>(from, to, t, c, 0.0, &leg);
-  dv = p.dv;
-  duration = p.duration;
+TransferCost transfer_cost(const CircularOrbit& from, const CircularOrbit& to, double t, const Config& c,
+                           const HohmannPlaneChangeResult& leg) {
+  return transfer_impl<false>(from, to, t, c, 0.0, &leg).cost();
 }
 
 HohmannPlaneChangeResult transfer_leg(const CircularOrbit& from, const CircularOrbit& to) {

@@ -8,9 +8,8 @@
 namespace kessler {
 
 bool ca_decision_pending(const Env& env) {
-  const int n = env.n_debris();
   const auto& m = env.action_mask();
-  for (int a = n + 1; a < env.n_actions(); ++a) if (m[a]) return true;
+  for (int a = env.actions().first_ca(); a < env.n_actions(); ++a) if (m[a]) return true;
   return false;
 }
 
@@ -29,19 +28,17 @@ int GreedySequence::choose(const Env& env) {
   double best_dv = std::numeric_limits<double>::infinity(), best_dur = 0.0;
   for (int j = 0; j < n; ++j) {
     if (!m[j]) continue;
-    double dv, dur;
-    env.transfer_cost(j, dv, dur);
-    if (dv < best_dv) { best_dv = dv; best_dur = dur; best = j; }
+    const TransferCost c = env.transfer_cost(j);
+    if (c.dv < best_dv) { best_dv = c.dv; best_dur = c.duration; best = j; }
   }
-  if (m[n]) {
-    double refuel_dv, refuel_dur;
-    env.action_cost(n, refuel_dv, refuel_dur);
+  const int refuel_action = env.actions().refuel();
+  if (m[refuel_action]) {
     bool refuel = best < 0;
     if (!refuel) {
       // dv from the chosen target to the nearest depot, on arrival
       refuel = best_dv + env.depot_dv_after(best, env.time() + best_dur) > env.fuel();
     }
-    if (refuel && refuel_dv <= env.fuel()) return n;
+    if (refuel && env.action_cost(refuel_action).dv <= env.fuel()) return refuel_action;
   }
   return best >= 0 ? best : first_valid(env);
 }
@@ -50,10 +47,9 @@ int GreedyCA::choose(const Env& env) {
   const auto& m = env.action_mask();
   int best = -1;
   double best_dur = std::numeric_limits<double>::infinity();
-  for (int a = env.n_debris() + 1; a < env.n_actions(); ++a) {
+  for (int a = env.actions().first_ca(); a < env.n_actions(); ++a) {
     if (!m[a]) continue;
-    double dv, dur;
-    env.action_cost(a, dv, dur);
+    const double dur = env.action_cost(a).duration;
     if (dur < best_dur) { best_dur = dur; best = a; }
   }
   return best >= 0 ? best : first_valid(env);
@@ -70,7 +66,7 @@ int RandomPlanner::choose(const Env& env) {
 
 void Mode::begin_episode(std::uint64_t seed) {
   m_seq->begin_episode(seed);
-  m_ca->begin_episode(derive_seed(seed, 0xCA));
+  m_ca->begin_episode(derive_seed(seed, Stream::ca_planner));
 }
 
 int Mode::choose(const Env& env) { return ca_decision_pending(env) ? m_ca->choose(env) : m_seq->choose(env); }
@@ -162,8 +158,7 @@ struct Beam {
   // Visits so far, then fuel and time left; a state that can no longer reach a depot is a dead
   // end once its tank runs dry, so it pays more than the horizon can gain.
   double score() const {
-    double depot_dv = 0.0;
-    (void)env.nearest_depot(&depot_dv);
+    const double depot_dv = env.nearest_depot().cost.dv;
     const double stranded = depot_dv > env.fuel() ? 5.0 : 0.0;
     return reward + 0.5 * env.fuel_fraction() + 0.2 * (1.0 - env.time() / env.config().t_max()) - stranded;
   }
@@ -186,9 +181,7 @@ int BeamSearch::choose(const Env& root) {
       const auto& m = b.env.action_mask();
       for (int a = 0; a <= n; ++a) {  // Visit and Refuel (the model has no hazards)
         if (!m[a]) continue;
-        double dv, dur;
-        b.env.action_cost(a, dv, dur);
-        if (dv > b.env.fuel() || b.env.time() + dur > b.env.config().t_max()) continue;  // would end the episode
+        if (!b.env.affordable(a)) continue;  // would end the episode
         Beam c = b;
         if (c.first < 0) c.first = a;
         c.reward += c.env.step(a).reward;

@@ -12,20 +12,10 @@
 #include <limits>
 #include <sstream>
 
-#include "kessler/eval/evaluate.hpp"
 
 namespace kessler {
 
 static_assert(std::endian::native == std::endian::little, "policy files are little-endian float32");
-
-std::uint64_t fnv1a64(const void* data, std::size_t n, std::uint64_t h) {
-  const auto* p = static_cast<const unsigned char*>(data);
-  for (std::size_t k = 0; k < n; ++k) {
-    h ^= p[k];
-    h *= 0x100000001b3ULL;
-  }
-  return h;
-}
 
 namespace {
 constexpr const char* MAGIC = "KESSLER-POLICY 1";
@@ -67,7 +57,7 @@ MlpPolicy::MlpPolicy(const PolicyInfo& info) : m_info(info) {
     m_pi = make_net(info.obs_size, info.hidden, info.layers, info.n_actions);
   } else if (info.network == "set") {
     const int n = (info.n_actions - 1) / 3, G = info.global_size, F = info.per_debris, H = info.set_hidden;
-    if (G < 1 || F < 1 || H < 1 || G + n * F != info.obs_size || 3 * n + 1 != info.n_actions)
+    if (G < 1 || F < 1 || H < 1 || G + n * F != info.obs_size || ActionSpace{n}.size() != info.n_actions)
       throw PolicyError(fmt::format("set network: global {} + {} debris x {} does not make the observation size {}", G, n, F, info.obs_size));
     m_pi = make_net(G + F, H, 2, 3);
     m_pi.push_back({Eigen::MatrixXf::Zero(H, G + 2 * H), Eigen::VectorXf::Zero(H)});
@@ -107,10 +97,11 @@ void MlpPolicy::set_logits(const Eigen::VectorXf& x, float* out) const {
   const Eigen::MatrixXf lg = (l3.w * h).colwise() + l3.b;  // 3 x n
   Eigen::VectorXf pooled_in(G + 2 * h.rows());
   pooled_in << x.head(G), h.rowwise().mean(), h.rowwise().maxCoeff();
+  const ActionSpace s{n};
   for (int j = 0; j < n; ++j) {
-    out[j] = lg(0, j);
-    out[n + 1 + j] = lg(1, j);
-    out[2 * n + 1 + j] = lg(2, j);
+    out[s.visit(j)] = lg(0, j);
+    out[s.ca_above(j)] = lg(1, j);
+    out[s.ca_below(j)] = lg(2, j);
   }
   const Eigen::VectorXf hr = (lr1.w * pooled_in + lr1.b).cwiseMax(0.0f);
   out[n] = (lr.w * hr + lr.b)[0];

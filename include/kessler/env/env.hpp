@@ -25,6 +25,29 @@ struct Action {
   int debris;  // -1 for refuel
 };
 
+// The action encoding of MODEL.md section 7 for n debris, in one place: [0, n) Visit(j), n Refuel,
+// [n + 1, 2n + 1) CA_Above(j), [2n + 1, 3n + 1) CA_Below(j).
+struct ActionSpace {
+  int n = 0;
+  [[nodiscard]] constexpr int size() const { return 3 * n + 1; }
+  [[nodiscard]] constexpr int visit(int j) const { return j; }
+  [[nodiscard]] constexpr int refuel() const { return n; }
+  [[nodiscard]] constexpr int ca_above(int j) const { return n + 1 + j; }
+  [[nodiscard]] constexpr int ca_below(int j) const { return 2 * n + 1 + j; }
+  [[nodiscard]] constexpr int first_ca() const { return n + 1; }
+  [[nodiscard]] constexpr bool is_visit(int a) const { return a >= 0 && a < n; }
+  [[nodiscard]] constexpr bool is_refuel(int a) const { return a == n; }
+  [[nodiscard]] constexpr bool is_ca(int a) const { return a > n && a < size(); }
+  // The debris an action concerns (-1 for Refuel).
+  [[nodiscard]] constexpr int debris(int a) const { return a < n ? a : a == n ? -1 : a <= 2 * n ? a - n - 1 : a - 2 * n - 1; }
+};
+
+// The nearest depot (least dv to reach it) and the transfer there.
+struct DepotChoice {
+  int depot = 0;
+  TransferCost cost;
+};
+
 inline constexpr int OBSERVATION_VERSION = 2;
 
 struct StepResult {
@@ -69,7 +92,8 @@ class Env {
   StepResult step(int action);
 
   [[nodiscard]] int n_debris() const { return static_cast<int>(m_scenario.debris.size()); }
-  [[nodiscard]] int n_actions() const { return 3 * n_debris() + 1; }
+  [[nodiscard]] int n_actions() const { return actions().size(); }
+  [[nodiscard]] ActionSpace actions() const { return ActionSpace{n_debris()}; }
   [[nodiscard]] int obs_size() const;
   // The layout of docs/observation.md: global and per-depot entries first, then one block per debris.
   [[nodiscard]] int obs_global_size() const;
@@ -88,15 +112,17 @@ class Env {
 
   // The rendezvous plan to debris j from the current state (no hazard, no execution).
   [[nodiscard]] TransferPlan transfer(int j) const;
-  // dv [km/s] and duration [s] of the direct transfer to debris j (cached per state).
-  void transfer_cost(int j, double& dv, double& duration) const;
+  // The direct transfer to debris j (cached per state).
+  [[nodiscard]] TransferCost transfer_cost(int j) const;
   // The plan an action would fly from the current state; empty when it has none (a CA without a
   // pending hazard or detour). Refuel gives the plan to the nearest depot (without the service).
   [[nodiscard]] std::optional<TransferPlan> action_plan(int action) const;
-  // dv [km/s] and duration [s] an action would execute (Refuel includes the service time);
-  // infinite dv when it has no plan.
-  void action_cost(int action, double& dv, double& duration) const;
-  [[nodiscard]] int nearest_depot(double* dv = nullptr) const;
+  // What an action would execute (Refuel includes the service time); infinite dv when it has no plan.
+  [[nodiscard]] TransferCost action_cost(int action) const;
+  // True when the action is valid and its dv and end time are within the fuel and time left (so
+  // stepping it cannot end the episode for fuel or time).
+  [[nodiscard]] bool affordable(int action) const;
+  [[nodiscard]] DepotChoice nearest_depot() const;
   // Least dv [km/s] from debris j's orbit at time t to a depot (the way back after visiting j).
   [[nodiscard]] double depot_dv_after(int j, double t) const;
 
@@ -146,10 +172,10 @@ class Env {
   // The cached Hohmann leg from the servicer's orbit to debris j, when both are catalogue objects.
   [[nodiscard]] const astro::HohmannPlaneChangeResult* leg_to(int j) const;
   [[nodiscard]] const astro::HohmannPlaneChangeResult* leg_to_depot(int object, int d) const;
-  void depot_cost(int d, double& dv, double& duration) const;
-  void depot_cost_from(const CircularOrbit& from, int object, double t, int d, double& dv, double& duration) const;
+  [[nodiscard]] TransferCost depot_cost(int d) const;
+  [[nodiscard]] TransferCost depot_cost_from(const CircularOrbit& from, int object, double t, int d) const;
   [[nodiscard]] TransferPlan depot_plan(int d) const;
-  void direct_cost(int j, double& dv, double& duration) const;
+  [[nodiscard]] TransferCost direct_cost(int j) const;
   void ensure_transfers() const;
   void ensure_depots() const;
   void compute_mask() const;
@@ -195,14 +221,11 @@ class Env {
   std::vector<TraceEntry> m_trace;
   std::vector<TransferPlan> m_executed;
   // caches for the current state
-  struct Cost {
-    double dv, duration;
-  };
-  mutable std::vector<Cost> m_costs;  // direct transfers
+  mutable std::vector<TransferCost> m_costs;  // direct transfers
   mutable bool m_costs_ok = false;
   mutable std::vector<std::uint8_t> m_mask;
   mutable bool m_mask_ok = false;
-  mutable std::vector<Cost> m_depot_costs;  // transfer to each depot, valid with m_depot_index
+  mutable std::vector<TransferCost> m_depot_costs;  // transfer to each depot, valid with m_depot_index
   mutable int m_depot_index = -1;           // nearest depot for the current state (-1: not computed)
 };
 

@@ -3,45 +3,15 @@
 // thread pool. Environment i starts with scenario seed `seed + i`; its k-th auto-reset uses
 // `seed + i + k * N`, so every episode of a run has its own seed.
 
-#include <atomic>
-#include <condition_variable>
 #include <cstdint>
 #include <functional>
 #include <memory>
-#include <mutex>
-#include <thread>
 #include <vector>
 
 #include "kessler/env/env.hpp"
+#include "kessler/util/thread_pool.hpp"
 
 namespace kessler {
-
-class ThreadPool {
- public:
-  explicit ThreadPool(int threads);
-  ~ThreadPool();
-  ThreadPool(const ThreadPool&) = delete;
-  ThreadPool& operator=(const ThreadPool&) = delete;
-  // Runs fn(i, i + 1) for every i in [0, n), items taken dynamically by the threads; returns when done.
-  void parallel_for(int n, const std::function<void(int, int)>& fn);
-  [[nodiscard]] int size() const { return m_threads; }
-
- private:
-  void worker(int id);
-  void run_items(const std::function<void(int, int)>& fn, int n);
-  std::atomic<int> m_next{0};
-  int m_threads;
-  std::vector<std::thread> m_workers;
-  std::mutex m_mutex;
-  std::condition_variable m_cv, m_done_cv;
-  const std::function<void(int, int)>* m_fn = nullptr;
-  int m_n = 0;
-  // Waiting first spins for a short while (a vector step is often followed by the next within
-  // microseconds, and waking a blocked thread costs tens of microseconds), then blocks.
-  std::atomic<int> m_pending{0};
-  std::atomic<std::uint64_t> m_generation{0};
-  std::atomic<bool> m_stop{false};
-};
 
 class VectorEnv {
  public:

@@ -10,6 +10,7 @@
 
 #include "kessler/plan/planner.hpp"
 #include "kessler/plan/policy.hpp"
+#include "kessler/util/io.hpp"
 
 namespace kessler {
 
@@ -81,8 +82,5 @@ struct StrategySummary {
 [[nodiscard]] std::string episodes_csv(const std::vector<EpisodeResult>& results);
 [[nodiscard]] std::string summary_csv(const std::vector<StrategySummary>& s);
 [[nodiscard]] std::string summary_markdown(const std::vector<StrategySummary>& s);
-
-// Writes text to path atomically (temporary file in the same folder, then rename).
-void write_atomic(const std::string& path, const std::string& text);
 
 }  // namespace kessler

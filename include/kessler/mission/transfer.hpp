@@ -27,6 +27,17 @@ struct Arc {
   Vec3 r0{0, 0, 0}, v0{0, 0, 0};
 };
 
+// What a transfer costs: total dv [km/s] (infinite when infeasible) and duration [s].
+struct TransferCost {
+  double dv = std::numeric_limits<double>::infinity();
+  double duration = 0.0;
+};
+
+// A point of a Hohmann leg with the local RTN axes there.
+struct LegPoint {
+  Vec3 r, R, T, N;
+};
+
 struct TransferPlan {
   bool feasible = false;      // false when no phasing orbit satisfies the altitude limits
   double dv = std::numeric_limits<double>::infinity();  // total [km/s]
@@ -49,11 +60,12 @@ struct TransferPlan {
   int n_arcs = 0;
 
   [[nodiscard]] double t_end() const { return t_start + duration; }
+  [[nodiscard]] TransferCost cost() const { return {dv, duration}; }
   [[nodiscard]] const Arc* arc(ArcKind kind) const;
   // Position and velocity on the plan at absolute time t (clamped to the plan).
   [[nodiscard]] Vec3 position(double t) const;
   // Point of the Hohmann leg at angle nu past departure, with the local RTN axes (columns).
-  void hohmann_point(double nu, Vec3& r, Vec3& R, Vec3& T, Vec3& N) const;
+  [[nodiscard]] LegPoint hohmann_point(double nu) const;
 };
 
 // Plans the rendezvous from circular orbit `from` to circular orbit `to` starting at time t.
@@ -61,10 +73,10 @@ struct TransferPlan {
 // by a coplanar Hohmann back to the target radius.
 [[nodiscard]] TransferPlan plan_transfer(const CircularOrbit& from, const CircularOrbit& to, double t,
                                          const Config& config, double detour = 0.0);
-// dv [km/s] (infinite when infeasible) and duration [s] of plan_transfer(from, to, t, config),
-// bit-identical, without building the arcs and burns (the environment's per-step cost table).
-void transfer_cost(const CircularOrbit& from, const CircularOrbit& to, double t, const Config& config, double& dv,
-                   double& duration);
+// The dv and duration of plan_transfer(from, to, t, config), bit-identical, without building the
+// arcs and burns (the environment's per-step cost table).
+[[nodiscard]] TransferCost transfer_cost(const CircularOrbit& from, const CircularOrbit& to, double t,
+                                         const Config& config);
 // The direct transfer's Hohmann leg, which depends on the two orbits' radii and planes only (not
 // on the time): hohmann_plane_change(from.a, to.a, angle between the planes).
 [[nodiscard]] astro::HohmannPlaneChangeResult transfer_leg(const CircularOrbit& from, const CircularOrbit& to);
@@ -72,8 +84,8 @@ void transfer_cost(const CircularOrbit& from, const CircularOrbit& to, double t,
 // Catalogue::leg): bit-identical results.
 [[nodiscard]] TransferPlan plan_transfer(const CircularOrbit& from, const CircularOrbit& to, double t,
                                          const Config& config, const astro::HohmannPlaneChangeResult& leg);
-void transfer_cost(const CircularOrbit& from, const CircularOrbit& to, double t, const Config& config,
-                   const astro::HohmannPlaneChangeResult& leg, double& dv, double& duration);
+[[nodiscard]] TransferCost transfer_cost(const CircularOrbit& from, const CircularOrbit& to, double t,
+                                         const Config& config, const astro::HohmannPlaneChangeResult& leg);
 
 struct PhasingChoice {
   bool feasible = false;

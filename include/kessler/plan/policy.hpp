@@ -103,7 +103,4 @@ class RlPlanner : public Planner {
   std::vector<float> m_obs, m_logits;
 };
 
-// FNV-1a 64-bit hash (file checksums).
-[[nodiscard]] std::uint64_t fnv1a64(const void* data, std::size_t n, std::uint64_t h = 0xcbf29ce484222325ULL);
-
 }  // namespace kessler

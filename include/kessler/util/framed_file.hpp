@@ -13,7 +13,7 @@
 #include <string>
 #include <utility>
 
-#include "kessler/eval/evaluate.hpp"
+#include "kessler/util/io.hpp"
 
 namespace kessler {
 
