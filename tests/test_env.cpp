@@ -15,10 +15,6 @@ std::shared_ptr<const Catalogue> catalogue() {
   static auto c = load_catalogue(Config{});
   return c;
 }
-int first_valid(const Env& e) {
-  for (int a = 0; a < e.n_actions(); ++a) if (e.valid(a)) return a;
-  return -1;
-}
 int random_valid(const Env& e, Rng& rng) {
   std::vector<int> v;
   for (int a = 0; a < e.n_actions(); ++a) if (e.valid(a)) v.push_back(a);

@@ -57,6 +57,9 @@ double vector_steps_per_s(const Config& c, std::shared_ptr<const Catalogue> cat,
   return rates[1];
 }
 
+// The stronger MCTS budget the README reports beside the paper's 200 simulations.
+constexpr int MCTS_STRONG_SIMULATIONS = 600;
+
 double decision_ms(Planner& p, const Config& c, std::shared_ptr<const Catalogue> cat, int decisions) {
   Env e(c, cat);
   double total = 0.0;
@@ -117,10 +120,20 @@ struct Register {
       j["env_memory_bytes"] = e.memory_bytes();
       GreedySequence g;
       j["greedy_decision_us"] = decision_ms(g, paper, cat, quick ? 200 : 2000) * 1e3;
-      Mcts m;
+      Mcts m;  // the paper's settings: 200 simulations, rollout depth 15, c = 1.5
       j["mcts_decision_ms"] = decision_ms(m, paper, cat, quick ? 5 : 40);
-      BeamSearch b;
+      MctsConfig strong;
+      strong.simulations = MCTS_STRONG_SIMULATIONS;
+      Mcts ms(strong);
+      j["mcts_strong_simulations"] = strong.simulations;
+      j["mcts_strong_decision_ms"] = decision_ms(ms, paper, cat, quick ? 3 : 20);
+      BeamSearch b;  // 8 / 4
       j["beam_decision_ms"] = decision_ms(b, paper, cat, quick ? 10 : 60);
+      BeamConfig wide;
+      wide.width = 32;
+      wide.depth = 8;
+      BeamSearch bw(wide);
+      j["beam_32x8_decision_ms"] = decision_ms(bw, paper, cat, quick ? 5 : 30);
       // One RL decision (observation + MLP forward + masked argmax) with the paper's network;
       // the weights are random (the cost does not depend on their values).
       PolicyInfo info;

@@ -23,13 +23,6 @@ std::vector<std::string> split(const std::string& s) {
   return out;
 }
 
-void add_planner_options(CLI::App* sub, StrategyParams& p) {
-  sub->add_option("--mcts-sims", p.mcts.simulations, "MCTS simulations per decision")->capture_default_str()->check(CLI::PositiveNumber);
-  sub->add_option("--mcts-depth", p.mcts.rollout_depth, "MCTS rollout depth")->capture_default_str()->check(CLI::NonNegativeNumber);
-  sub->add_option("--mcts-c", p.mcts.c_uct, "MCTS UCT exploration constant")->capture_default_str();
-  sub->add_option("--beam-width", p.beam.width, "Beam width")->capture_default_str()->check(CLI::PositiveNumber);
-  sub->add_option("--beam-depth", p.beam.depth, "Beam depth (decisions looked ahead)")->capture_default_str()->check(CLI::PositiveNumber);
-}
 
 // Episode trace and sampled trajectory of one mission, for the report's timeline and 3-D figure.
 nlohmann::json mission_json(const Env& env, const EpisodeResult& r) {
@@ -75,9 +68,11 @@ int run_eval(const Config& cfg, std::vector<EvalJob> jobs, const EvalOptions& op
   write_atomic((fs::path(out_dir) / "summary.csv").string(), summary_csv(summary));
   std::string md = "# Kessler evaluation\n\n";
   for (const auto& j : jobs) md += fmt::format("- {}: {} cases x {} trials\n", j.strategy, j.cases, j.trials);
-  md += fmt::format("- MCTS: {} simulations, rollout depth {}, c = {}; beam: width {}, depth {}\n- wall time {:.1f} s on {} jobs\n\n",
-                    opt.params.mcts.simulations, opt.params.mcts.rollout_depth, opt.params.mcts.c_uct, opt.params.beam.width,
-                    opt.params.beam.depth, wall, opt.jobs);
+  const auto& m = opt.params.mcts;
+  md += fmt::format("- MCTS: {} simulations, rollout depth {}, c = {}, evaluator {} ({} rollouts), prior {}, tree reuse {}; "
+                    "beam: width {}, depth {}\n- wall time {:.1f} s on {} jobs\n\n",
+                    m.simulations, m.rollout_depth, m.c_uct, m.evaluator, m.rollout_policy, m.prior, m.reuse_tree ? "on" : "off",
+                    opt.params.beam.width, opt.params.beam.depth, wall, opt.jobs);
   md += summary_markdown(summary);
   write_atomic((fs::path(out_dir) / "summary.md").string(), md);
   // one example mission per strategy (case 0, trial 0) for the report's timeline and 3-D view
@@ -106,17 +101,22 @@ void add_eval(CLI::App& app) {
     static std::string out = "results/eval";
     static EvalOptions opt;
     static PolicyOptions popt;
+    static PlannerOptions plopt;
     static bool quiet = false;
+    static int first_case = 0;
     copt.add(sub);
     popt.add(sub);
     sub->add_option("--strategies", strategies, fmt::format("Comma-separated: {} [default: all seven when a policy is available, "
                                                             "else the four non-learned ones]", fmt::join(strategy_names(), ", ")));
     sub->add_option("--cases", cases, "Test cases (scenario seeds), at most 100 in the protocol")->capture_default_str()->check(CLI::Range(1, 100000));
     sub->add_option("--trials", trials, "Hazard seeds per case")->capture_default_str()->check(CLI::Range(1, 100000));
+    sub->add_option("--first-case", first_case, "First test case: cases K .. K + N - 1 (scenario seeds 1,000,000 + k); "
+                                                "cases past 99 check a result outside the protocol's")
+        ->capture_default_str()->check(CLI::Range(0, 999999));
     sub->add_option("--jobs", jobs, "Parallel workers")->capture_default_str()->check(CLI::Range(1, 256));
     sub->add_option("--out", out, "Output folder")->capture_default_str();
     sub->add_flag("--quiet", quiet, "No progress bar");
-    add_planner_options(sub, opt.params);
+    plopt.add(sub);
     registry().push_back({sub, [] {
       std::vector<EvalJob> js;
       std::string list = strategies;
@@ -130,10 +130,12 @@ void add_eval(CLI::App& app) {
       }
       bool rl = false;
       for (const auto& s : split(list)) {
-        js.push_back({s, cases, trials});
+        js.push_back({s, cases, trials, first_case});
         rl = rl || needs_policy(s);
       }
-      const Config cfg = copt.resolve();
+      const Config cfg = plopt.apply(copt.resolve());
+      opt.params.mcts = cfg.mcts;
+      opt.params.beam = cfg.beam;
       if (rl) popt.load_into(opt.params, cfg);
       opt.jobs = jobs;
       opt.progress = !quiet;
@@ -146,7 +148,9 @@ void add_eval(CLI::App& app) {
     static bool full = false;
     static int jobs = 2;
     static std::string out = "results/main";
+    static PlannerOptions plopt;
     copt.add(sub);
+    plopt.add(sub);
     sub->add_flag("--full", full, "The complete protocol: 100 cases x 10 trials for every strategy, MCTS at 200 simulations");
     sub->add_option("--jobs", jobs, "Parallel workers")->capture_default_str()->check(CLI::Range(1, 256));
     sub->add_option("--out", out, "Output folder")->capture_default_str();
@@ -159,7 +163,9 @@ void add_eval(CLI::App& app) {
       } else {
         js = {{"greedy-greedy", 100, 10}, {"beam", 100, 10}, {"mcts", 100, 3}, {"random", 100, 10}};
       }
-      const Config cfg = copt.resolve();
+      const Config cfg = plopt.apply(copt.resolve());
+      opt.params.mcts = cfg.mcts;
+      opt.params.beam = cfg.beam;
       PolicyOptions popt;
       if (popt.available()) {
         try {
@@ -181,6 +187,7 @@ void add_eval(CLI::App& app) {
     static int test_case = 0, trial = 0;
     static StrategyParams params;
     static PolicyOptions popt;
+    static PlannerOptions plopt;
     static std::string out;
     copt.add(sub);
     popt.add(sub);
@@ -188,9 +195,11 @@ void add_eval(CLI::App& app) {
     sub->add_option("--case", test_case, "Test case (scenario seed 1000000 + case)")->capture_default_str()->check(CLI::NonNegativeNumber);
     sub->add_option("--trial", trial, "Trial (hazard seed)")->capture_default_str()->check(CLI::NonNegativeNumber);
     sub->add_option("--out", out, "Write mission.json (trace and trajectory) into this folder");
-    add_planner_options(sub, params);
+    plopt.add(sub);
     registry().push_back({sub, [] {
-      const Config cfg = copt.resolve();
+      const Config cfg = plopt.apply(copt.resolve());
+      params.mcts = cfg.mcts;
+      params.beam = cfg.beam;
       const auto cat = load_catalogue(cfg);
       Env proto(cfg, cat), fin(cfg, cat);
       if (needs_policy(strategy)) {

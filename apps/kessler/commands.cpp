@@ -1,5 +1,8 @@
 #include "commands.hpp"
 
+#include <fmt/core.h>
+
+#include <cctype>
 #include <filesystem>
 
 #include "kessler/mission/scenario.hpp"
@@ -54,6 +57,49 @@ int run_selected(CLI::App& app) {
 void ConfigOptions::add(CLI::App* sub) {
   sub->add_option("--preset", preset, "Configuration preset (paper, coplanar-depot)")->capture_default_str();
   sub->add_option("--config", file, "TOML configuration file (applied over the preset)");
+}
+
+void PlannerOptions::add(CLI::App* sub) {
+  struct Opt { const char* flag; const char* key; const char* help; bool quoted; };
+  static const Opt opts[] = {
+      {"--mcts-sims", "mcts.simulations", "MCTS simulations per decision ([mcts] simulations, paper 200)", false},
+      {"--mcts-depth", "mcts.rollout_depth", "MCTS rollout depth ([mcts] rollout_depth, paper 15)", false},
+      {"--mcts-c", "mcts.c_uct", "MCTS exploration constant ([mcts] c_uct, paper 1.5)", false},
+      {"--mcts-evaluator", "mcts.evaluator", "MCTS leaf evaluator: rollout or heuristic", true},
+      {"--mcts-rollout", "mcts.rollout_policy", "MCTS rollout policy: greedy or random", true},
+      {"--mcts-prior", "mcts.prior", "MCTS prior: none (UCT) or cost (PUCT)", true},
+      {"--mcts-reuse", "mcts.reuse_tree", "MCTS tree reuse between decisions: true or false", false},
+      {"--beam-width", "beam.width", "Beam width ([beam] width)", false},
+      {"--beam-depth", "beam.depth", "Beam depth, decisions looked ahead ([beam] depth)", false},
+  };
+  for (const Opt& o : opts) {
+    sub->add_option_function<std::string>(o.flag, [this, o](const std::string& v) {
+      std::string val = v;
+      if (!o.quoted)
+        for (char ch : v)
+          if (!std::isalnum(static_cast<unsigned char>(ch)) && ch != '.' && ch != '+' && ch != '-')
+            throw CLI::ValidationError(o.flag, fmt::format("'{}' is not a number or true/false", v));
+      if (o.quoted) {
+        val = "\"";
+        for (char ch : v) {
+          if (ch == '"' || ch == '\\') val += '\\';
+          if (static_cast<unsigned char>(ch) < 0x20) continue;  // no control characters in a name
+          val += ch;
+        }
+        val += "\"";
+      }
+      values.push_back({o.flag, o.key, val});
+    }, o.help);
+  }
+}
+
+kessler::Config PlannerOptions::apply(kessler::Config cfg) const {
+  for (const auto& v : values) {
+    const auto dot = v.key.find('.');
+    const std::string text = fmt::format("{} = {}\n", v.key.substr(dot + 1), v.toml);
+    cfg = kessler::config_from_toml("[" + v.key.substr(0, dot) + "]\n" + text, "option " + v.flag, cfg);
+  }
+  return cfg;
 }
 
 kessler::Config ConfigOptions::resolve() const {

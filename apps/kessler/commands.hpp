@@ -40,6 +40,18 @@ struct PolicyOptions {
   [[nodiscard]] bool available() const;
 };
 
+// The planner options (--mcts-sims, --beam-width, ...): each sets one key of [mcts] or [beam] over
+// the configuration, validated like the key in a file (range, allowed values).
+struct PlannerOptions {
+  struct Value {
+    std::string flag, key, toml;  // the option, its section.key, its value as TOML
+  };
+  std::vector<Value> values;
+  void add(CLI::App* sub);
+  // cfg with the options applied; throws ConfigError naming the option's key.
+  [[nodiscard]] kessler::Config apply(kessler::Config cfg) const;
+};
+
 // --preset NAME / --config FILE on a subcommand; resolve() gives the configuration.
 struct ConfigOptions {
   std::string preset = "paper";

@@ -29,6 +29,7 @@ const char* reason_name(Reason r) {
 Env::Env(const Config& config, std::shared_ptr<const Catalogue> catalogue)
     : m_config(config), m_catalogue(std::move(catalogue)) {
   validate(m_config);
+  m_tanker = m_config.depot.refuel == "tanker";
   if (!m_catalogue) throw std::invalid_argument("Env: catalogue is null");
   reset(0, default_hazard_seed(0));
   // Depot planes do not depend on the scenario seed: the legs between each depot and every
@@ -62,6 +63,7 @@ void Env::reset(std::uint64_t scenario_seed, std::uint64_t hazard_seed) {
   m_orbit = m_scenario.depots.front();
   m_orbit_object = -1;
   m_orbit_depot = 0;
+  m_orbit_debris = -1;
   m_time = 0.0;
   m_fuel = m_config.dv_max();
   m_eligible = false;
@@ -145,6 +147,7 @@ const astro::HohmannPlaneChangeResult* Env::leg_to_depot(int object, int d) cons
 TransferCost Env::depot_cost(int d) const { return depot_cost_from(m_orbit, m_orbit_object, m_time, d); }
 
 TransferCost Env::depot_cost_from(const CircularOrbit& from, int object, double t, int d) const {
+  if (m_tanker) return {0.0, 0.0};  // the tanker comes to the servicer
   const CircularOrbit& depot = m_scenario.depots[d];
   if (const auto* leg = leg_to_depot(object, d)) return kessler::transfer_cost(from, depot, t, m_config, *leg);
   return kessler::transfer_cost(from, depot, t, m_config);
@@ -160,6 +163,7 @@ double Env::depot_dv_after(int j, double t) const {
 }
 
 TransferPlan Env::depot_plan(int d) const {
+  if (m_tanker) return coast_plan(m_orbit, m_time, 0.0);
   const CircularOrbit& depot = m_scenario.depots[d];
   if (const auto* leg = leg_to_depot(m_orbit_object, d)) return plan_transfer(m_orbit, depot, m_time, m_config, *leg);
   return plan_transfer(m_orbit, depot, m_time, m_config);
@@ -370,9 +374,12 @@ void Env::execute(int action, const TransferPlan& plan, double duration, const C
   m_fuel -= dv;
   m_time += duration;
   m_total_dv += dv;
-  m_orbit = target;
-  m_orbit_object = a.kind == ActionKind::refuel ? -1 : m_scenario.debris[a.debris].catalogue_index;
-  m_orbit_depot = target_depot;
+  if (!(a.kind == ActionKind::refuel && m_tanker)) {  // a tanker refuel leaves the servicer on its orbit
+    m_orbit = target;
+    m_orbit_object = a.kind == ActionKind::refuel ? -1 : m_scenario.debris[a.debris].catalogue_index;
+    m_orbit_depot = target_depot;
+    m_orbit_debris = a.kind == ActionKind::refuel ? -1 : a.debris;
+  }
   clear_hazards();
   invalidate();
   if (m_record) m_executed.push_back(plan);
@@ -433,9 +440,11 @@ StepResult Env::step(int action) {
       case ActionKind::refuel: {
         if (!m_eligible) { invalid(); break; }
         const int d = nearest_depot().depot;
-        const TransferPlan p = depot_plan(d);
+        const double service = m_config.depot.service_time_h * 3600.0;
+        // tanker: the servicer coasts on its orbit through the service (checked against pending zones)
+        const TransferPlan p = m_tanker ? coast_plan(m_orbit, m_time, service) : depot_plan(d);
         executed = true;
-        execute(action, p, p.duration + m_config.depot.service_time_h * 3600.0, m_scenario.depots[d], d, r);
+        execute(action, p, m_tanker ? service : p.duration + service, m_scenario.depots[d], d, r);
         break;
       }
       case ActionKind::ca_above:

@@ -77,7 +77,7 @@ std::vector<EpisodeResult> evaluate(const Config& config, const std::vector<Eval
   for (int j = 0; j < static_cast<int>(jobs.size()); ++j) {
     (void)make_planner(jobs[j].strategy, opt.params);  // fail early on a bad name or a missing policy
     if (needs_policy(jobs[j].strategy)) opt.params.policy->check_compatible(config, opt.params.policy_source);
-    for (int c = 0; c < jobs[j].cases; ++c)
+    for (int c = jobs[j].first_case; c < jobs[j].first_case + jobs[j].cases; ++c)
       for (int t = 0; t < jobs[j].trials; ++t) items.push_back({j, c, t});
   }
   std::vector<EpisodeResult> out(items.size());

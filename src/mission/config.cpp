@@ -16,6 +16,8 @@ std::vector<ConfigField> config_fields(Config& c) {
   auto& s = c.scenario; auto& y = c.synthetic; auto& d = c.depot; auto& b = c.budget;
   auto& t = c.transfer; auto& h = c.hazard; auto& e = c.env; auto& r = c.reward;
   auto& p = c.ppo;
+  auto& m = c.mcts;
+  auto& bm = c.beam;
   return {
       {"scenario", "source", &s.source, 0, 0, "\"iridium33\" (bundled catalogue), \"synthetic\", or a TLE file path", {}},
       {"scenario", "n_debris", &s.n_debris, 1, 400, "debris sampled per episode", {}},
@@ -36,6 +38,7 @@ std::vector<ConfigField> config_fields(Config& c) {
       {"depot", "raan_offset_deg", &d.raan_offset_deg, -360, 360, "depot RAAN minus the catalogue's circular mean RAAN", {}},
       {"depot", "u_deg", &d.u_deg, -360, 360, "depot argument of latitude at t0", {}},
       {"depot", "service_time_h", &d.service_time_h, 0, 1000, "refuelling service time", {}},
+      {"depot", "refuel", &d.refuel, 0, 0, "\"depot\" (fly to the nearest depot) or \"tanker\" (a tanker comes; no transfer, the servicer coasts)", {"depot", "tanker"}},
       {"budget", "dv_max_kms", &b.dv_max_kms, 1e-6, 100, "tank capacity as delta-v", {}},
       {"budget", "t_max_days", &b.t_max_days, 1e-6, 3650, "mission duration", {}},
       {"transfer", "k_max", &t.k_max, 1, 100000, "most phasing revolutions", {}},
@@ -92,16 +95,37 @@ std::vector<ConfigField> config_fields(Config& c) {
       {"ppo", "checkpoint_every", &p.checkpoint_every, 1, 1000000, "updates between checkpoints", {}},
       {"ppo", "eval_every", &p.eval_every, 0, 1000000, "updates between validation evaluations (0: off)", {}},
       {"ppo", "eval_cases", &p.eval_cases, 1, 100000, "validation scenarios (seeds 2,000,000 + case)", {}},
+      {"mcts", "simulations", &m.simulations, 1, 10000000, "simulations per decision (paper 200)", {}},
+      {"mcts", "rollout_depth", &m.rollout_depth, 0, 100000, "rollout-policy steps below a new leaf (paper 15)", {}},
+      {"mcts", "c_uct", &m.c_uct, 0, 1e6, "exploration constant on returns normalised to [0, 1] (paper 1.5)", {}},
+      {"mcts", "evaluator", &m.evaluator, 0, 0, "leaf value: \"rollout\" (rollout policy, then the heuristic) or \"heuristic\" alone", {"rollout", "heuristic"}},
+      {"mcts", "rollout_policy", &m.rollout_policy, 0, 0, "rollout policy over affordable actions", {"greedy", "random"}},
+      {"mcts", "prior", &m.prior, 0, 0, "\"none\" (UCT) or \"cost\" (PUCT, prior from the transfer costs)", {"none", "cost"}},
+      {"mcts", "prior_scale_kms", &m.prior_scale_kms, 1e-6, 1e6, "cost prior: weight exp(-(dv + lambda * time) / this)", {}},
+      {"mcts", "reuse_tree", &m.reuse_tree, 0, 0, "keep the subtree of the action played and the outcome seen", {}},
+      {"mcts", "widening", &m.widening, 0, 1, "progressive widening: a node with N visits considers widening_base + N^this edges (0: all)", {}},
+      {"mcts", "widening_base", &m.widening_base, 1, 100000, "edges a new node considers (greedy's choice first, Refuel next, then by cost)", {}},
+      {"beam", "width", &bm.width, 1, 100000, "states kept per level", {}},
+      {"beam", "depth", &bm.depth, 1, 10000, "decisions looked ahead", {}},
+      {"beam", "visit_weight", &bm.visit_weight, 0, 1e6, "score per visit", {}},
+      {"beam", "fuel_weight", &bm.fuel_weight, 0, 1e6, "score per fuel fraction left", {}},
+      {"beam", "time_weight", &bm.time_weight, 0, 1e6, "score per fraction of the mission time left (charges for service hours)", {}},
+      {"beam", "stranded_penalty", &bm.stranded_penalty, 0, 1e6, "score lost when no depot is reachable with the fuel left", {}},
+      {"beam", "completion", &bm.completion, 0, 0, "rank the deepest level by visits + a greedy completion (\"greedy\") or by the score (\"none\")", {"greedy", "none"}},
   };
 }
 
-std::vector<std::string> preset_names() { return {"paper", "coplanar-depot"}; }
+std::vector<std::string> preset_names() { return {"paper", "coplanar-depot", "tanker"}; }
 
 Config preset(const std::string& name) {
   Config c;
   if (name == "paper") return c;
   if (name == "coplanar-depot") {
     c.depot.plane = "debris-mean";
+    return c;
+  }
+  if (name == "tanker") {
+    c.depot.refuel = "tanker";
     return c;
   }
   throw ConfigError(fmt::format("unknown preset '{}' (known: {})", name, fmt::join(preset_names(), ", ")));
@@ -244,7 +268,7 @@ std::string config_to_toml(const Config& cc, bool without_learning) {
   std::string out = "# Kessler mission configuration (units in the key names; see docs/model.md)\n";
   std::string section;
   for (const auto& f : config_fields(c)) {
-    if (without_learning && f.section == "ppo") continue;
+    if (without_learning && (f.section == "ppo" || f.section == "mcts" || f.section == "beam")) continue;
     if (f.section != section) {
       section = f.section;
       out += "\n[" + section + "]\n";

@@ -275,6 +275,21 @@ TransferCost transfer_cost(const CircularOrbit& from, const CircularOrbit& to, d
   return transfer_impl<false>(from, to, t, c, 0.0, &leg).cost();
 }
 
+TransferPlan coast_plan(const CircularOrbit& orbit, double t, double duration) {
+  TransferPlan p;
+  p.feasible = true;
+  p.dv = 0.0;
+  p.duration = duration;
+  p.t_start = t;
+  p.t_wait = duration;
+  p.r_depart = p.r_leg = orbit.a;
+  p.h_transfer = orbit.h;
+  p.d_depart = orbit.position(t) / orbit.a;
+  p.arcs[0] = Arc{ArcKind::wait, t, t + duration, orbit.position(t), orbit.velocity(t)};
+  p.n_arcs = 1;
+  return p;
+}
+
 HohmannPlaneChangeResult transfer_leg(const CircularOrbit& from, const CircularOrbit& to) {
   Vec3 nodes;
   double sin_theta;

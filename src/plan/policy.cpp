@@ -128,7 +128,15 @@ void MlpPolicy::check_compatible(const Config& config, const std::string& source
   if (m_info.obs_size != probe.obs_size()) fail(fmt::format("observation size {} (this configuration: {})", m_info.obs_size, probe.obs_size()));
   if (m_info.n_actions != probe.n_actions()) fail(fmt::format("{} actions (this configuration: {})", m_info.n_actions, probe.n_actions()));
   const std::string here = config_to_toml(config, true);
-  if (here != m_info.config_toml) fail("the mission configuration differs: " + first_difference(m_info.config_toml, here));
+  // The recorded configuration resolved by this build: a key added since the policy was written
+  // takes its default, which is the model the policy was trained on.
+  std::string recorded = m_info.config_toml;
+  try {
+    recorded = config_to_toml(config_from_toml(m_info.config_toml, source + " (recorded configuration)"), true);
+  } catch (const ConfigError&) {
+    // a key this build no longer knows: compare the text as recorded
+  }
+  if (here != recorded) fail("the mission configuration differs: " + first_difference(recorded, here));
 }
 
 void MlpPolicy::save(const std::string& path) const {

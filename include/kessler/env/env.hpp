@@ -132,6 +132,8 @@ class Env {
   [[nodiscard]] double fuel() const { return m_fuel; }              // km/s left
   [[nodiscard]] double fuel_fraction() const { return m_fuel / m_config.dv_max(); }
   [[nodiscard]] bool refuel_eligible() const { return m_eligible; }
+  // Refuel mode "tanker" (MODEL.md section 6): a refuel flies no transfer.
+  [[nodiscard]] bool tanker() const { return m_tanker; }
   [[nodiscard]] int steps() const { return m_steps; }
   [[nodiscard]] int visited_count() const { return m_n_visited; }
   [[nodiscard]] bool visited(int j) const { return m_visited[j] != 0; }
@@ -147,6 +149,8 @@ class Env {
   void reseed_hazards(std::uint64_t hazard_seed) { m_hazard_seed = hazard_seed; }
   [[nodiscard]] std::uint64_t hazard_seed() const { return m_hazard_seed; }
   [[nodiscard]] const CircularOrbit& servicer_orbit() const { return m_orbit; }
+  // Where the servicer is: the debris whose orbit it is on, or -1 - d on depot d.
+  [[nodiscard]] int location() const { return m_orbit_debris >= 0 ? m_orbit_debris : -1 - m_orbit_depot; }
   [[nodiscard]] const Scenario& scenario() const { return m_scenario; }
   [[nodiscard]] const Config& config() const { return m_config; }
   [[nodiscard]] const Catalogue& catalogue() const { return *m_catalogue; }
@@ -200,6 +204,7 @@ class Env {
   CircularOrbit m_orbit;  // servicer's planning orbit
   int m_orbit_object = -1;  // its catalogue object (-1: a depot, or a synthetic scenario)
   int m_orbit_depot = -1;   // or its depot
+  int m_orbit_debris = -1;  // the debris whose orbit it is (-1: a depot)
   // Hohmann legs between each depot and every catalogue object (from_depot[d * objects + o],
   // to_depot[o * depots + d]); shared by copies.
   struct DepotLegs {
@@ -209,6 +214,7 @@ class Env {
   std::shared_ptr<const DepotLegs> m_depot_legs;
   double m_time = 0.0, m_fuel = 0.0;
   bool m_eligible = false, m_done = true, m_record = true, m_applied = false;
+  bool m_tanker = false;  // refuel mode "tanker": refuelling flies no transfer
   Reason m_reason = Reason::none;
   int m_steps = 0, m_n_visited = 0;
   std::vector<std::uint8_t> m_visited;

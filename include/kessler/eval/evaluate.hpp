@@ -56,6 +56,7 @@ struct EvalJob {
   std::string strategy;
   int cases = 100;
   int trials = 10;
+  int first_case = 0;  // cases first_case .. first_case + cases - 1 (scenario seeds 1,000,000 + k)
 };
 
 struct EvalOptions {

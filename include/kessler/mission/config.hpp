@@ -35,6 +35,9 @@ struct DepotConfig {
   std::vector<double> raan_offset_deg = {0.0};  // from the catalogue's circular mean RAAN
   std::vector<double> u_deg = {0.0};            // argument of latitude at t0
   double service_time_h = 2.5;
+  // "depot": the servicer flies to the nearest depot (MODEL.md section 6); "tanker": a tanker comes
+  // to the servicer, no transfer is flown and the servicer coasts on its orbit during the service.
+  std::string refuel = "depot";
 };
 
 struct BudgetConfig {
@@ -113,6 +116,37 @@ struct PpoConfig {
   int eval_cases = 20;            // validation scenarios (seeds 2,000,000 + case)
 };
 
+// Monte Carlo tree search (MODEL.md section 8). The paper's numbers are the defaults.
+struct MctsConfig {
+  int simulations = 200;                 // per decision (paper)
+  int rollout_depth = 15;                // steps of the rollout policy below a new leaf (paper)
+  double c_uct = 1.5;                    // exploration constant on normalised returns (paper)
+  std::string evaluator = "rollout";     // leaf value: "rollout" (rollout, then the heuristic) or "heuristic"
+  std::string rollout_policy = "greedy"; // "greedy" (least dv, refuel rule) or "random" (affordable actions)
+  std::string prior = "none";            // "none" (UCT) or "cost" (PUCT with a prior from the transfer costs)
+  double prior_scale_kms = 0.25;         // cost prior: weight exp(-(dv + lambda * time) / this)
+  bool reuse_tree = true;                // keep the subtree of the action played and the outcome seen
+  // Progressive widening: a node with N visits considers its first widening_base + N^widening
+  // edges, ordered greedy's choice first, Refuel next, then by transfer cost (0: every edge).
+  double widening = 0.3;
+  int widening_base = 2;
+};
+
+// Beam search over the hazard-free model (MODEL.md section 8); score = visit_weight * visits +
+// fuel_weight * fuel fraction + time_weight * time-left fraction - stranded_penalty when no depot
+// is reachable with the fuel left.
+struct BeamConfig {
+  int width = 8;
+  int depth = 4;
+  double visit_weight = 1.0;
+  double fuel_weight = 0.5;
+  double time_weight = 0.2;
+  double stranded_penalty = 5.0;
+  // The deepest level's states are ranked by visits plus what a greedy completion to the end of the
+  // episode adds ("greedy"), or by the score alone ("none").
+  std::string completion = "greedy";
+};
+
 struct Config {
   ScenarioConfig scenario;
   SyntheticConfig synthetic;
@@ -123,6 +157,8 @@ struct Config {
   EnvConfig env;
   RewardConfig reward;
   PpoConfig ppo;
+  MctsConfig mcts;
+  BeamConfig beam;
 
   [[nodiscard]] double dv_max() const { return budget.dv_max_kms; }
   [[nodiscard]] double t_max() const { return budget.t_max_days * 86400.0; }
@@ -150,8 +186,8 @@ std::vector<ConfigField> config_fields(Config& c);
 // Parses TOML text over `base`; errors name `source`, the line, the section and the key.
 [[nodiscard]] Config config_from_toml(const std::string& text, const std::string& source, Config base = {});
 [[nodiscard]] Config load_config(const std::string& path, Config base = {});
-// The whole configuration as TOML; without_learning leaves out [ppo] (the mission model alone,
-// which a policy file records).
+// The whole configuration as TOML; without_learning leaves out [ppo], [mcts] and [beam] (the
+// mission model alone, which a policy file records: planner settings do not change the mission).
 [[nodiscard]] std::string config_to_toml(const Config& c, bool without_learning = false);
 // Cross-field checks (list lengths, min < max); throws ConfigError.
 void validate(const Config& c, const std::string& source = "<config>");

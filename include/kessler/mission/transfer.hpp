@@ -87,6 +87,10 @@ struct TransferPlan {
 [[nodiscard]] TransferCost transfer_cost(const CircularOrbit& from, const CircularOrbit& to, double t,
                                          const Config& config, const astro::HohmannPlaneChangeResult& leg);
 
+// Coasting on circular orbit `orbit` from t for `duration` s with no burn: a feasible plan of zero dv
+// with one wait arc (a tanker refuel: the servicer stays on its orbit while it is serviced).
+[[nodiscard]] TransferPlan coast_plan(const CircularOrbit& orbit, double t, double duration);
+
 struct PhasingChoice {
   bool feasible = false;
   int k = 0;

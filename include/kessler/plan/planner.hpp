@@ -43,38 +43,59 @@ class RandomPlanner : public Planner {
   Rng m_rng{0};
 };
 
-struct MctsParams {
-  int simulations = 200;   // per decision
-  int rollout_depth = 15;  // random valid steps after the tree
-  double c_uct = 1.5;
-};
+using MctsParams = MctsConfig;
+class Evaluator;
 
-// UCT over action sequences (open loop); each simulation runs on a clone whose hazard stream is
-// reseeded from the planner's own generator, so the planner never sees the real future draws.
+// Monte Carlo tree search (MODEL.md section 8). Each simulation runs on a copy of the environment
+// whose hazard stream is reseeded from the planner's own generator (the planner never sees the
+// real future draws). Edges are the affordable actions of a state; a Visit edge keeps its two chance
+// outcomes (executed, or a hazard drawn) as separate child nodes. A new leaf is valued by the
+// evaluator; edge values are the rewards to come, normalised to [0, 1] by the range of the node's
+// edges for UCT (or PUCT with the evaluator's prior). Unvisited edges are tried first, in random
+// order (UCT) or by prior. The most visited root edge is played, and its subtree for the outcome
+// observed is kept for the next decision. A node considers its first widening_base + N^widening
+// edges (progressive widening), ordered greedy's choice first, Refuel next, then by cost.
 class Mcts : public Planner {
  public:
-  explicit Mcts(MctsParams p = {}) : m_p(p) {}
+  explicit Mcts(MctsParams p = {});
+  Mcts(MctsParams p, std::unique_ptr<Evaluator> evaluator);
+  ~Mcts() override;
   [[nodiscard]] std::string name() const override { return "mcts"; }
-  void begin_episode(std::uint64_t seed) override { m_rng.reseed(seed); }
+  void begin_episode(std::uint64_t seed) override;
   [[nodiscard]] int choose(const Env& env) override;
+  // Simulations the last decision inherited from the previous tree (tree reuse), for tests.
+  [[nodiscard]] int reused_visits() const { return m_reused; }
+
  private:
+  struct Edge;
+  struct Node;
+  int new_node(const Env& env);
+  double simulate(Env& env, int node, int depth);
+  int select(const Env& env, int node);
+  int find_root(const Env& env);
   MctsParams m_p;
+  std::unique_ptr<Evaluator> m_eval;
   Rng m_rng{0};
+  std::vector<Node> m_nodes;
+  // the decision played: its node and edge, and the env's step count then (tree reuse)
+  int m_last_node = -1, m_last_edge = -1, m_last_steps = -1, m_reused = 0;
+  std::vector<int> m_actions;
+  std::vector<double> m_prior;
 };
 
-struct BeamParams {
-  int width = 8;
-  int depth = 4;
-};
+using BeamParams = BeamConfig;
 
-// Receding-horizon beam search over the hazard-free model: expands every valid Visit and Refuel,
-// keeps the `width` best partial plans by (reward, then fuel and time left), and plays the first
-// action of the best plan after `depth` levels.
+// Receding-horizon beam search over the hazard-free model (MODEL.md section 8): each level expands
+// every affordable Visit and Refuel of the kept states; states in the same situation (visited set,
+// orbit, eligibility) are merged, keeping the one with more fuel and time left; the `width` best by
+// score are kept. The first action of the best state of the deepest level reached is played.
 class BeamSearch : public Planner {
  public:
   explicit BeamSearch(BeamParams p = {}) : m_p(p) {}
   [[nodiscard]] std::string name() const override { return "beam"; }
   [[nodiscard]] int choose(const Env& env) override;
+  // The score a state gets (the named weights of BeamConfig).
+  [[nodiscard]] double score(const Env& env) const;
  private:
   BeamParams m_p;
 };
@@ -93,6 +114,9 @@ class Mode : public Planner {
   std::string m_name;
   std::unique_ptr<Planner> m_seq, m_ca;
 };
+
+// The first valid action (a fallback; 0 when none).
+[[nodiscard]] int first_valid(const Env& env);
 
 // True when a pending hazard offers a valid CA action.
 [[nodiscard]] bool ca_decision_pending(const Env& env);

@@ -1,0 +1,310 @@
+// The search planners: MCTS on a pluggable leaf evaluator, and beam search with state merging.
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <unordered_map>
+#include <vector>
+
+#include "kessler/plan/evaluator.hpp"
+#include "kessler/plan/planner.hpp"
+#include "kessler/util/io.hpp"
+
+namespace kessler {
+
+// ---- MCTS ----
+
+struct Mcts::Edge {
+  int action = -1;
+  double prior = 0.0;
+  int visits = 0;
+  double value = 0.0;                     // sum of the rewards to come through this edge
+  int executed = -1, hazard = -1;         // child nodes per chance outcome (-1: not yet)
+};
+
+struct Mcts::Node {
+  std::vector<Edge> edges;
+  int visits = 0;
+  bool has_prior = false;
+};
+
+Mcts::Mcts(MctsParams p) : Mcts(p, make_evaluator(p)) {}
+Mcts::Mcts(MctsParams p, std::unique_ptr<Evaluator> evaluator) : m_p(std::move(p)), m_eval(std::move(evaluator)) {}
+Mcts::~Mcts() = default;
+
+void Mcts::begin_episode(std::uint64_t seed) {
+  m_rng.reseed(derive_seed(seed, Stream::search));
+  m_nodes.clear();
+  m_last_node = m_last_edge = m_last_steps = -1;
+  m_reused = 0;
+}
+
+int Mcts::new_node(const Env& env) {
+  Node nd;
+  m_actions = affordable_actions(env);
+  // order: greedy's choice, then Refuel, then the others by the cost prior's weight
+  if (m_actions.size() > 1) {
+    m_prior.assign(m_actions.size(), 0.0);
+    CostPrior(m_p.prior_scale_kms)(env, m_actions, m_prior);
+    GreedySequence g;
+    GreedyCA gca;
+    const int first = ca_decision_pending(env) ? gca.choose(env) : g.choose(env);
+    const int refuel = env.actions().refuel();
+    std::vector<std::pair<double, int>> key(m_actions.size());
+    for (std::size_t q = 0; q < m_actions.size(); ++q) {
+      const int a = m_actions[q];
+      key[q] = {a == first ? 3.0 : a == refuel ? 2.0 : m_prior[q], a};
+    }
+    std::stable_sort(key.begin(), key.end(), [](const auto& x, const auto& y) { return x.first > y.first; });
+    for (std::size_t q = 0; q < m_actions.size(); ++q) m_actions[q] = key[q].second;
+  }
+  nd.edges.resize(m_actions.size());
+  m_prior.assign(m_actions.size(), 0.0);
+  nd.has_prior = !m_actions.empty() && m_eval->prior(env, m_actions, m_prior);
+  for (std::size_t q = 0; q < m_actions.size(); ++q) {
+    nd.edges[q].action = m_actions[q];
+    nd.edges[q].prior = nd.has_prior ? m_prior[q] : 1.0 / m_actions.size();
+  }
+  m_nodes.push_back(std::move(nd));
+  return static_cast<int>(m_nodes.size()) - 1;
+}
+
+int Mcts::select(const Env& env, int node) {
+  const Node& nd = m_nodes[node];
+  // returns normalised to [0, 1] by the range of the node's own edges (UCT's constant then means
+  // the same at the root and deep in the tree, whatever the rewards still to come there)
+  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+  for (const Edge& e : nd.edges)
+    if (e.visits > 0) { lo = std::min(lo, e.value / e.visits); hi = std::max(hi, e.value / e.visits); }
+  const double range = hi - lo;
+  const double sqrt_n = std::sqrt(static_cast<double>(std::max(1, nd.visits)));
+  const double log_n = std::log(static_cast<double>(std::max(1, nd.visits)));
+  int best = -1;
+  double best_u = -std::numeric_limits<double>::infinity();
+  int untried = 0;
+  const int width = m_p.widening > 0.0
+                        ? m_p.widening_base + static_cast<int>(std::pow(static_cast<double>(nd.visits), m_p.widening))
+                        : static_cast<int>(nd.edges.size());
+  int considered = 0;
+  for (int q = 0; q < static_cast<int>(nd.edges.size()) && considered < width; ++q) {
+    const Edge& e = nd.edges[q];
+    // open loop below a drawn hazard: the sampled zone differs, so an edge may not apply
+    if (!env.affordable(e.action)) continue;
+    ++considered;
+    double u;
+    if (e.visits == 0) {
+      if (!nd.has_prior) {
+        // UCT tries every edge once first, in uniformly random order (reservoir sampling)
+        if (m_rng.below(static_cast<std::uint64_t>(++untried)) == 0) best = q;
+        best_u = std::numeric_limits<double>::infinity();
+        continue;
+      }
+      u = m_p.c_uct * e.prior * sqrt_n;  // PUCT: Q of an unvisited edge counts as 0
+    } else {
+      const double q_norm = range > 0.0 ? (e.value / e.visits - lo) / range : 0.5;
+      u = nd.has_prior ? q_norm + m_p.c_uct * e.prior * sqrt_n / (1.0 + e.visits)
+                       : q_norm + m_p.c_uct * std::sqrt(log_n / e.visits);
+    }
+    if (untried == 0 && u > best_u) { best_u = u; best = q; }
+  }
+  return best;
+}
+
+// One simulation from `node` with env in that node's state; returns the rewards to come.
+double Mcts::simulate(Env& env, int node, int depth) {
+  if (env.done()) return 0.0;
+  const int q = select(env, node);
+  if (q < 0) return 0.0;  // nothing affordable: the episode ends with nothing more gained
+  const int action = m_nodes[node].edges[q].action;
+  const StepResult r = env.step(action);
+  const bool hazard = r.hazard;
+  int child = hazard ? m_nodes[node].edges[q].hazard : m_nodes[node].edges[q].executed;
+  double g = r.reward;
+  if (child < 0) {
+    // expand the outcome seen and value the new leaf with the evaluator
+    if (!env.done()) {
+      child = new_node(env);
+      Edge& e = m_nodes[node].edges[q];
+      (hazard ? e.hazard : e.executed) = child;
+      g += m_eval->value(env, m_rng);
+    }
+  } else {
+    g += simulate(env, child, depth + 1);
+  }
+  Edge& e = m_nodes[node].edges[q];
+  e.visits += 1;
+  e.value += g;
+  m_nodes[node].visits += 1;
+  return g;
+}
+
+// The node for the real state: the subtree of the last action played, for the outcome observed.
+int Mcts::find_root(const Env& env) {
+  m_reused = 0;
+  if (m_p.reuse_tree && m_last_node >= 0 && env.steps() == m_last_steps + 1) {
+    const Edge& e = m_nodes[m_last_node].edges[m_last_edge];
+    const ActionSpace s = env.actions();
+    const int j = s.debris(e.action);
+    const bool hazard_seen = s.is_visit(e.action) && env.hazard(j) != nullptr;
+    const int child = hazard_seen ? e.hazard : e.executed;
+    if (child >= 0) {
+      m_reused = m_nodes[child].visits;
+      // a reused hazard node holds edges for the zones simulated, not the one drawn: rebuild its
+      // edge list for the real state, keeping the statistics of the edges that still apply
+      if (hazard_seen) {
+        Node fresh = std::move(m_nodes[new_node(env)]);
+        m_nodes.pop_back();
+        for (Edge& ne : fresh.edges)
+          for (const Edge& oe : m_nodes[child].edges)
+            if (oe.action == ne.action) { const double p = ne.prior; ne = oe; ne.prior = p; }
+        fresh.visits = 0;
+        for (const Edge& ne : fresh.edges) fresh.visits += ne.visits;
+        m_reused = fresh.visits;
+        m_nodes[child] = std::move(fresh);
+      }
+      return child;
+    }
+  }
+  m_nodes.clear();
+  return new_node(env);
+}
+
+int Mcts::choose(const Env& real) {
+  const int root = find_root(real);
+  if (m_nodes[root].edges.empty()) {
+    m_last_node = -1;
+    GreedySequence g;  // nothing affordable: any choice ends the episode
+    return g.choose(real);
+  }
+  Env env = real;
+  env.set_recording(false);
+  for (int sim = 0; sim < m_p.simulations; ++sim) {
+    env = real;
+    env.set_recording(false);
+    env.reseed_hazards(m_rng.next());
+    (void)simulate(env, root, 0);
+  }
+  const Node& nd = m_nodes[root];
+  int best = 0;
+  for (int q = 1; q < static_cast<int>(nd.edges.size()); ++q) {
+    const Edge& a = nd.edges[q];
+    const Edge& b = nd.edges[best];
+    if (a.visits > b.visits || (a.visits == b.visits && a.visits > 0 && a.value / a.visits > b.value / b.visits)) best = q;
+  }
+  m_last_node = root;
+  m_last_edge = best;
+  m_last_steps = real.steps();
+  return nd.edges[best].action;
+}
+
+// ---- beam search ----
+
+double BeamSearch::score(const Env& env) const {
+  const double depot_dv = env.nearest_depot().cost.dv;
+  const double stranded = depot_dv > env.fuel() ? m_p.stranded_penalty : 0.0;
+  const double t_left = 1.0 - env.time() / env.config().t_max();
+  return m_p.visit_weight * env.visited_count() + m_p.fuel_weight * env.fuel_fraction() + m_p.time_weight * t_left -
+         stranded;
+}
+
+namespace {
+struct BeamState {
+  Env env;
+  int first = -1;
+  double score = 0.0;
+};
+
+std::uint64_t situation_key(const Env& env) {
+  std::uint64_t h = 0xcbf29ce484222325ULL;
+  for (int j = 0; j < env.n_debris(); ++j) {
+    const std::uint8_t v = env.visited(j);
+    h = fnv1a64(&v, 1, h);
+  }
+  const int where = env.location();
+  const std::uint8_t elig = env.refuel_eligible();
+  h = fnv1a64(&where, sizeof where, h);
+  return fnv1a64(&elig, 1, h);
+}
+
+bool same_situation(const Env& a, const Env& b) {
+  if (a.location() != b.location() || a.refuel_eligible() != b.refuel_eligible()) return false;
+  for (int j = 0; j < a.n_debris(); ++j)
+    if (a.visited(j) != b.visited(j)) return false;
+  return true;
+}
+
+// a replaces b when it has at least as much fuel and time left and more of one, or, when neither
+// dominates, more fuel plus time fractions left
+bool better_resources(const Env& a, const Env& b) {
+  const double fa = a.fuel_fraction(), fb = b.fuel_fraction();
+  const double ta = -a.time() / a.config().t_max(), tb = -b.time() / b.config().t_max();
+  if (fa >= fb && ta >= tb) return fa > fb || ta > tb;
+  if (fa <= fb && ta <= tb) return false;
+  return fa + ta > fb + tb;
+}
+}  // namespace
+
+int BeamSearch::choose(const Env& root) {
+  std::vector<BeamState> beam;
+  beam.push_back({root, -1, 0.0});
+  beam.front().env.set_recording(false);
+  beam.front().env.disable_hazards();
+  const int refuel = root.actions().refuel();
+  for (int level = 0; level < m_p.depth; ++level) {
+    std::vector<BeamState> next;
+    std::unordered_multimap<std::uint64_t, int> seen;
+    auto offer = [&](BeamState&& c) {
+      const std::uint64_t key = situation_key(c.env);
+      auto [lo, hi] = seen.equal_range(key);
+      for (auto it = lo; it != hi; ++it) {
+        BeamState& old = next[it->second];
+        if (!same_situation(old.env, c.env)) continue;
+        if (better_resources(c.env, old.env)) old = std::move(c);
+        return;
+      }
+      seen.emplace(key, static_cast<int>(next.size()));
+      next.push_back(std::move(c));
+    };
+    bool expanded = false;
+    for (const BeamState& b : beam) {
+      const auto& m = b.env.action_mask();
+      bool any = false;
+      for (int a = 0; a <= refuel && !b.env.done(); ++a) {  // Visit and Refuel (the model has no hazards)
+        if (!m[a] || !b.env.affordable(a)) continue;
+        BeamState c{b.env, b.first < 0 ? a : b.first, 0.0};
+        (void)c.env.step(a);
+        offer(std::move(c));
+        any = expanded = true;
+      }
+      // a finished episode competes on unchanged; a state with nothing affordable left is dropped
+      if (!any && b.env.done()) offer(BeamState(b));
+    }
+    if (!expanded) break;  // the deepest level is the last one that had a successor
+    for (BeamState& c : next) c.score = score(c.env);
+    const int keep = std::min<int>(m_p.width, static_cast<int>(next.size()));
+    std::partial_sort(next.begin(), next.begin() + keep, next.end(),
+                      [](const BeamState& a, const BeamState& b) { return a.score > b.score; });
+    next.erase(next.begin() + keep, next.end());
+    beam = std::move(next);
+  }
+  if (m_p.completion == "greedy") {
+    // rank the deepest level by the visits a greedy completion reaches (ties: the score)
+    GreedySequence g;
+    for (BeamState& b : beam) {
+      Env x = b.env;
+      while (!x.done()) {
+        const int a = g.choose(x);
+        if (!x.affordable(a)) break;
+        (void)x.step(a);
+      }
+      b.score = x.visited_count() + 1e-3 * std::tanh(b.score);
+    }
+    std::stable_sort(beam.begin(), beam.end(), [](const BeamState& a, const BeamState& b) { return a.score > b.score; });
+  }
+  const BeamState& best = beam.front();
+  if (best.first >= 0 && root.valid(best.first)) return best.first;
+  // nothing affordable: fall back to the greedy choice (which ends the episode as the model says)
+  GreedySequence g;
+  return g.choose(root);
+}
+
+}  // namespace kessler
