@@ -3,13 +3,19 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include <spawn.h>
+#include <sys/wait.h>
+
+#include <cerrno>
 #include <chrono>
-#include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <sstream>
 
 #include "commands.hpp"
 #include "kessler/eval/evaluate.hpp"
+
+extern char** environ;
 
 namespace kessler::cli {
 
@@ -45,7 +51,8 @@ nlohmann::json mission_json(const Env& env, const EpisodeResult& r) {
   for (const auto& p : env.executed_plans()) {
     std::vector<std::array<double, 3>> pts;
     const double t1 = p.t_start + p.t_wait + p.t_hohmann + p.t_correction;  // the pass (phasing drawn separately would clutter)
-    for (double t = p.t_start + p.t_wait; t <= t1 + 1e-9; t += 60.0) {
+    const double step = env.config().hazard.sample_step_s;  // the collision check's sampling step
+    for (double t = p.t_start + p.t_wait; t <= t1 + 1e-9; t += step) {
       const auto x = p.position(t);
       pts.push_back({x.x(), x.y(), x.z()});
     }
@@ -90,145 +97,183 @@ int run_eval(const Config& cfg, std::vector<EvalJob> jobs, const EvalOptions& op
   return 0;
 }
 
+// ---- kessler eval ----
+struct EvalArgs {
+  ConfigOptions config;
+  PolicyOptions policy;
+  PlannerOptions planner;
+  std::string strategies, out = "results/eval";
+  int cases = 100, trials = 10, jobs = 2, first_case = 0;
+  bool quiet = false;
+};
+
+int eval_command(const EvalArgs& a) {
+  std::string list = a.strategies;
+  if (list.empty()) {
+    if (a.policy.available()) list = fmt::format("{}", fmt::join(strategy_names(), ","));
+    else {
+      list = "greedy-greedy,beam,mcts,random";
+      fmt::print(stderr, "kessler eval: no policy at {}; running the non-learned strategies ({})\n",
+                 a.policy.file.empty() ? PolicyOptions::bundled() : a.policy.file, list);
+    }
+  }
+  std::vector<EvalJob> js;
+  bool rl = false;
+  for (const auto& s : split(list)) {
+    js.push_back({s, a.cases, a.trials, a.first_case});
+    rl = rl || needs_policy(s);
+  }
+  const Config cfg = a.planner.apply(a.config.resolve());
+  EvalOptions opt;
+  opt.params.mcts = cfg.mcts;
+  opt.params.beam = cfg.beam;
+  if (rl) a.policy.load_into(opt.params, cfg);
+  opt.jobs = a.jobs;
+  opt.progress = !a.quiet;
+  return run_eval(cfg, js, opt, a.out, true);
+}
+
+void add_eval_command(CLI::App& app) {
+  auto a = std::make_shared<EvalArgs>();
+  auto* sub = app.add_subcommand("eval", "Run the evaluation protocol: strategies x test cases x trials");
+  a->config.add(sub);
+  a->policy.add(sub);
+  sub->add_option("--strategies", a->strategies, fmt::format("Comma-separated: {} [default: all seven when a policy is available, "
+                                                             "else the four non-learned ones]", fmt::join(strategy_names(), ", ")));
+  sub->add_option("--cases", a->cases, "Test cases (scenario seeds), at most 100 in the protocol")->capture_default_str()->check(CLI::Range(1, 100000));
+  sub->add_option("--trials", a->trials, "Hazard seeds per case")->capture_default_str()->check(CLI::Range(1, 100000));
+  sub->add_option("--first-case", a->first_case, "First test case: cases K .. K + N - 1 (scenario seeds 1,000,000 + k); "
+                                                 "cases past 99 check a result outside the protocol's")
+      ->capture_default_str()->check(CLI::Range(0, 999999));
+  sub->add_option("--jobs", a->jobs, "Parallel workers")->capture_default_str()->check(CLI::Range(1, 256));
+  sub->add_option("--out", a->out, "Output folder")->capture_default_str();
+  sub->add_flag("--quiet", a->quiet, "No progress bar");
+  a->planner.add(sub);
+  registry().push_back({sub, [a] { return eval_command(*a); }});
+}
+
+// ---- kessler main ----
+struct MainArgs {
+  ConfigOptions config;
+  PlannerOptions planner;
+  bool full = false;
+  int jobs = 2;
+  std::string out = "results/main";
+};
+
+int main_command(const MainArgs& a) {
+  EvalOptions opt;
+  opt.jobs = a.jobs;
+  // MCTS on 3 trials per case by default (its decisions take milliseconds), all 10 with --full
+  std::vector<EvalJob> js = {{"greedy-greedy", 100, 10}, {"beam", 100, 10}, {"mcts", 100, a.full ? 10 : 3}, {"random", 100, 10}};
+  const Config cfg = a.planner.apply(a.config.resolve());
+  opt.params.mcts = cfg.mcts;
+  opt.params.beam = cfg.beam;
+  PolicyOptions popt;
+  if (popt.available()) {
+    try {
+      popt.load_into(opt.params, cfg);
+      js.insert(js.begin(), {{"rl-rl", 100, 10}, {"rl-greedy", 100, 10}, {"greedy-rl", 100, 10}});
+    } catch (const PolicyError& e) {
+      fmt::print(stderr, "kessler main: skipping the RL strategies: {}\n", e.what());
+    }
+  }
+  fmt::print("Kessler main job ({}): {}\n", a.full ? "full protocol" : "default: MCTS on 3 trials per case instead of 10; --full for the complete protocol",
+             a.config.file.empty() ? "preset " + a.config.preset : a.config.file);
+  return run_eval(cfg, js, opt, a.out, true);
+}
+
+void add_main_command(CLI::App& app) {
+  auto a = std::make_shared<MainArgs>();
+  auto* sub = app.add_subcommand("main", "The main job: every strategy on the 100-case test set (the RL ones with the bundled policy)");
+  a->config.add(sub);
+  a->planner.add(sub);
+  sub->add_flag("--full", a->full, "The complete protocol: 100 cases x 10 trials for every strategy, MCTS included");
+  sub->add_option("--jobs", a->jobs, "Parallel workers")->capture_default_str()->check(CLI::Range(1, 256));
+  sub->add_option("--out", a->out, "Output folder")->capture_default_str();
+  registry().push_back({sub, [a] { return main_command(*a); }});
+}
+
+// ---- kessler plan ----
+struct PlanArgs {
+  ConfigOptions config;
+  PolicyOptions policy;
+  PlannerOptions planner;
+  std::string strategy = "greedy-greedy", out;
+  int test_case = 0, trial = 0;
+};
+
+int plan_command(const PlanArgs& a) {
+  const Config cfg = a.planner.apply(a.config.resolve());
+  StrategyParams params;
+  params.mcts = cfg.mcts;
+  params.beam = cfg.beam;
+  const auto cat = load_catalogue(cfg);
+  Env proto(cfg, cat), fin(cfg, cat);
+  if (needs_policy(a.strategy)) a.policy.load_into(params, cfg);
+  auto pl = make_planner(a.strategy, params);
+  const auto r = run_episode(proto, *pl, a.strategy, a.test_case, a.trial, &fin);
+  fmt::print("{}\n\n", r.mission.empty() ? "(nothing executed)" : r.mission);
+  fmt::print("strategy {} | case {} trial {} (scenario seed {}, hazard seed {})\n", a.strategy, a.test_case, a.trial, r.scenario_seed,
+             r.hazard_seed);
+  fmt::print("debris visited {} | mission time {:.1f} h | total dv {:.3f} km/s | refuels {} | CA {} | hazards {} | collisions {} | "
+             "end: {} | {:.3f} ms/decision\n",
+             r.debris_visited, r.mission_time_h, r.total_dv_kms, r.refuels, r.ca_maneuvers, r.hazards, r.collisions, r.reason,
+             r.decision_ms);
+  if (!a.out.empty()) {
+    nlohmann::json arr = nlohmann::json::array();
+    arr.push_back(mission_json(fin, r));
+    write_atomic((std::filesystem::path(a.out) / "missions.json").string(), arr.dump());
+  }
+  return 0;
+}
+
+void add_plan_command(CLI::App& app) {
+  auto a = std::make_shared<PlanArgs>();
+  auto* sub = app.add_subcommand("plan", "Fly one mission with a strategy and print the mission string");
+  a->config.add(sub);
+  a->policy.add(sub);
+  sub->add_option("--strategy", a->strategy, "Strategy name")->capture_default_str();
+  sub->add_option("--case", a->test_case, "Test case (scenario seed 1000000 + case)")->capture_default_str()->check(CLI::NonNegativeNumber);
+  sub->add_option("--trial", a->trial, "Trial (hazard seed)")->capture_default_str()->check(CLI::NonNegativeNumber);
+  sub->add_option("--out", a->out, "Write mission.json (trace and trajectory) into this folder");
+  a->planner.add(sub);
+  registry().push_back({sub, [a] { return plan_command(*a); }});
+}
+
+// ---- kessler report ----
+// Runs a program with an argument vector (no shell, so no quoting of the folder name); returns its
+// exit status.
+int run_program(const std::vector<std::string>& argv) {
+  std::vector<char*> args;
+  for (const auto& x : argv) args.push_back(const_cast<char*>(x.c_str()));
+  args.push_back(nullptr);
+  pid_t pid = 0;
+  const int rc = posix_spawn(&pid, args[0], nullptr, nullptr, args.data(), environ);
+  if (rc != 0) throw std::runtime_error(fmt::format("cannot run {}: {}", argv[0], std::strerror(rc)));
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0)
+    if (errno != EINTR) throw std::runtime_error(fmt::format("waiting for {}: {}", argv[0], std::strerror(errno)));
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 1;
+}
+
+void add_report_command(CLI::App& app) {
+  auto dir = std::make_shared<std::string>();
+  auto* sub = app.add_subcommand("report", "Draw the figures (PNG) of an evaluation output folder");
+  sub->add_option("dir", *dir, "Output folder of kessler eval / main, or a training run folder")->required();
+  registry().push_back({sub, [dir] {
+    if (!std::filesystem::is_directory(*dir)) throw std::runtime_error(fmt::format("kessler report: '{}' is not a folder", *dir));
+    return run_program({"/usr/bin/python3", data_path("../scripts/report.py"), *dir}) == 0 ? 0 : 1;
+  }});
+}
+
 }  // namespace
 
 void add_eval(CLI::App& app) {
-  {
-    auto* sub = app.add_subcommand("eval", "Run the evaluation protocol: strategies x test cases x trials");
-    static ConfigOptions copt;
-    static std::string strategies;
-    static int cases = 100, trials = 10, jobs = 2;
-    static std::string out = "results/eval";
-    static EvalOptions opt;
-    static PolicyOptions popt;
-    static PlannerOptions plopt;
-    static bool quiet = false;
-    static int first_case = 0;
-    copt.add(sub);
-    popt.add(sub);
-    sub->add_option("--strategies", strategies, fmt::format("Comma-separated: {} [default: all seven when a policy is available, "
-                                                            "else the four non-learned ones]", fmt::join(strategy_names(), ", ")));
-    sub->add_option("--cases", cases, "Test cases (scenario seeds), at most 100 in the protocol")->capture_default_str()->check(CLI::Range(1, 100000));
-    sub->add_option("--trials", trials, "Hazard seeds per case")->capture_default_str()->check(CLI::Range(1, 100000));
-    sub->add_option("--first-case", first_case, "First test case: cases K .. K + N - 1 (scenario seeds 1,000,000 + k); "
-                                                "cases past 99 check a result outside the protocol's")
-        ->capture_default_str()->check(CLI::Range(0, 999999));
-    sub->add_option("--jobs", jobs, "Parallel workers")->capture_default_str()->check(CLI::Range(1, 256));
-    sub->add_option("--out", out, "Output folder")->capture_default_str();
-    sub->add_flag("--quiet", quiet, "No progress bar");
-    plopt.add(sub);
-    registry().push_back({sub, [] {
-      std::vector<EvalJob> js;
-      std::string list = strategies;
-      if (list.empty()) {
-        if (popt.available()) list = fmt::format("{}", fmt::join(strategy_names(), ","));
-        else {
-          list = "greedy-greedy,beam,mcts,random";
-          fmt::print(stderr, "kessler eval: no policy at {}; running the non-learned strategies ({})\n",
-                     popt.file.empty() ? PolicyOptions::bundled() : popt.file, list);
-        }
-      }
-      bool rl = false;
-      for (const auto& s : split(list)) {
-        js.push_back({s, cases, trials, first_case});
-        rl = rl || needs_policy(s);
-      }
-      const Config cfg = plopt.apply(copt.resolve());
-      opt.params.mcts = cfg.mcts;
-      opt.params.beam = cfg.beam;
-      if (rl) popt.load_into(opt.params, cfg);
-      opt.jobs = jobs;
-      opt.progress = !quiet;
-      return run_eval(cfg, js, opt, out, true);
-    }});
-  }
-  {
-    auto* sub = app.add_subcommand("main", "The main job: every strategy on the 100-case test set (the RL ones with the bundled policy)");
-    static ConfigOptions copt;
-    static bool full = false;
-    static int jobs = 2;
-    static std::string out = "results/main";
-    static PlannerOptions plopt;
-    copt.add(sub);
-    plopt.add(sub);
-    sub->add_flag("--full", full, "The complete protocol: 100 cases x 10 trials for every strategy, MCTS at 200 simulations");
-    sub->add_option("--jobs", jobs, "Parallel workers")->capture_default_str()->check(CLI::Range(1, 256));
-    sub->add_option("--out", out, "Output folder")->capture_default_str();
-    registry().push_back({sub, [] {
-      EvalOptions opt;
-      opt.jobs = jobs;
-      std::vector<EvalJob> js;
-      if (full) {
-        js = {{"greedy-greedy", 100, 10}, {"beam", 100, 10}, {"mcts", 100, 10}, {"random", 100, 10}};
-      } else {
-        js = {{"greedy-greedy", 100, 10}, {"beam", 100, 10}, {"mcts", 100, 3}, {"random", 100, 10}};
-      }
-      const Config cfg = plopt.apply(copt.resolve());
-      opt.params.mcts = cfg.mcts;
-      opt.params.beam = cfg.beam;
-      PolicyOptions popt;
-      if (popt.available()) {
-        try {
-          popt.load_into(opt.params, cfg);
-          js.insert(js.begin(), {{"rl-rl", 100, 10}, {"rl-greedy", 100, 10}, {"greedy-rl", 100, 10}});
-        } catch (const PolicyError& e) {
-          fmt::print(stderr, "kessler main: skipping the RL strategies: {}\n", e.what());
-        }
-      }
-      fmt::print("Kessler main job ({}): {}\n", full ? "full protocol" : "default: MCTS on 3 trials per case instead of 10; --full for the complete protocol",
-                 copt.file.empty() ? "preset " + copt.preset : copt.file);
-      return run_eval(cfg, js, opt, out, true);
-    }});
-  }
-  {
-    auto* sub = app.add_subcommand("plan", "Fly one mission with a strategy and print the mission string");
-    static ConfigOptions copt;
-    static std::string strategy = "greedy-greedy";
-    static int test_case = 0, trial = 0;
-    static StrategyParams params;
-    static PolicyOptions popt;
-    static PlannerOptions plopt;
-    static std::string out;
-    copt.add(sub);
-    popt.add(sub);
-    sub->add_option("--strategy", strategy, "Strategy name")->capture_default_str();
-    sub->add_option("--case", test_case, "Test case (scenario seed 1000000 + case)")->capture_default_str()->check(CLI::NonNegativeNumber);
-    sub->add_option("--trial", trial, "Trial (hazard seed)")->capture_default_str()->check(CLI::NonNegativeNumber);
-    sub->add_option("--out", out, "Write mission.json (trace and trajectory) into this folder");
-    plopt.add(sub);
-    registry().push_back({sub, [] {
-      const Config cfg = plopt.apply(copt.resolve());
-      params.mcts = cfg.mcts;
-      params.beam = cfg.beam;
-      const auto cat = load_catalogue(cfg);
-      Env proto(cfg, cat), fin(cfg, cat);
-      if (needs_policy(strategy)) {
-        popt.load_into(params, cfg);
-      }
-      auto pl = make_planner(strategy, params);
-      const auto r = run_episode(proto, *pl, strategy, test_case, trial, &fin);
-      fmt::print("{}\n\n", r.mission.empty() ? "(nothing executed)" : r.mission);
-      fmt::print("strategy {} | case {} trial {} (scenario seed {}, hazard seed {})\n", strategy, test_case, trial, r.scenario_seed, r.hazard_seed);
-      fmt::print("debris visited {} | mission time {:.1f} h | total dv {:.3f} km/s | refuels {} | CA {} | hazards {} | collisions {} | end: {} | {:.3f} ms/decision\n",
-                 r.debris_visited, r.mission_time_h, r.total_dv_kms, r.refuels, r.ca_maneuvers, r.hazards, r.collisions, r.reason, r.decision_ms);
-      if (!out.empty()) {
-        nlohmann::json arr = nlohmann::json::array();
-        arr.push_back(mission_json(fin, r));
-        write_atomic((std::filesystem::path(out) / "missions.json").string(), arr.dump());
-      }
-      return 0;
-    }});
-  }
-  {
-    auto* sub = app.add_subcommand("report", "Draw the figures (PNG) of an evaluation output folder");
-    static std::string dir;
-    sub->add_option("dir", dir, "Output folder of kessler eval / main")->required();
-    registry().push_back({sub, [] {
-      const std::string script = data_path("../scripts/report.py");
-      const std::string cmd = fmt::format("/usr/bin/python3 '{}' '{}'", script, dir);
-      return std::system(cmd.c_str()) == 0 ? 0 : 1;
-    }});
-  }
+  add_eval_command(app);
+  add_main_command(app);
+  add_plan_command(app);
+  add_report_command(app);
 }
 
 }  // namespace kessler::cli

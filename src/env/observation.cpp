@@ -38,7 +38,9 @@ std::vector<float> Env::observation() const {
 }
 
 void Env::observe(float* out) const {
-  const double dvmax = m_config.dv_max(), tmax = m_config.t_max();
+  const double tmax = m_config.t_max();
+  // dv entries are scaled by two tanks (a transfer can cost more than one), margins by one
+  const double dv_scale = 2.0 * m_config.dv_max(), dvmax = m_config.dv_max();
   const Vec3 r = m_orbit.position(m_time), v = m_orbit.velocity(m_time);
   float* p = out;
   for (int k = 0; k < 3; ++k) *p++ = clip(r[k] / POS_SCALE, -1.5, 1.5);
@@ -51,7 +53,7 @@ void Env::observe(float* out) const {
     const CircularOrbit& d = m_scenario.depots[k];
     const double dv_d = m_depot_costs[k].dv;
     *p++ = clip((d.position(m_time) - r).norm() / DIST_SCALE, 0.0, 1.0);
-    *p++ = clip(dv_d / (2.0 * dvmax), 0.0, 1.0);
+    *p++ = clip(dv_d / dv_scale, 0.0, 1.0);
     *p++ = clip((m_fuel - dv_d) / dvmax, -1.0, 1.0);  // fuel left on arrival at the depot
   }
   const bool transfers = m_config.env.observe_transfers;
@@ -78,7 +80,7 @@ void Env::observe(float* out) const {
     q[8] = h ? 1.0f : 0.0f;
     int c = PER_DEBRIS_BASE;
     if (transfers) {
-      q[c++] = clip(m_costs[j].dv / (2.0 * dvmax), 0.0, 1.0);
+      q[c++] = clip(m_costs[j].dv / dv_scale, 0.0, 1.0);
       q[c++] = clip(m_costs[j].duration / tmax, 0.0, 1.0);
       q[c++] = clip((m_fuel - m_costs[j].dv) / dvmax, -1.0, 1.0);                         // fuel left after it
       q[c++] = clip((tmax - m_time - m_costs[j].duration) / tmax, -1.0, 1.0);             // time left after it
@@ -89,7 +91,7 @@ void Env::observe(float* out) const {
       q[c++] = clip((h->zone.centre - r).norm() / DIST_SCALE, 0.0, 1.0);
       for (const Detour* d : {&h->above, &h->below}) {
         q[c++] = d->valid ? 1.0f : 0.0f;
-        q[c++] = d->valid ? clip(d->plan.dv / (2.0 * dvmax), 0.0, 1.0) : 1.0f;
+        q[c++] = d->valid ? clip(d->plan.dv / dv_scale, 0.0, 1.0) : 1.0f;
         q[c++] = d->valid ? clip(d->plan.duration / tmax, 0.0, 1.0) : 1.0f;
       }
     }

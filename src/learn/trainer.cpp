@@ -252,7 +252,7 @@ UpdateStats Trainer::step_update() {
   return st;
 }
 
-Trainer::CloneStats Trainer::clone_greedy() {
+Trainer::CloneStats Trainer::clone_teacher() {
   const auto& p = m_config.ppo;
   CloneStats cs;
   // Demonstrations: the teacher on training scenarios (a seed stream of its own), collected in
@@ -481,7 +481,7 @@ TrainSummary Trainer::run() {
     fmt::print(stderr, "validation baseline (greedy-greedy, {} scenarios): {:.2f} debris\n", p.eval_cases, validate_greedy(p.eval_cases));
   if (p.bc_episodes > 0 && m_step == 0 && !m_cloned) {
     const auto tc = Clock::now();
-    const auto cs = clone_greedy();
+    const auto cs = clone_teacher();
     sum.clone_s = seconds_since(tc);
     if (m_opt.progress)
       fmt::print(stderr, "cloned {} {} episodes ({} samples, {:.2f} debris each) in {:.1f} s: cross-entropy {:.4f}, {:.1f}% matched\n",

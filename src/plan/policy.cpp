@@ -120,6 +120,15 @@ float MlpPolicy::value(const float* obs) const {
   return run(m_vf, x, nullptr);
 }
 
+std::string RlPlanner::name() const {
+  switch (m_role) {
+    case RlRole::all: return "rl";
+    case RlRole::sequence: return "rl-sequence";
+    case RlRole::ca: return "rl-ca";
+  }
+  return "rl";
+}
+
 void MlpPolicy::check_compatible(const Config& config, const std::string& source) const {
   const Env probe(config);
   auto fail = [&](const std::string& why) { throw PolicyError(fmt::format("{}: policy does not fit this configuration: {}", source, why)); };

@@ -436,7 +436,7 @@ TEST(Cloning, TheClonedPolicyActsLikeGreedyOnNewScenarios) {
     return static_cast<double>(same) / total;
   };
   const double before = agreement();
-  const auto cs = t.clone_greedy();
+  const auto cs = t.clone_teacher();
   EXPECT_GT(cs.samples, 1000);
   const double after = agreement();
   std::printf("greedy agreement before cloning %.2f, after %.2f (training accuracy %.2f)\n", before, after, cs.accuracy);

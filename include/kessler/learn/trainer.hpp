@@ -68,12 +68,12 @@ class Trainer {
     int episodes = 0;
     std::int64_t samples = 0;
     double demo_debris = 0.0;        // mean debris visited by the demonstrations
-    double loss = 0.0, accuracy = 0.0;  // last epoch: cross-entropy, share of greedy actions matched
+    double loss = 0.0, accuracy = 0.0;  // last epoch: cross-entropy, share of the teacher's actions matched
   };
   // Behaviour cloning of the bc_teacher planner's demonstrations (policy cross-entropy with the
   // masks, value regression to the discounted returns) on training scenarios; run() calls it
   // first in a fresh run when bc_episodes > 0.
-  CloneStats clone_greedy();
+  CloneStats clone_teacher();
 
   void save_checkpoint(const std::string& path) const;  // atomic
   void load_checkpoint(const std::string& path);

@@ -62,7 +62,7 @@ struct TransferPlan {
   [[nodiscard]] double t_end() const { return t_start + duration; }
   [[nodiscard]] TransferCost cost() const { return {dv, duration}; }
   [[nodiscard]] const Arc* arc(ArcKind kind) const;
-  // Position and velocity on the plan at absolute time t (clamped to the plan).
+  // Position on the plan at absolute time t (clamped to the plan's span).
   [[nodiscard]] Vec3 position(double t) const;
   // Point of the Hohmann leg at angle nu past departure, with the local RTN axes (columns).
   [[nodiscard]] LegPoint hohmann_point(double nu) const;

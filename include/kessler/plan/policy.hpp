@@ -91,7 +91,8 @@ enum class RlRole {
 class RlPlanner : public Planner {
  public:
   RlPlanner(std::shared_ptr<const MlpPolicy> policy, RlRole role, bool sample = false);
-  [[nodiscard]] std::string name() const override { return "rl"; }
+  // "rl" (every action), "rl-sequence" (Visit and Refuel) or "rl-ca" (detours): the role it plays.
+  [[nodiscard]] std::string name() const override;
   void begin_episode(std::uint64_t seed) override { m_rng.reseed(seed); }
   [[nodiscard]] int choose(const Env& env) override;
 

@@ -66,7 +66,6 @@ class Rng {
   std::uint64_t below(std::uint64_t n) {
     return static_cast<std::uint64_t>((static_cast<unsigned __int128>(next()) * n) >> 64);
   }
-  bool bernoulli(double p) { return uniform() < p; }
   // Standard normal by Box-Muller (one value per call, deterministic).
   double normal() {
     const double u1 = 1.0 - uniform(), u2 = uniform();

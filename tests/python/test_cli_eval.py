@@ -1,0 +1,56 @@
+"""kessler eval / plan / report through the command line: planner options, --first-case, and a report
+folder whose name a shell would misread."""
+import csv
+import subprocess
+
+
+def run(cmd, ok=True):
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    if ok:
+        assert p.returncode == 0, p.stderr + p.stdout
+    return p
+
+
+def test_first_case_and_planner_options(kessler_bin, tmp_path):
+    out = tmp_path / "e"
+    run([kessler_bin, "eval", "--strategies", "greedy-greedy,beam,mcts", "--cases", "2", "--trials", "1",
+         "--first-case", "150", "--mcts-sims", "20", "--beam-width", "4", "--beam-depth", "2", "--quiet", "--out", str(out)])
+    rows = list(csv.DictReader(open(out / "episodes.csv")))
+    assert sorted({int(r["case"]) for r in rows}) == [150, 151]
+    assert {r["scenario_seed"] for r in rows} == {"1000150", "1000151"}
+    md = (out / "summary.md").read_text()
+    assert "MCTS: 20 simulations" in md and "beam: width 4, depth 2" in md
+
+
+def test_bad_planner_options_are_refused_and_write_nothing(kessler_bin, tmp_path):
+    for args, needle in [(["--mcts-sims", "0"], "[mcts] simulations"),
+                         (["--mcts-evaluator", "oracle"], "rollout, heuristic"),
+                         (["--beam-width", "-3"], "[beam] width"),
+                         (["--mcts-c", "nan"], "mcts"),
+                         (["--mcts-sims", "5\n[ppo]\nhidden = 1"], "--mcts-sims")]:
+        out = tmp_path / "x"
+        p = run([kessler_bin, "eval", "--strategies", "mcts", "--cases", "1", "--trials", "1", "--out", str(out)] + args,
+                ok=False)
+        assert p.returncode != 0, args
+        assert needle in p.stderr + p.stdout, (args, p.stderr)
+        assert not out.exists()
+
+
+def test_report_takes_a_folder_name_with_quotes(kessler_bin, tmp_path):
+    out = tmp_path / "it's \"here\"; touch INJECTED"
+    run([kessler_bin, "plan", "--strategy", "greedy-greedy", "--case", "1", "--out", str(out)])
+    run([kessler_bin, "eval", "--strategies", "greedy-greedy", "--cases", "2", "--trials", "1", "--quiet", "--out", str(out)])
+    run([kessler_bin, "report", str(out)])
+    assert (out / "debris_per_case.png").exists()
+    assert not (tmp_path / "INJECTED").exists()
+    p = run([kessler_bin, "report", str(tmp_path / "missing")], ok=False)
+    assert p.returncode != 0 and "not a folder" in p.stderr
+
+
+def test_tanker_preset_runs_the_protocol(kessler_bin, tmp_path):
+    out = tmp_path / "t"
+    run([kessler_bin, "eval", "--preset", "tanker", "--strategies", "greedy-greedy,random", "--cases", "2", "--trials", "1",
+         "--quiet", "--out", str(out)])
+    rows = list(csv.DictReader(open(out / "episodes.csv")))
+    greedy = [int(r["debris_visited"]) for r in rows if r["strategy"] == "greedy-greedy"]
+    assert min(greedy) >= 10  # the paper's regime: a refuel costs no transfer
