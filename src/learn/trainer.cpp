@@ -92,104 +92,117 @@ void Trainer::make_envs() {
   m_venv->reset();
 }
 
-UpdateStats Trainer::step_update() {
-  const auto& p = m_config.ppo;
-  const int N = p.num_envs, T = p.n_steps / p.num_envs, B = T * N;
-  const int O = m_venv->obs_size(), A = m_venv->n_actions();
-  UpdateStats st;
-  const auto t_start = Clock::now();
-  const double lr = p.anneal_lr ? p.learning_rate * std::max(0.0, 1.0 - static_cast<double>(m_step) / std::max<std::int64_t>(1, m_opt.total_steps))
-                                : p.learning_rate;
-  for (auto& g : m_optim->param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);
-  st.learning_rate = lr;
-
-  std::vector<float> obs(static_cast<size_t>(B) * O), rewards(B), values(B), next_values(B), logp(B), adv(B), ret(B);
-  std::vector<std::uint8_t> masks(static_cast<size_t>(B) * A), term(B), trunc(B);
-  std::vector<int> actions(B);
-  std::vector<float> scratch(static_cast<size_t>(N) * O);
+// One rollout's buffers: T steps of N environments (B = T N samples).
+struct Trainer::Rollout {
+  int N = 0, T = 0, B = 0, O = 0, A = 0;
+  std::vector<float> obs, rewards, values, next_values, logp, adv, ret;
+  std::vector<std::uint8_t> masks, term, trunc;
+  std::vector<int> actions;
   double ret_sum = 0.0, vis_sum = 0.0;
   int episodes = 0;
+  Rollout(int n, int t, int o, int a)
+      : N(n), T(t), B(n * t), O(o), A(a), obs(static_cast<size_t>(B) * O), rewards(B), values(B), next_values(B), logp(B),
+        adv(B), ret(B), masks(static_cast<size_t>(B) * A), term(B), trunc(B), actions(B) {}
+};
 
-  auto prepare = [&](const float* raw, float* out, int rows) {  // normalised copy of raw observations
-    if (p.norm_obs) m_obs_stat.normalise(raw, out, rows, O);
-    else std::memcpy(out, raw, sizeof(float) * static_cast<size_t>(rows) * O);
-  };
-  {
-    torch::NoGradGuard ng;
-    m_net->eval();
-    for (int t = 0; t < T; ++t) {
-      auto t0 = Clock::now();
-      if (p.norm_obs) m_obs_stat.update(m_venv->observations(), N, O);
-      float* o = obs.data() + static_cast<size_t>(t) * N * O;
-      prepare(m_venv->observations(), o, N);
-      std::memcpy(masks.data() + static_cast<size_t>(t) * N * A, m_venv->masks(), static_cast<size_t>(N) * A);
-      const auto obs_t = torch::from_blob(o, {N, O}, torch::kFloat32);
-      const auto mask_t = torch::from_blob(masks.data() + static_cast<size_t>(t) * N * A, {N, A}, torch::kUInt8).to(torch::kBool);
-      auto [logits, v] = m_net->forward(obs_t);
-      const auto lp = masked_log_softmax(logits, mask_t);
-      int* act = actions.data() + static_cast<size_t>(t) * N;
-      sample_actions(lp.exp(), m_rng, act);
-      const auto act_t = torch::from_blob(act, {N}, torch::kInt32).to(torch::kInt64);
-      const auto chosen = lp.gather(1, act_t.unsqueeze(1)).squeeze(1).contiguous();
-      const auto vc = v.contiguous();
-      std::memcpy(logp.data() + static_cast<size_t>(t) * N, chosen.data_ptr<float>(), sizeof(float) * N);
-      std::memcpy(values.data() + static_cast<size_t>(t) * N, vc.data_ptr<float>(), sizeof(float) * N);
-      st.inference_s += seconds_since(t0);
+// A normalised copy of raw observations (or a plain copy without observation normalisation).
+void Trainer::prepare_obs(const float* raw, float* out, int rows) {
+  const int O = m_venv->obs_size();
+  if (m_config.ppo.norm_obs) m_obs_stat.normalise(raw, out, rows, O);
+  else std::memcpy(out, raw, sizeof(float) * static_cast<size_t>(rows) * O);
+}
 
-      t0 = Clock::now();
-      m_venv->step(act);
-      st.env_s += seconds_since(t0);
-
-      t0 = Clock::now();
-      std::vector<int> truncated_rows;
-      for (int i = 0; i < N; ++i) {
-        const size_t k = static_cast<size_t>(t) * N + i;
-        rewards[k] = m_venv->rewards()[i];
-        term[k] = m_venv->terminated()[i];
-        trunc[k] = m_venv->truncated()[i];
-        if (term[k] || trunc[k]) {
-          ret_sum += m_venv->episode_returns()[i];
-          vis_sum += m_venv->episode_visited()[i];
-          ++episodes;
-          m_recent_returns.push_back(m_venv->episode_returns()[i]);
-          m_recent_visited.push_back(static_cast<float>(m_venv->episode_visited()[i]));
-        }
-        if (trunc[k] && !term[k]) truncated_rows.push_back(i);
-      }
-      if (!truncated_rows.empty()) {  // bootstrap from the final observation of truncated episodes
-        const int R = static_cast<int>(truncated_rows.size());
-        std::vector<float> fo(static_cast<size_t>(R) * O);
-        for (int r = 0; r < R; ++r)
-          prepare(m_venv->final_observations() + static_cast<size_t>(truncated_rows[r]) * O, fo.data() + static_cast<size_t>(r) * O, 1);
-        const auto fv = m_net->value(torch::from_blob(fo.data(), {R, O}, torch::kFloat32)).contiguous();
-        for (int r = 0; r < R; ++r) next_values[static_cast<size_t>(t) * N + truncated_rows[r]] = fv.data_ptr<float>()[r];
-      }
-      st.inference_s += seconds_since(t0);
-    }
-    // V(s_{t+1}) for every step that did not end its episode
+// Steps the environments T times with actions sampled from the policy, recording everything
+// the update needs; truncated episodes get V(final observation) as their next value.
+void Trainer::collect(Rollout& r, UpdateStats& st) {
+  const int N = r.N, O = r.O, A = r.A;
+  for (int t = 0; t < r.T; ++t) {
     auto t0 = Clock::now();
-    prepare(m_venv->observations(), scratch.data(), N);
-    const auto last_v = m_net->value(torch::from_blob(scratch.data(), {N, O}, torch::kFloat32)).contiguous();
-    for (int t = 0; t < T; ++t)
-      for (int i = 0; i < N; ++i) {
-        const size_t k = static_cast<size_t>(t) * N + i;
-        if (trunc[k] && !term[k]) continue;
-        next_values[k] = t + 1 < T ? values[k + N] : last_v.data_ptr<float>()[i];
-      }
+    if (m_config.ppo.norm_obs) m_obs_stat.update(m_venv->observations(), N, O);
+    float* o = r.obs.data() + static_cast<size_t>(t) * N * O;
+    prepare_obs(m_venv->observations(), o, N);
+    std::memcpy(r.masks.data() + static_cast<size_t>(t) * N * A, m_venv->masks(), static_cast<size_t>(N) * A);
+    const auto obs_t = torch::from_blob(o, {N, O}, torch::kFloat32);
+    const auto mask_t = torch::from_blob(r.masks.data() + static_cast<size_t>(t) * N * A, {N, A}, torch::kUInt8).to(torch::kBool);
+    auto [logits, v] = m_net->forward(obs_t);
+    const auto lp = masked_log_softmax(logits, mask_t);
+    int* act = r.actions.data() + static_cast<size_t>(t) * N;
+    sample_actions(lp.exp(), m_rng, act);
+    const auto act_t = torch::from_blob(act, {N}, torch::kInt32).to(torch::kInt64);
+    const auto chosen = lp.gather(1, act_t.unsqueeze(1)).squeeze(1).contiguous();
+    const auto vc = v.contiguous();
+    std::memcpy(r.logp.data() + static_cast<size_t>(t) * N, chosen.data_ptr<float>(), sizeof(float) * N);
+    std::memcpy(r.values.data() + static_cast<size_t>(t) * N, vc.data_ptr<float>(), sizeof(float) * N);
+    st.inference_s += seconds_since(t0);
+
+    t0 = Clock::now();
+    m_venv->step(act);
+    st.env_s += seconds_since(t0);
+
+    t0 = Clock::now();
+    record_step(r, t);
     st.inference_s += seconds_since(t0);
   }
-  compute_gae(T, N, rewards.data(), values.data(), next_values.data(), term.data(), trunc.data(), p.gamma, p.gae_lambda,
-              adv.data(), ret.data());
+}
 
-  // ---- update ----
+// Rewards and episode ends of step t; V(final observation) for the truncated episodes.
+void Trainer::record_step(Rollout& r, int t) {
+  const int N = r.N, O = r.O;
+  std::vector<int> truncated_rows;
+  for (int i = 0; i < N; ++i) {
+    const size_t k = static_cast<size_t>(t) * N + i;
+    r.rewards[k] = m_venv->rewards()[i];
+    r.term[k] = m_venv->terminated()[i];
+    r.trunc[k] = m_venv->truncated()[i];
+    if (r.term[k] || r.trunc[k]) {
+      r.ret_sum += m_venv->episode_returns()[i];
+      r.vis_sum += m_venv->episode_visited()[i];
+      ++r.episodes;
+      m_recent_returns.push_back(m_venv->episode_returns()[i]);
+      m_recent_visited.push_back(static_cast<float>(m_venv->episode_visited()[i]));
+    }
+    if (r.trunc[k] && !r.term[k]) truncated_rows.push_back(i);
+  }
+  if (truncated_rows.empty()) return;
+  const int R = static_cast<int>(truncated_rows.size());
+  std::vector<float> fo(static_cast<size_t>(R) * O);
+  for (int q = 0; q < R; ++q)
+    prepare_obs(m_venv->final_observations() + static_cast<size_t>(truncated_rows[q]) * O, fo.data() + static_cast<size_t>(q) * O, 1);
+  const auto fv = m_net->value(torch::from_blob(fo.data(), {R, O}, torch::kFloat32)).contiguous();
+  for (int q = 0; q < R; ++q) r.next_values[static_cast<size_t>(t) * N + truncated_rows[q]] = fv.data_ptr<float>()[q];
+}
+
+// V(s_{t+1}) for every step that did not end its episode, then GAE.
+void Trainer::bootstrap(Rollout& r, UpdateStats& st) {
+  const auto& p = m_config.ppo;
+  const int N = r.N, T = r.T;
+  const auto t0 = Clock::now();
+  std::vector<float> scratch(static_cast<size_t>(N) * r.O);
+  prepare_obs(m_venv->observations(), scratch.data(), N);
+  const auto last_v = m_net->value(torch::from_blob(scratch.data(), {N, r.O}, torch::kFloat32)).contiguous();
+  for (int t = 0; t < T; ++t)
+    for (int i = 0; i < N; ++i) {
+      const size_t k = static_cast<size_t>(t) * N + i;
+      if (r.trunc[k] && !r.term[k]) continue;
+      r.next_values[k] = t + 1 < T ? r.values[k + N] : last_v.data_ptr<float>()[i];
+    }
+  st.inference_s += seconds_since(t0);
+  compute_gae(T, N, r.rewards.data(), r.values.data(), r.next_values.data(), r.term.data(), r.trunc.data(), p.gamma,
+              p.gae_lambda, r.adv.data(), r.ret.data());
+}
+
+// The clipped-surrogate epochs over shuffled minibatches (early stop above target_kl).
+void Trainer::update(Rollout& r, UpdateStats& st) {
+  const auto& p = m_config.ppo;
+  const int B = r.B;
   const auto t_up = Clock::now();
   m_net->train();
-  const auto b_obs = torch::from_blob(obs.data(), {B, O}, torch::kFloat32);
-  const auto b_mask = torch::from_blob(masks.data(), {B, A}, torch::kUInt8).to(torch::kBool);
-  const auto b_act = torch::from_blob(actions.data(), {B}, torch::kInt32).to(torch::kInt64);
-  const auto b_logp = torch::from_blob(logp.data(), {B}, torch::kFloat32);
-  const auto b_adv = torch::from_blob(adv.data(), {B}, torch::kFloat32);
-  const auto b_ret = torch::from_blob(ret.data(), {B}, torch::kFloat32);
+  const auto b_obs = torch::from_blob(r.obs.data(), {B, r.O}, torch::kFloat32);
+  const auto b_mask = torch::from_blob(r.masks.data(), {B, r.A}, torch::kUInt8).to(torch::kBool);
+  const auto b_act = torch::from_blob(r.actions.data(), {B}, torch::kInt32).to(torch::kInt64);
+  const auto b_logp = torch::from_blob(r.logp.data(), {B}, torch::kFloat32);
+  const auto b_adv = torch::from_blob(r.adv.data(), {B}, torch::kFloat32);
+  const auto b_ret = torch::from_blob(r.ret.data(), {B}, torch::kFloat32);
   const int mb = std::min(p.minibatch, B);
   std::vector<std::int64_t> perm(B);
   double sum_pl = 0, sum_vl = 0, sum_ent = 0, sum_kl = 0, sum_cf = 0;
@@ -224,20 +237,16 @@ UpdateStats Trainer::step_update() {
     if (p.target_kl > 0 && epoch_mb > 0 && epoch_kl / epoch_mb > p.target_kl) stop = true;
   }
   st.update_s = seconds_since(t_up);
-  m_step += B;
-  ++m_update;
-  st.global_step = m_step;
-  st.update = m_update;
-  st.episodes = episodes;
-  st.episodic_return = episodes ? ret_sum / episodes : std::numeric_limits<double>::quiet_NaN();
-  st.debris_visited = episodes ? vis_sum / episodes : std::numeric_limits<double>::quiet_NaN();
   const double k = std::max(1, n_mb);
   st.policy_loss = sum_pl / k;
   st.value_loss = sum_vl / k;
   st.entropy = sum_ent / k;
   st.approx_kl = sum_kl / k;
   st.clipfrac = sum_cf / k;
-  st.sps = B / std::max(1e-9, seconds_since(t_start));
+}
+
+// The update's row of progress.csv and the progress bar's running means.
+void Trainer::log_update(const UpdateStats& st) {
   m_progress_rows.push_back(fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}", st.global_step, st.update,
                                         fmt_num(st.episodic_return), fmt_num(st.debris_visited), st.episodes, fmt_num(st.policy_loss),
                                         fmt_num(st.value_loss), fmt_num(st.entropy), fmt_num(st.approx_kl), fmt_num(st.clipfrac),
@@ -248,6 +257,33 @@ UpdateStats Trainer::step_update() {
     m_recent_returns.erase(m_recent_returns.begin(), m_recent_returns.end() - keep);
     m_recent_visited.erase(m_recent_visited.begin(), m_recent_visited.end() - keep);
   }
+}
+
+UpdateStats Trainer::step_update() {
+  const auto& p = m_config.ppo;
+  UpdateStats st;
+  const auto t_start = Clock::now();
+  const double lr = p.anneal_lr ? p.learning_rate * std::max(0.0, 1.0 - static_cast<double>(m_step) / std::max<std::int64_t>(1, m_opt.total_steps))
+                                : p.learning_rate;
+  for (auto& g : m_optim->param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);
+  st.learning_rate = lr;
+  Rollout r(p.num_envs, p.n_steps / p.num_envs, m_venv->obs_size(), m_venv->n_actions());
+  {
+    torch::NoGradGuard ng;
+    m_net->eval();
+    collect(r, st);
+    bootstrap(r, st);
+  }
+  update(r, st);
+  m_step += r.B;
+  ++m_update;
+  st.global_step = m_step;
+  st.update = m_update;
+  st.episodes = r.episodes;
+  st.episodic_return = r.episodes ? r.ret_sum / r.episodes : std::numeric_limits<double>::quiet_NaN();
+  st.debris_visited = r.episodes ? r.vis_sum / r.episodes : std::numeric_limits<double>::quiet_NaN();
+  st.sps = r.B / std::max(1e-9, seconds_since(t_start));
+  log_update(st);
   if (on_update) on_update(st);
   return st;
 }

@@ -91,6 +91,13 @@ class Trainer {
   std::function<void(const UpdateStats&)> on_update;
 
  private:
+  struct Rollout;
+  void prepare_obs(const float* raw, float* out, int rows);
+  void collect(Rollout& r, UpdateStats& st);
+  void record_step(Rollout& r, int t);
+  void bootstrap(Rollout& r, UpdateStats& st);
+  void update(Rollout& r, UpdateStats& st);
+  void log_update(const UpdateStats& st);
   void make_envs();
   void write_progress() const;
   Config m_config;
