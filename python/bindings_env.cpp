@@ -90,7 +90,7 @@ class PyEnv {
   }
   py::list trace() const {
     py::list out;
-    for (const auto& e : m_env.trace()) {
+    for (const auto& e : m_env.log().trace) {
       py::dict d;
       d["action"] = e.action; d["label"] = e.label; d["executed"] = e.executed; d["dv"] = e.dv;
       d["duration"] = e.duration; d["fuel_after"] = e.fuel_after; d["time_after"] = e.time_after;
@@ -180,13 +180,13 @@ void bind_mission(py::module_& m) {
       .def_property_readonly("obs_size", [](PyEnv& e) { return e.env().obs_size(); })
       .def_property_readonly("n_debris", [](PyEnv& e) { return e.env().n_debris(); })
       .def("trace", &PyEnv::trace)
-      .def("mission_string", [](PyEnv& e) { return e.env().mission_string(); })
+      .def("mission_string", [](PyEnv& e) { return e.env().log().mission_string(); })
       .def("clone", [](PyEnv& e) { return PyEnv(e.env()); })
       .def("transfer", [](PyEnv& e, int j) { return e.env().transfer(j); }, py::arg("j"))
       .def("state", &PyEnv::state)
       .def("debris_table", &PyEnv::debris_table)
       .def("action_label", [](PyEnv& e, int a) { return e.env().action_label(a); })
-      .def("executed_plans", [](PyEnv& e) { return e.env().executed_plans(); })
+      .def("executed_plans", [](PyEnv& e) { return e.env().log().executed; })
       .def("config_toml", [](PyEnv& e) { return config_to_toml(e.env().config()); });
 
   py::class_<VectorEnv>(m, "VectorEnv")

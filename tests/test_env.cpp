@@ -81,11 +81,11 @@ TEST(Env, VisitRefuelEligibilityAndTrace) {
   EXPECT_FALSE(e.valid(50));
   EXPECT_NEAR(rr.duration, rdur, 1e-9);
   EXPECT_GE(rr.duration, 2.5 * 3600.0);
-  EXPECT_EQ(e.refuels(), 1);
-  EXPECT_EQ(e.mission_string(), "DEBRIS_" + std::to_string(cheapest) + " -> REFUEL");
-  ASSERT_EQ(e.trace().size(), 2u);
-  EXPECT_EQ(e.trace()[0].label, "DEBRIS_" + std::to_string(cheapest));
-  EXPECT_NEAR(e.trace()[1].fuel_after, 1.0, 1e-12);
+  EXPECT_EQ(e.log().refuels, 1);
+  EXPECT_EQ(e.log().mission_string(), "DEBRIS_" + std::to_string(cheapest) + " -> REFUEL");
+  ASSERT_EQ(e.log().trace.size(), 2u);
+  EXPECT_EQ(e.log().trace[0].label, "DEBRIS_" + std::to_string(cheapest));
+  EXPECT_NEAR(e.log().trace[1].fuel_after, 1.0, 1e-12);
 }
 
 TEST(Env, MaskedActionEndsOrThrows) {
@@ -193,8 +193,8 @@ TEST(Env, DetourExecutesAndClearsHazards) {
     EXPECT_NEAR(c.dv, dv, 1e-12);
     EXPECT_TRUE(e.visited(0));
     EXPECT_FALSE(e.any_hazard());
-    EXPECT_EQ(e.ca_maneuvers(), 1);
-    EXPECT_EQ(e.mission_string(), "CA_ABOVE_DEBRIS_0");
+    EXPECT_EQ(e.log().ca_maneuvers, 1);
+    EXPECT_EQ(e.log().mission_string(), "CA_ABOVE_DEBRIS_0");
     return;
   }
   FAIL() << "no hazard with a valid detour in 50 seeds";
@@ -212,7 +212,7 @@ TEST(Env, IgnoredHazardCollidesWithMasksOff) {
   EXPECT_TRUE(again.terminated);
   EXPECT_EQ(again.reason, Reason::collision);
   EXPECT_EQ(again.reward, -1.0);
-  EXPECT_EQ(e.collisions(), 1);
+  EXPECT_EQ(e.log().collisions, 1);
 }
 
 TEST(Env, AllVisitedAndTruncation) {
@@ -297,7 +297,7 @@ TEST(Env, DeterminismAndCloneIndependence) {
   a.reset(11, 12);
   b.reset(11, 12);
   EXPECT_EQ(run(a, 1), run(b, 1));
-  EXPECT_EQ(a.mission_string(), b.mission_string());
+  EXPECT_EQ(a.log().mission_string(), b.log().mission_string());
   // a clone continues exactly like the original, and stepping it leaves the original untouched
   a.reset(21, 22);
   (void)a.step(first_valid(a));

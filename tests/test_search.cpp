@@ -62,7 +62,7 @@ TEST(Mcts, DeterministicAndReusesItsTree) {
     EpisodeHooks h;
     h.after_step = [&](const StepResult&) { reused.push_back(p.reused_visits()); };
     (void)play_episode(x, p, 42, h);
-    return x.mission_string();
+    return x.log().mission_string();
   };
   std::vector<int> r1, r2, r3;
   const std::string m1 = run(true, r1), m2 = run(true, r2);
@@ -187,7 +187,7 @@ TEST(Tanker, RefuelCostsNoDvTakesTheServiceAndCoastsOnTheOrbit) {
   EXPECT_EQ(e.servicer_orbit().a, before.a);
   EXPECT_EQ(e.servicer_orbit().raan, before.raan);
   // it coasted: the drawn plan is one wait arc that ends where the orbit's phase has advanced to
-  const TransferPlan& p = e.executed_plans().back();
+  const TransferPlan& p = e.log().executed.back();
   EXPECT_EQ(p.n_burns, 0);
   const Vec3 end = p.position(e.time()), expect = before.position(e.time());
   EXPECT_LT((end - expect).norm(), 1e-6 * before.a);  // two-body coast vs the circular orbit's u(t)

@@ -43,12 +43,12 @@ nlohmann::json mission_json(const Env& env, const EpisodeResult& r) {
   j["dv_max_kms"] = env.config().dv_max();
   j["t_max_h"] = env.config().t_max() / 3600.0;
   auto& tr = j["trace"] = nlohmann::json::array();
-  for (const auto& e : env.trace())
+  for (const auto& e : env.log().trace)
     tr.push_back({{"label", e.label}, {"executed", e.executed}, {"dv_kms", e.dv}, {"duration_s", e.duration},
                   {"fuel_after", e.fuel_after}, {"time_after_h", e.time_after / 3600.0}, {"hazard", e.hazard},
                   {"reason", reason_name(e.reason)}});
   auto& arcs = j["arcs"] = nlohmann::json::array();
-  for (const auto& p : env.executed_plans()) {
+  for (const auto& p : env.log().executed) {
     std::vector<std::array<double, 3>> pts;
     const double t1 = p.t_start + p.t_wait + p.t_hohmann + p.t_correction;  // the pass (phasing drawn separately would clutter)
     const double step = env.config().hazard.sample_step_s;  // the collision check's sampling step

@@ -74,29 +74,24 @@ void Env::reset(std::uint64_t scenario_seed, std::uint64_t hazard_seed) {
   m_visited.assign(n, 0);
   m_pending.clear();
   m_hazard_slot.assign(n, -1);
-  m_last_rendezvous_time = 0.0;
-  m_total_dv = 0.0;
-  m_refuels = m_ca = m_hazards_drawn = m_collisions = 0;
-  m_refuel_times.clear();
-  m_trace.clear();
-  m_executed.clear();
-  m_costs.assign(n, TransferCost{0, 0});
-  m_depot_costs.assign(m_scenario.depots.size(), TransferCost{0, 0});
-  m_mask.assign(n_actions(), 0);
+  m_log.clear();
+  m_cache.costs.assign(n, TransferCost{0, 0});
+  m_cache.depot_costs.assign(m_scenario.depots.size(), TransferCost{0, 0});
+  m_cache.mask.assign(n_actions(), 0);
   invalidate();
   // MODEL.md section 7: an episode with no valid action ends at once (an empty scenario, or a
   // budget that masks every transfer with mask_infeasible).
   if (n_valid() == 0) {
     m_done = true;
     m_reason = Reason::no_feasible_action;
-    m_mask_ok = false;
+    m_cache.mask_ok = false;
   }
 }
 
 void Env::invalidate() {
-  m_costs_ok = false;
-  m_mask_ok = false;
-  m_depot_index = -1;
+  m_cache.costs_ok = false;
+  m_cache.mask_ok = false;
+  m_cache.depot_index = -1;
 }
 
 Action Env::decode(int action) const {
@@ -175,11 +170,11 @@ TransferCost Env::direct_cost(int j) const {
 }
 
 void Env::ensure_transfers() const {
-  if (m_costs_ok) return;
+  if (m_cache.costs_ok) return;
   for (int j = 0; j < n_debris(); ++j) {
-    m_costs[j] = m_visited[j] ? TransferCost{0, 0} : direct_cost(j);
+    m_cache.costs[j] = m_visited[j] ? TransferCost{0, 0} : direct_cost(j);
   }
-  m_costs_ok = true;
+  m_cache.costs_ok = true;
 }
 
 TransferPlan Env::transfer(int j) const {
@@ -190,27 +185,27 @@ TransferPlan Env::transfer(int j) const {
 
 TransferCost Env::transfer_cost(int j) const {
   if (j < 0 || j >= n_debris()) throw std::out_of_range(fmt::format("Env::transfer_cost: debris {} outside [0, {})", j, n_debris()));
-  if (m_costs_ok || m_visited[j]) {
+  if (m_cache.costs_ok || m_visited[j]) {
     ensure_transfers();
-    return m_costs[j];
+    return m_cache.costs[j];
   }
   return direct_cost(j);
 }
 
 void Env::ensure_depots() const {
-  if (m_depot_index >= 0) return;
+  if (m_cache.depot_index >= 0) return;
   double best = INFINITY;
   int bi = 0;
   for (int d = 0; d < static_cast<int>(m_scenario.depots.size()); ++d) {
-    m_depot_costs[d] = depot_cost(d);
-    if (m_depot_costs[d].dv < best) { best = m_depot_costs[d].dv; bi = d; }
+    m_cache.depot_costs[d] = depot_cost(d);
+    if (m_cache.depot_costs[d].dv < best) { best = m_cache.depot_costs[d].dv; bi = d; }
   }
-  m_depot_index = bi;
+  m_cache.depot_index = bi;
 }
 
 DepotChoice Env::nearest_depot() const {
   ensure_depots();
-  return {m_depot_index, m_depot_costs[m_depot_index]};
+  return {m_cache.depot_index, m_cache.depot_costs[m_cache.depot_index]};
 }
 
 std::optional<TransferPlan> Env::action_plan(int action) const {
@@ -261,8 +256,8 @@ bool Env::affordable(int action) const {
 
 void Env::compute_mask() const {
   const int n = n_debris();
-  std::fill(m_mask.begin(), m_mask.end(), 0);
-  if (m_done) { m_mask_ok = true; return; }
+  std::fill(m_cache.mask.begin(), m_cache.mask.end(), 0);
+  if (m_done) { m_cache.mask_ok = true; return; }
   const bool inf = m_config.env.mask_infeasible;
   const double tmax = m_config.t_max();
   auto feasible = [&](int action) {
@@ -272,21 +267,21 @@ void Env::compute_mask() const {
   if (inf) ensure_transfers();
   for (int j = 0; j < n; ++j) {
     const bool ok = !m_visited[j] && m_hazard_slot[j] < 0;
-    m_mask[j] = ok && (!inf || feasible(j));
+    m_cache.mask[j] = ok && (!inf || feasible(j));
   }
-  m_mask[n] = m_eligible && (!inf || feasible(n));
+  m_cache.mask[n] = m_eligible && (!inf || feasible(n));
   const ActionSpace s = actions();
   for (const auto& h : m_pending) {
     const int j = h.debris;
-    m_mask[s.ca_above(j)] = h.above.valid && (!inf || feasible(s.ca_above(j)));
-    m_mask[s.ca_below(j)] = h.below.valid && (!inf || feasible(s.ca_below(j)));
+    m_cache.mask[s.ca_above(j)] = h.above.valid && (!inf || feasible(s.ca_above(j)));
+    m_cache.mask[s.ca_below(j)] = h.below.valid && (!inf || feasible(s.ca_below(j)));
   }
-  m_mask_ok = true;
+  m_cache.mask_ok = true;
 }
 
 const std::vector<std::uint8_t>& Env::action_mask() const {
-  if (!m_mask_ok) compute_mask();
-  return m_mask;
+  if (!m_cache.mask_ok) compute_mask();
+  return m_cache.mask;
 }
 
 int Env::n_valid() const {
@@ -310,8 +305,8 @@ void Env::draw_hazard(int j) {
   h.below = find_detour(m_orbit, to, m_time, h.zone, false, m_config);
   m_hazard_slot[j] = static_cast<std::int16_t>(m_pending.size());
   m_pending.push_back(std::move(h));
-  ++m_hazards_drawn;
-  m_mask_ok = false;
+  ++m_log.hazards_drawn;
+  m_cache.mask_ok = false;
 }
 
 void Env::clear_hazards() {
@@ -335,11 +330,11 @@ void Env::finish(StepResult& r, Reason why, double reward) {
   r.reward = reward;
   m_done = true;
   m_reason = why;
-  m_mask_ok = false;
+  m_cache.mask_ok = false;
 }
 
 void Env::record(int action, const StepResult& r, bool executed) {
-  if (!m_record) return;
+  if (!m_log.recording) return;
   TraceEntry e;
   e.action = action;
   e.label = action_label(action);
@@ -351,7 +346,7 @@ void Env::record(int action, const StepResult& r, bool executed) {
   e.hazard = r.hazard;
   e.reward = r.reward;
   e.reason = r.reason;
-  m_trace.push_back(std::move(e));
+  m_log.trace.push_back(std::move(e));
 }
 
 void Env::execute(int action, const TransferPlan& plan, double duration, const CircularOrbit& target, int target_depot,
@@ -364,7 +359,7 @@ void Env::execute(int action, const TransferPlan& plan, double duration, const C
   // A CA detour was verified against its own zone; every other pending zone is checked here.
   const int own = (a.kind == ActionKind::ca_above || a.kind == ActionKind::ca_below) ? a.debris : -1;
   if (!m_pending.empty() && collides_with_pending(plan, own)) {
-    ++m_collisions;
+    ++m_log.collisions;
     finish(r, Reason::collision, -m_config.reward.collision);
     return;
   }
@@ -373,7 +368,7 @@ void Env::execute(int action, const TransferPlan& plan, double duration, const C
   r.duration = duration;
   m_fuel -= dv;
   m_time += duration;
-  m_total_dv += dv;
+  m_log.total_dv += dv;
   if (!(a.kind == ActionKind::refuel && m_tanker)) {  // a tanker refuel leaves the servicer on its orbit
     m_orbit = target;
     m_orbit_object = a.kind == ActionKind::refuel ? -1 : m_scenario.debris[a.debris].catalogue_index;
@@ -382,19 +377,19 @@ void Env::execute(int action, const TransferPlan& plan, double duration, const C
   }
   clear_hazards();
   invalidate();
-  if (m_record) m_executed.push_back(plan);
+  if (m_log.recording) m_log.executed.push_back(plan);
   if (a.kind == ActionKind::refuel) {
     m_fuel = m_config.dv_max();
     m_eligible = false;
-    ++m_refuels;
-    m_refuel_times.push_back(m_time);
+    ++m_log.refuels;
+    m_log.refuel_times.push_back(m_time);
     r.reward = 0.0;
   } else {
     m_visited[a.debris] = 1;
     ++m_n_visited;
     m_eligible = true;
-    m_last_rendezvous_time = m_time;
-    if (a.kind != ActionKind::visit) ++m_ca;
+    m_log.mission_time = m_time;
+    if (a.kind != ActionKind::visit) ++m_log.ca_maneuvers;
     r.reward = m_config.reward.visit;
   }
   if (m_n_visited == n_debris()) {
@@ -466,15 +461,23 @@ StepResult Env::step(int action) {
     r.reason = Reason::step_limit;
     m_done = true;
     m_reason = Reason::step_limit;
-    m_mask_ok = false;
+    m_cache.mask_ok = false;
   }
   record(action, r, executed);
   return r;
 }
 
-std::string Env::mission_string() const {
+void EpisodeLog::clear() {
+  mission_time = total_dv = 0.0;
+  refuels = ca_maneuvers = hazards_drawn = collisions = 0;
+  refuel_times.clear();
+  trace.clear();
+  executed.clear();
+}
+
+std::string EpisodeLog::mission_string() const {
   std::string s;
-  for (const auto& e : m_trace) {
+  for (const auto& e : trace) {
     if (!e.executed) continue;
     if (!s.empty()) s += " -> ";
     s += e.label;
@@ -487,9 +490,9 @@ std::size_t Env::memory_bytes() const {
   b += m_scenario.debris.capacity() * sizeof(Debris) + m_scenario.depots.capacity() * sizeof(CircularOrbit);
   b += m_attempts.capacity() * sizeof(std::uint16_t) + m_visited.capacity() + m_hazard_slot.capacity() * sizeof(std::int16_t);
   b += m_pending.capacity() * sizeof(PendingHazard);
-  b += m_refuel_times.capacity() * sizeof(double);
-  b += m_trace.capacity() * sizeof(TraceEntry) + m_executed.capacity() * sizeof(TransferPlan);
-  b += (m_costs.capacity() + m_depot_costs.capacity()) * sizeof(TransferCost) + m_mask.capacity();
+  b += m_log.refuel_times.capacity() * sizeof(double);
+  b += m_log.trace.capacity() * sizeof(TraceEntry) + m_log.executed.capacity() * sizeof(TransferPlan);
+  b += (m_cache.costs.capacity() + m_cache.depot_costs.capacity()) * sizeof(TransferCost) + m_cache.mask.capacity();
   if (m_depot_legs)  // shared by clones, counted in full
     b += sizeof(DepotLegs) + (m_depot_legs->from_depot.capacity() + m_depot_legs->to_depot.capacity()) * sizeof(astro::HohmannPlaneChangeResult);
   return b;

@@ -51,7 +51,7 @@ void Env::observe(float* out) const {
   ensure_depots();
   for (int k = 0; k < static_cast<int>(m_scenario.depots.size()); ++k) {
     const CircularOrbit& d = m_scenario.depots[k];
-    const double dv_d = m_depot_costs[k].dv;
+    const double dv_d = m_cache.depot_costs[k].dv;
     *p++ = clip((d.position(m_time) - r).norm() / DIST_SCALE, 0.0, 1.0);
     *p++ = clip(dv_d / dv_scale, 0.0, 1.0);
     *p++ = clip((m_fuel - dv_d) / dvmax, -1.0, 1.0);  // fuel left on arrival at the depot
@@ -80,10 +80,10 @@ void Env::observe(float* out) const {
     q[8] = h ? 1.0f : 0.0f;
     int c = PER_DEBRIS_BASE;
     if (transfers) {
-      q[c++] = clip(m_costs[j].dv / dv_scale, 0.0, 1.0);
-      q[c++] = clip(m_costs[j].duration / tmax, 0.0, 1.0);
-      q[c++] = clip((m_fuel - m_costs[j].dv) / dvmax, -1.0, 1.0);                         // fuel left after it
-      q[c++] = clip((tmax - m_time - m_costs[j].duration) / tmax, -1.0, 1.0);             // time left after it
+      q[c++] = clip(m_cache.costs[j].dv / dv_scale, 0.0, 1.0);
+      q[c++] = clip(m_cache.costs[j].duration / tmax, 0.0, 1.0);
+      q[c++] = clip((m_fuel - m_cache.costs[j].dv) / dvmax, -1.0, 1.0);                         // fuel left after it
+      q[c++] = clip((tmax - m_time - m_cache.costs[j].duration) / tmax, -1.0, 1.0);             // time left after it
     }
     if (h) {
       q[c++] = clip(h->zone.offset / std::max(1e-9, hz.offset_max_km), -1.0, 1.0);

@@ -55,16 +55,16 @@ EpisodeResult run_episode(const Env& prototype, Planner& planner, const std::str
   r.decisions = run.decisions;
   const double wall = run.decision_ms;
   r.debris_visited = env.visited_count();
-  r.mission_time_h = env.mission_time() / 3600.0;
-  r.total_dv_kms = env.total_dv();
-  r.collisions = env.collisions();
-  r.refuels = env.refuels();
-  for (double t : env.refuel_times()) r.refuel_times_h.push_back(t / 3600.0);
-  r.ca_maneuvers = env.ca_maneuvers();
-  r.hazards = env.hazards_drawn();
+  r.mission_time_h = env.log().mission_time / 3600.0;
+  r.total_dv_kms = env.log().total_dv;
+  r.collisions = env.log().collisions;
+  r.refuels = env.log().refuels;
+  for (double t : env.log().refuel_times) r.refuel_times_h.push_back(t / 3600.0);
+  r.ca_maneuvers = env.log().ca_maneuvers;
+  r.hazards = env.log().hazards_drawn;
   r.reason = reason_name(env.reason());
   r.decision_ms = r.decisions > 0 ? wall / r.decisions : 0.0;
-  r.mission = env.mission_string();
+  r.mission = env.log().mission_string();
   if (final_state) *final_state = env;
   return r;
 }

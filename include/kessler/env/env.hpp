@@ -72,6 +72,21 @@ struct TraceEntry {
   Reason reason = Reason::none;
 };
 
+// What an episode did: the metrics of MODEL.md section 8 and, while recording is on, the trace and
+// the plans flown. The environment feeds it as it steps.
+struct EpisodeLog {
+  double mission_time = 0.0;  // time of the last rendezvous [s]
+  double total_dv = 0.0;      // [km/s]
+  int refuels = 0, ca_maneuvers = 0, hazards_drawn = 0, collisions = 0;
+  std::vector<double> refuel_times;  // [s]
+  bool recording = true;             // keep the trace and the plans (off saves time in training)
+  std::vector<TraceEntry> trace;
+  std::vector<TransferPlan> executed;  // one per executed action, in order (for drawing)
+  // DEBRIS_0 -> REFUEL -> CA_BELOW_DEBRIS_37 -> ...: the executed labels.
+  [[nodiscard]] std::string mission_string() const;
+  void clear();
+};
+
 struct PendingHazard {
   int debris = -1;
   Zone zone;
@@ -154,20 +169,10 @@ class Env {
   [[nodiscard]] const Scenario& scenario() const { return m_scenario; }
   [[nodiscard]] const Config& config() const { return m_config; }
   [[nodiscard]] const Catalogue& catalogue() const { return *m_catalogue; }
-  [[nodiscard]] const std::vector<TraceEntry>& trace() const { return m_trace; }
-  [[nodiscard]] std::string mission_string() const;
-  // Executed plans in order (for drawing): one per executed action.
-  [[nodiscard]] const std::vector<TransferPlan>& executed_plans() const { return m_executed; }
-  // Mission metrics.
-  [[nodiscard]] double mission_time() const { return m_last_rendezvous_time; }
-  [[nodiscard]] double total_dv() const { return m_total_dv; }
-  [[nodiscard]] int refuels() const { return m_refuels; }
-  [[nodiscard]] int ca_maneuvers() const { return m_ca; }
-  [[nodiscard]] int hazards_drawn() const { return m_hazards_drawn; }
-  [[nodiscard]] int collisions() const { return m_collisions; }
-  [[nodiscard]] const std::vector<double>& refuel_times() const { return m_refuel_times; }
+  // The episode's metrics, trace and plans flown.
+  [[nodiscard]] const EpisodeLog& log() const { return m_log; }
   // Keep the per-step trace and executed plans (default on; off saves time in training).
-  void set_recording(bool on) { m_record = on; }
+  void set_recording(bool on) { m_log.recording = on; }
   // Approximate heap + inline bytes of this environment (for the memory target).
   [[nodiscard]] std::size_t memory_bytes() const;
 
@@ -213,26 +218,24 @@ class Env {
   };
   std::shared_ptr<const DepotLegs> m_depot_legs;
   double m_time = 0.0, m_fuel = 0.0;
-  bool m_eligible = false, m_done = true, m_record = true, m_applied = false;
+  bool m_eligible = false, m_done = true, m_applied = false;
   bool m_tanker = false;  // refuel mode "tanker": refuelling flies no transfer
   Reason m_reason = Reason::none;
   int m_steps = 0, m_n_visited = 0;
   std::vector<std::uint8_t> m_visited;
   std::vector<PendingHazard> m_pending;
   std::vector<std::int16_t> m_hazard_slot;  // index into m_pending, or -1
-  // statistics
-  double m_last_rendezvous_time = 0.0, m_total_dv = 0.0;
-  int m_refuels = 0, m_ca = 0, m_hazards_drawn = 0, m_collisions = 0;
-  std::vector<double> m_refuel_times;
-  std::vector<TraceEntry> m_trace;
-  std::vector<TransferPlan> m_executed;
-  // caches for the current state
-  mutable std::vector<TransferCost> m_costs;  // direct transfers
-  mutable bool m_costs_ok = false;
-  mutable std::vector<std::uint8_t> m_mask;
-  mutable bool m_mask_ok = false;
-  mutable std::vector<TransferCost> m_depot_costs;  // transfer to each depot, valid with m_depot_index
-  mutable int m_depot_index = -1;           // nearest depot for the current state (-1: not computed)
+  EpisodeLog m_log;
+  // What the current state's queries computed; cleared by every change of state.
+  struct StateCache {
+    std::vector<TransferCost> costs;  // direct transfers
+    bool costs_ok = false;
+    std::vector<std::uint8_t> mask;
+    bool mask_ok = false;
+    std::vector<TransferCost> depot_costs;  // transfer to each depot, valid with depot_index
+    int depot_index = -1;                   // nearest depot for the current state (-1: not computed)
+  };
+  mutable StateCache m_cache;
 };
 
 }  // namespace kessler
