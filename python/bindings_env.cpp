@@ -2,6 +2,7 @@
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
+#include <fmt/core.h>
 
 #include <cmath>
 
@@ -128,6 +129,12 @@ class PyEnv {
 
 }  // namespace
 
+namespace {
+void bind_transfer_plan(py::module_& m);
+void bind_env(py::module_& m);
+void bind_vector_env(py::module_& m);
+}  // namespace
+
 namespace kessler_py {
 
 void bind_mission(py::module_& m) {
@@ -136,7 +143,16 @@ void bind_mission(py::module_& m) {
   m.def("config_toml", [](const py::object& config, const std::string& p) { return config_to_toml(resolve_config(config, p)); },
         py::arg("config") = py::none(), py::arg("preset") = "paper", "The resolved configuration as TOML.");
   py::register_exception<ConfigError>(m, "ConfigError", PyExc_ValueError);
+  bind_transfer_plan(m);
+  bind_env(m);
+  bind_vector_env(m);
+}
 
+}  // namespace kessler_py
+
+namespace {
+
+void bind_transfer_plan(py::module_& m) {
   py::class_<TransferPlan>(m, "TransferPlan")
       .def_readonly("dv", &TransferPlan::dv).def_readonly("duration", &TransferPlan::duration)
       .def_readonly("feasible", &TransferPlan::feasible).def_readonly("t_wait", &TransferPlan::t_wait)
@@ -159,6 +175,12 @@ void bind_mission(py::module_& m) {
         return out;
       })
       .def("sample", [](const TransferPlan& p, double step) {
+        constexpr double MAX_POINTS = 1e6;
+        if (!std::isfinite(step) || step <= 0.0)
+          throw py::value_error(fmt::format("TransferPlan.sample: step must be a positive number of seconds, got {}", step));
+        if (p.duration / step > MAX_POINTS)
+          throw py::value_error(fmt::format("TransferPlan.sample: step {} s gives more than {:.0f} points over {} s", step,
+                                            MAX_POINTS, p.duration));
         std::vector<double> ts, xs;
         for (double t = p.t_start; t <= p.t_end() + 1e-9; t += step) {
           const auto x = p.position(t);
@@ -168,7 +190,9 @@ void bind_mission(py::module_& m) {
         std::copy(xs.begin(), xs.end(), pos.mutable_data());
         return py::make_tuple(py::array_t<double>(ts.size(), ts.data()), pos);
       }, py::arg("step") = 60.0, "Positions [km] along the plan every `step` seconds: (t, xyz).");
+}
 
+void bind_env(py::module_& m) {
   py::class_<PyEnv>(m, "Env")
       .def(py::init<const py::object&, const std::string&, std::uint64_t>(), py::arg("config") = py::none(),
            py::arg("preset") = "paper", py::arg("seed") = 0)
@@ -188,7 +212,9 @@ void bind_mission(py::module_& m) {
       .def("action_label", [](PyEnv& e, int a) { return e.env().action_label(a); })
       .def("executed_plans", [](PyEnv& e) { return e.env().log().executed; })
       .def("config_toml", [](PyEnv& e) { return config_to_toml(e.env().config()); });
+}
 
+void bind_vector_env(py::module_& m) {
   py::class_<VectorEnv>(m, "VectorEnv")
       .def(py::init([](int num_envs, const py::object& config, const std::string& p, std::uint64_t seed, int threads) {
              return std::make_unique<VectorEnv>(num_envs, resolve_config(config, p), seed, threads);
@@ -216,4 +242,4 @@ void bind_mission(py::module_& m) {
       .def_property_readonly("n_actions", &VectorEnv::n_actions);
 }
 
-}  // namespace kessler_py
+}  // namespace

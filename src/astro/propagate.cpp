@@ -22,26 +22,14 @@ void stumpff(double psi, double& c2, double& c3) {
   }
 }
 
-PropagateResult propagate(const Vec3& r0, const Vec3& v0, double dt, double mu) {
-  if (!(mu > 0.0)) throw std::domain_error("propagate: mu must be positive, got " + std::to_string(mu));
-  if (!std::isfinite(dt)) throw std::domain_error("propagate: dt must be finite");
-  const double r0m = r0.norm();
-  if (!(r0m > 0.0)) throw std::domain_error("propagate: initial position is zero");
-  PropagateResult out;
-  if (dt == 0.0) {
-    out.r = r0; out.v = v0; out.converged = true;
-    return out;
-  }
-  const double smu = std::sqrt(mu);
-  const double v2 = v0.squaredNorm();
-  const double rdv = r0.dot(v0);
-  const double rdv_s = rdv / smu;
-  const double alpha = 2.0 / r0m - v2 / mu;  // 1/a
-  double t = dt;
-  // F(chi) = sqrt(mu) t - (universal Kepler equation); F decreases monotonically (dF/dchi = -r),
-  // so a bracket on chi plus Newton steps converges for every orbit type.
-  double c2 = 0.5, c3 = 1.0 / 6.0, psi = 0.0, r = r0m;
-  auto kepler_residual = [&](double x, double& rr) {
+namespace {
+// The universal Kepler equation of one propagation: F(chi) = sqrt(mu) t - (its right-hand side),
+// with the Stumpff values and r of the last point evaluated. F decreases monotonically
+// (dF/dchi = -r), so a bracket on chi plus Newton steps converges for every orbit type.
+struct UniversalKepler {
+  double smu, rdv_s, r0m, alpha, t;
+  double c2 = 0.5, c3 = 1.0 / 6.0, psi = 0.0;
+  double residual(double x, double& rr) {
     const double ps = x * x * alpha;
     double cc2, cc3;
     stumpff(ps, cc2, cc3);
@@ -49,14 +37,21 @@ PropagateResult propagate(const Vec3& r0, const Vec3& v0, double dt, double mu) 
     const double x2 = x * x;
     rr = x2 * cc2 + rdv_s * x * (1.0 - ps * cc3) + r0m * (1.0 - ps * cc2);
     return smu * t - x2 * x * cc3 - rdv_s * x2 * cc2 - r0m * x * (1.0 - ps * cc3);
-  };
-  double chi, lo, hi;
+  }
+};
+
+// The first guess of chi and a bracket [lo, hi] around the root; an elliptic orbit's time is
+// reduced to one period first (k.t).
+void initial_bracket(UniversalKepler& k, const Vec3& r0, const Vec3& v0, double rdv, double mu, double dt, double& chi,
+                     double& lo, double& hi) {
+  const double alpha = k.alpha, r0m = k.r0m;
+  double& t = k.t;
   if (alpha * r0m > 1e-9) {
     // Elliptic: the motion is periodic, so reduce t to [0, period); then chi in [0, 2 pi sqrt(a)].
     const double period = TWO_PI / (std::sqrt(mu * alpha) * alpha);
     t = std::fmod(dt, period);
     if (t < 0.0) t += period;
-    chi = smu * t * alpha;
+    chi = k.smu * t * alpha;
     lo = 0.0;
     hi = TWO_PI / std::sqrt(alpha);
   } else {
@@ -77,15 +72,19 @@ PropagateResult propagate(const Vec3& r0, const Vec3& v0, double dt, double mu) 
     // Grow the far end of the bracket until the residual changes sign.
     double rr;
     double far = chi;
-    for (int g = 0; g < 200 && (t > 0 ? kepler_residual(far, rr) > 0.0 : kepler_residual(far, rr) < 0.0); ++g) far *= 2.0;
+    for (int g = 0; g < 200 && (t > 0 ? k.residual(far, rr) > 0.0 : k.residual(far, rr) < 0.0); ++g) far *= 2.0;
     lo = t > 0 ? 0.0 : far;
     hi = t > 0 ? far : 0.0;
   }
   if (!(chi > lo && chi < hi)) chi = 0.5 * (lo + hi);
+}
+
+// Safeguarded Newton on the bracket; leaves k's Stumpff values and r at the returned chi.
+double solve_chi(UniversalKepler& k, double chi, double lo, double hi, double& r, PropagateResult& out) {
   int it = 0;
   double prev_step = INFINITY;
   for (; it < 100; ++it) {
-    const double f = kepler_residual(chi, r);
+    const double f = k.residual(chi, r);
     if (f > 0.0) lo = chi; else hi = chi;
     double next = chi + f / r;
     if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);  // Newton left the bracket: bisect
@@ -100,7 +99,7 @@ PropagateResult propagate(const Vec3& r0, const Vec3& v0, double dt, double mu) 
     }
     if (step <= 1e-9 * scale && step >= prev_step) {
       chi = next;
-      kepler_residual(chi, r);
+      k.residual(chi, r);
       out.converged = true;
       ++it;
       break;
@@ -108,7 +107,30 @@ PropagateResult propagate(const Vec3& r0, const Vec3& v0, double dt, double mu) 
     chi = next;
     prev_step = step;
   }
-  if (!out.converged) kepler_residual(chi, r);
+  if (!out.converged) k.residual(chi, r);
+  out.iterations = it;
+  return chi;
+}
+}  // namespace
+
+PropagateResult propagate(const Vec3& r0, const Vec3& v0, double dt, double mu) {
+  if (!(mu > 0.0)) throw std::domain_error("propagate: mu must be positive, got " + std::to_string(mu));
+  if (!std::isfinite(dt)) throw std::domain_error("propagate: dt must be finite");
+  const double r0m = r0.norm();
+  if (!(r0m > 0.0)) throw std::domain_error("propagate: initial position is zero");
+  PropagateResult out;
+  if (dt == 0.0) {
+    out.r = r0; out.v = v0; out.converged = true;
+    return out;
+  }
+  const double smu = std::sqrt(mu);
+  const double v2 = v0.squaredNorm();
+  const double rdv = r0.dot(v0);
+  UniversalKepler k{smu, rdv / smu, r0m, 2.0 / r0m - v2 / mu, dt};  // alpha = 1/a
+  double chi, lo, hi, r = r0m;
+  initial_bracket(k, r0, v0, rdv, mu, dt, chi, lo, hi);
+  chi = solve_chi(k, chi, lo, hi, r, out);
+  const double t = k.t, c2 = k.c2, c3 = k.c3, psi = k.psi;
   const double chi2 = chi * chi;
   const double f = 1.0 - chi2 / r0m * c2;
   const double g = t - chi2 * chi / smu * c3;
@@ -116,7 +138,6 @@ PropagateResult propagate(const Vec3& r0, const Vec3& v0, double dt, double mu) 
   const double fdot = smu / (r * r0m) * chi * (psi * c3 - 1.0);
   out.r = f * r0 + g * v0;
   out.v = fdot * r0 + gdot * v0;
-  out.iterations = it;
   return out;
 }
 

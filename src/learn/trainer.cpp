@@ -288,12 +288,19 @@ UpdateStats Trainer::step_update() {
   return st;
 }
 
-Trainer::CloneStats Trainer::clone_teacher() {
+// The teacher's decisions on training scenarios, concatenated in episode order.
+struct Trainer::Demonstrations {
+  std::vector<float> obs, rets;
+  std::vector<std::uint8_t> masks;
+  std::vector<std::int64_t> acts;
+  double debris = 0.0;  // visits summed over the episodes
+};
+
+// Demonstrations: the teacher on training scenarios (a seed stream of its own), collected in
+// parallel and merged in episode order, so the result does not depend on the thread count.
+Trainer::Demonstrations Trainer::collect_demonstrations() {
   const auto& p = m_config.ppo;
-  CloneStats cs;
-  // Demonstrations: the teacher on training scenarios (a seed stream of its own), collected in
-  // parallel and merged in episode order, so the result does not depend on the thread count.
-  const int O = m_net->shape.obs_size, A = m_net->shape.n_actions;
+  const int O = m_net->shape.obs_size;
   struct Episode {
     std::vector<float> obs, ret;
     std::vector<std::uint8_t> mask;
@@ -333,24 +340,40 @@ Trainer::CloneStats Trainer::clone_teacher() {
   if (m_opt.progress) fmt::print(stderr, "collecting {} {} demonstration episodes on {} threads\n", p.bc_episodes, p.bc_teacher, m_opt.threads);
   ThreadPool pool(std::max(1, m_opt.threads));
   pool.parallel_for(p.bc_episodes, collect);
-  std::vector<float> obs, rets;
-  std::vector<std::uint8_t> masks;
-  std::vector<std::int64_t> acts;
-  double debris = 0.0;
+  Demonstrations d;
   for (auto& ep : eps) {
     if (p.norm_obs) m_obs_stat.update(ep.obs.data(), static_cast<int>(ep.act.size()), O);
-    obs.insert(obs.end(), ep.obs.begin(), ep.obs.end());
-    masks.insert(masks.end(), ep.mask.begin(), ep.mask.end());
-    acts.insert(acts.end(), ep.act.begin(), ep.act.end());
-    rets.insert(rets.end(), ep.ret.begin(), ep.ret.end());
-    debris += ep.visited;
+    d.obs.insert(d.obs.end(), ep.obs.begin(), ep.obs.end());
+    d.masks.insert(d.masks.end(), ep.mask.begin(), ep.mask.end());
+    d.acts.insert(d.acts.end(), ep.act.begin(), ep.act.end());
+    d.rets.insert(d.rets.end(), ep.ret.begin(), ep.ret.end());
+    d.debris += ep.visited;
     ep = Episode{};
   }
-  const int B = static_cast<int>(acts.size());
+  return d;
+}
+
+Trainer::CloneStats Trainer::clone_teacher() {
+  const auto& p = m_config.ppo;
+  CloneStats cs;
+  Demonstrations d = collect_demonstrations();
+  const int B = static_cast<int>(d.acts.size());
   cs.episodes = p.bc_episodes;
   cs.samples = B;
-  cs.demo_debris = debris / std::max(1, p.bc_episodes);
-  if (B == 0) return cs;
+  cs.demo_debris = d.debris / std::max(1, p.bc_episodes);
+  if (B > 0) fit_demonstrations(d, cs);
+  return cs;
+}
+
+// Policy cross-entropy with the masks and value regression to the returns, bc_epochs passes.
+void Trainer::fit_demonstrations(Demonstrations& d, CloneStats& cs) {
+  const auto& p = m_config.ppo;
+  const int O = m_net->shape.obs_size, A = m_net->shape.n_actions;
+  const int B = static_cast<int>(d.acts.size());
+  auto& obs = d.obs;
+  auto& masks = d.masks;
+  auto& acts = d.acts;
+  auto& rets = d.rets;
   if (p.norm_obs) m_obs_stat.normalise(obs.data(), obs.data(), B, O);
   const auto b_obs = torch::from_blob(obs.data(), {B, O}, torch::kFloat32);
   const auto b_mask = torch::from_blob(masks.data(), {B, A}, torch::kUInt8).to(torch::kBool);
@@ -389,7 +412,6 @@ Trainer::CloneStats Trainer::clone_teacher() {
   }
   if (m_opt.progress) fmt::print(stderr, "\n");
   m_cloned = true;
-  return cs;
 }
 
 MlpPolicy Trainer::export_policy() const {

@@ -112,3 +112,15 @@ def test_random_policy_script():
     assert 0 <= r["mean_debris"] <= r["max_debris"] <= 50
     assert r["mean_steps"] >= 1
     assert mod.run("paper", 8) == r
+
+
+def test_plan_sampling_refuses_steps_that_never_end():
+    # a step of zero, below zero, not a number, or so small that it gives millions of points used to
+    # loop forever holding the GIL
+    import kessler
+    plan = kessler.Env(seed=0).transfer(0)
+    for bad in (0.0, -1.0, float("nan"), float("inf"), 1e-9):
+        with pytest.raises(ValueError, match="TransferPlan.sample"):
+            plan.sample(bad)
+    t, xyz = plan.sample(60.0)
+    assert len(t) == xyz.shape[0] > 10

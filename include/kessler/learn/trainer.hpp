@@ -92,6 +92,9 @@ class Trainer {
 
  private:
   struct Rollout;
+  struct Demonstrations;
+  Demonstrations collect_demonstrations();
+  void fit_demonstrations(Demonstrations& d, CloneStats& cs);
   void prepare_obs(const float* raw, float* out, int rows);
   void collect(Rollout& r, UpdateStats& st);
   void record_step(Rollout& r, int t);
