@@ -224,8 +224,22 @@ void bind_vector_env(py::module_& m) {
         v.reset();
         return py::array_t<float>({v.num_envs(), v.obs_size()}, v.observations());
       })
-      .def("step", [](VectorEnv& v, py::array_t<int, py::array::c_style | py::array::forcecast> actions) {
-        if (actions.size() != v.num_envs()) throw py::value_error("VectorEnv.step: need one action per env");
+      .def("step", [](VectorEnv& v, const py::array& raw) {
+        // integers only, one per environment, in range: no silent casts, wraps or flattening
+        if (raw.ndim() != 1 || raw.size() != v.num_envs())
+          throw py::value_error(fmt::format("VectorEnv.step: need a 1-D array of {} actions, got shape {}", v.num_envs(),
+                                            py::str(py::tuple(py::cast(std::vector<py::ssize_t>(raw.shape(), raw.shape() + raw.ndim())))).cast<std::string>()));
+        const char kind = raw.dtype().kind();
+        if (kind != 'i' && kind != 'u')
+          throw py::type_error(fmt::format("VectorEnv.step: actions must be integers, got dtype {}", py::str(raw.dtype()).cast<std::string>()));
+        const auto wide = py::array_t<long long, py::array::c_style | py::array::forcecast>::ensure(raw);
+        std::vector<int> actions(v.num_envs());
+        for (int i = 0; i < v.num_envs(); ++i) {
+          const long long a = wide.at(i);
+          if (a < 0 || a >= v.n_actions())
+            throw py::value_error(fmt::format("VectorEnv.step: action {} of environment {} is outside [0, {})", a, i, v.n_actions()));
+          actions[i] = static_cast<int>(a);
+        }
         v.step(actions.data());
         const int n = v.num_envs();
         py::array_t<bool> term(n), trunc(n);

@@ -1,5 +1,7 @@
 #include "kessler/env/vector_env.hpp"
 
+#include <fmt/core.h>
+
 #include <algorithm>
 #include <cstring>
 #include <stdexcept>
@@ -72,6 +74,11 @@ void VectorEnv::step_range(int b, int e, const int* actions) {
 }
 
 void VectorEnv::step(const int* actions) {
+  // every action is checked before any environment steps, so a bad one changes nothing
+  for (int i = 0; i < num_envs(); ++i)
+    if (actions[i] < 0 || actions[i] >= m_n_actions)
+      throw std::out_of_range(fmt::format("VectorEnv::step: action {} of environment {} is outside [0, {})", actions[i], i,
+                                          m_n_actions));
   if (m_pool) m_pool->parallel_for(num_envs(), [&](int b, int e) { step_range(b, e, actions); });
   else step_range(0, num_envs(), actions);
 }

@@ -124,3 +124,17 @@ def test_plan_sampling_refuses_steps_that_never_end():
             plan.sample(bad)
     t, xyz = plan.sample(60.0)
     assert len(t) == xyz.shape[0] > 10
+
+
+def test_vector_env_refuses_bad_actions_on_threads():
+    # used to abort the process (an exception on a pool worker) or crash on -1 actions
+    v = kessler.VectorEnv(4, seed=0, threads=2)
+    v.reset()
+    good = np.array([int(m.nonzero()[0][0]) for m in v.action_masks()], dtype=np.int64)
+    for bad, err in [(np.full(4, -1), ValueError), (np.full(4, 10 ** 6), ValueError), (good.astype(float) + 0.5, TypeError),
+                     (np.stack([good, good]), ValueError), (good[:3], ValueError),
+                     (np.array([2 ** 40] * 4, dtype=np.int64), ValueError)]:
+        with pytest.raises(err, match="VectorEnv.step"):
+            v.step(bad)
+    obs, rew, term, trunc = v.step(good)  # still usable afterwards
+    assert obs.shape[0] == 4

@@ -1,0 +1,75 @@
+// The util layer: atomic writes, checksums, the thread pool's error handling.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <stdexcept>
+#include <thread>
+
+#include "kessler/env/vector_env.hpp"
+#include "kessler/util/io.hpp"
+#include "kessler/util/thread_pool.hpp"
+
+using namespace kessler;
+
+TEST(ThreadPool, AWorkersExceptionReachesTheCallerAfterAllThreadsStopped) {
+  ThreadPool pool(2);
+  std::atomic<int> active{0}, ran{0};
+  auto body = [&](int b, int) {
+    ++active;
+    std::this_thread::sleep_for(std::chrono::microseconds(200));
+    ++ran;
+    --active;
+    if (b == 3) throw std::out_of_range("item 3");
+  };
+  EXPECT_THROW(pool.parallel_for(40, body), std::out_of_range);
+  EXPECT_EQ(active.load(), 0);  // nothing still running when parallel_for returned
+  EXPECT_LT(ran.load(), 40);    // the loop stopped taking items
+  // and the pool goes on working
+  std::atomic<int> sum{0};
+  pool.parallel_for(100, [&](int b, int) { sum += b; });
+  EXPECT_EQ(sum.load(), 4950);
+}
+
+TEST(VectorEnvThreads, OutOfRangeActionsThrowWithoutSteppingAnything) {
+  VectorEnv v(4, Config{}, 0, 2);
+  v.reset();
+  const int steps_before = v.env(0).steps();
+  std::vector<int> bad(4, -1);
+  EXPECT_THROW(v.step(bad.data()), std::out_of_range);
+  bad.assign(4, v.n_actions());
+  EXPECT_THROW(v.step(bad.data()), std::out_of_range);
+  EXPECT_EQ(v.env(0).steps(), steps_before);
+}
+
+TEST(WriteAtomic, WritesWholeFilesAndLeavesNoTemporaries) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / "kessler_write_atomic_test";
+  fs::remove_all(dir);
+  write_atomic((dir / "a" / "x.txt").string(), "one");
+  write_atomic((dir / "a" / "x.txt").string(), "two");
+  std::ifstream in(dir / "a" / "x.txt");
+  std::string s;
+  in >> s;
+  EXPECT_EQ(s, "two");
+  int files = 0;
+  for (const auto& e : fs::directory_iterator(dir / "a")) { (void)e; ++files; }
+  EXPECT_EQ(files, 1);
+  // a folder that cannot be written: an error naming the file, nothing left behind
+  fs::create_directories(dir / "ro");
+  fs::create_directories(dir / "ro" / "y.txt");  // a folder where the file should go
+  EXPECT_THROW(write_atomic((dir / "ro" / "y.txt").string(), "z"), std::runtime_error);
+  files = 0;
+  for (const auto& e : fs::directory_iterator(dir / "ro")) { (void)e; ++files; }
+  EXPECT_EQ(files, 1);
+  fs::remove_all(dir);
+}
+
+TEST(Fnv1a64, KnownVectors) {
+  // Reference values of the FNV-1a 64-bit hash (Fowler, Noll, Vo; the published test vectors).
+  EXPECT_EQ(fnv1a64("", 0), 0xcbf29ce484222325ULL);
+  EXPECT_EQ(fnv1a64("a", 1), 0xaf63dc4c8601ec8cULL);
+  EXPECT_EQ(fnv1a64("foobar", 6), 0x85944171f73967e8ULL);
+}
