@@ -36,5 +36,3 @@ static void BM_HohmannPlaneChange(benchmark::State& st) {
   }
 }
 BENCHMARK(BM_HohmannPlaneChange);
-
-

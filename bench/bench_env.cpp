@@ -42,7 +42,8 @@ BENCHMARK(BM_TransferCost);
 // The same with the catalogue's cached Hohmann leg, as the environment's cost table evaluates it.
 static void BM_TransferCostCached(benchmark::State& st) {
   over_pairs(st, [](const Config& c, const Debris& a, const Debris& b, double t) {
-    const TransferCost x = transfer_cost(a.orbit, b.orbit, t, c, *cat()->leg(a.catalogue_index, b.catalogue_index));
+    const TransferCost x =
+        transfer_cost(a.orbit, b.orbit, t, c, *cat()->leg(a.catalogue_index, b.catalogue_index));
     benchmark::DoNotOptimize(x.dv + x.duration);
   });
 }
@@ -59,7 +60,10 @@ static void BM_EnvStep(benchmark::State& st) {
   std::uint64_t seed = 0;
   e.reset(seed, seed);
   for (auto _ : st) {
-    if (e.done() || e.n_valid() == 0) { ++seed; e.reset(seed, seed); }
+    if (e.done() || e.n_valid() == 0) {
+      ++seed;
+      e.reset(seed, seed);
+    }
     (void)e.step(p.choose(e));
     if (observe) e.observe(obs.data());
   }

@@ -105,8 +105,7 @@ TEST(Elements, KeplerEquation) {
   // Vallado Example 2-1: M = 235.4 deg, e = 0.4 -> E = 220.512074767522 deg.
   EXPECT_NEAR(mean_to_eccentric(235.4 * DEG, 0.4) / DEG, 220.512074767522, 1e-9);
   for (double e : {0.0, 0.1, 0.5, 0.9, 0.99})
-    for (double M = 0.0; M < TWO_PI; M += 0.37)
-      EXPECT_NEAR(true_to_mean(mean_to_true(M, e), e), M, 1e-10);
+    for (double M = 0.0; M < TWO_PI; M += 0.37) EXPECT_NEAR(true_to_mean(mean_to_true(M, e), e), M, 1e-10);
 }
 
 // wrap_two_pi's fused multiply-add path against the exact fmod definition, bit for bit.
@@ -127,7 +126,8 @@ TEST(Elements, WrapTwoPiIsExact) {
   // multiples of 2pi and their neighbours, where the rounded quotient may be off by one
   for (int m = -100000; m < 100000; m += 7) {
     const double x = m * TWO_PI;
-    for (double y : {x, std::nextafter(x, 0.0), std::nextafter(x, 1e300)}) ASSERT_EQ(wrap_two_pi(y), reference(y)) << y;
+    for (double y : {x, std::nextafter(x, 0.0), std::nextafter(x, 1e300)})
+      ASSERT_EQ(wrap_two_pi(y), reference(y)) << y;
   }
   EXPECT_EQ(wrap_two_pi(TWO_PI), 0.0);
   EXPECT_TRUE(std::signbit(wrap_two_pi(-0.0)));  // the sign of zero survives, as with fmod
@@ -155,10 +155,19 @@ TEST(Propagate, InvariantsAndSecondMethod) {
   for (int k = 0; k < 3000; ++k) {
     Elements el;
     const int kind = k % 3;  // 0 elliptic, 1 hyperbolic, 2 near-parabolic
-    if (kind == 0) { el.e = 0.9 * u(rng); el.a = 6700 + 30000 * u(rng); }
-    else if (kind == 1) { el.e = 1.1 + 2 * u(rng); el.a = -(8000 + 30000 * u(rng)); }
-    else { el.e = 0.999 + 0.0009 * u(rng); el.a = 7000.0 / (1 - el.e); }
-    el.i = 3.1 * u(rng); el.raan = TWO_PI * u(rng); el.argp = TWO_PI * u(rng);
+    if (kind == 0) {
+      el.e = 0.9 * u(rng);
+      el.a = 6700 + 30000 * u(rng);
+    } else if (kind == 1) {
+      el.e = 1.1 + 2 * u(rng);
+      el.a = -(8000 + 30000 * u(rng));
+    } else {
+      el.e = 0.999 + 0.0009 * u(rng);
+      el.a = 7000.0 / (1 - el.e);
+    }
+    el.i = 3.1 * u(rng);
+    el.raan = TWO_PI * u(rng);
+    el.argp = TWO_PI * u(rng);
     el.nu = kind == 1 ? 0.5 * (2 * u(rng) - 1) : (kind == 2 ? 0.3 * (2 * u(rng) - 1) : TWO_PI * u(rng));
     const State s = coe_to_rv(el);
     const double dt = (2 * u(rng) - 1) * 20000.0;
@@ -192,7 +201,10 @@ TEST(Propagate, KeplerArcAgreesWithUniversalVariables) {
     Elements el;
     el.e = k % 4 == 0 ? 0.0 : (k % 4 == 1 ? 0.02 * u(rng) : 0.9 * u(rng));
     el.a = 6700 + 30000 * u(rng);
-    el.i = 3.1 * u(rng); el.raan = TWO_PI * u(rng); el.argp = TWO_PI * u(rng); el.nu = TWO_PI * u(rng);
+    el.i = 3.1 * u(rng);
+    el.raan = TWO_PI * u(rng);
+    el.argp = TWO_PI * u(rng);
+    el.nu = TWO_PI * u(rng);
     const State s = coe_to_rv(el);
     const KeplerArc arc(s.r, s.v);
     ASSERT_TRUE(arc.elliptic()) << k;
@@ -235,7 +247,8 @@ TEST(Propagate, KeplerArcAgreesWithUniversalVariables) {
       EXPECT_LT(std::abs(wrap_pi(got - ang)), 1e-9) << k << " angle " << ang;
     }
     // the speed bound holds at a few points
-    for (double dt : {0.1 * period, 0.5 * period, 0.77 * period}) EXPECT_LE(arc.at(dt).v.norm(), arc.max_speed() * (1 + 1e-12));
+    for (double dt : {0.1 * period, 0.5 * period, 0.77 * period})
+      EXPECT_LE(arc.at(dt).v.norm(), arc.max_speed() * (1 + 1e-12));
   }
   // Vallado Example 2-4 through the second method.
   const KeplerArc v24(Vec3(1131.340, -2282.343, 6672.423), Vec3(-5.64305, 4.30333, 2.42879));
@@ -258,7 +271,10 @@ TEST(Propagate, TaylorArcAgreesWithinItsReach) {
     Elements el;
     el.e = k % 3 == 0 ? 0.01 * u(rng) : 0.7 * u(rng);
     el.a = (6700 + 3000 * u(rng)) / (1.0 - el.e);
-    el.i = 3.1 * u(rng); el.raan = TWO_PI * u(rng); el.argp = TWO_PI * u(rng); el.nu = TWO_PI * u(rng);
+    el.i = 3.1 * u(rng);
+    el.raan = TWO_PI * u(rng);
+    el.argp = TWO_PI * u(rng);
+    el.nu = TWO_PI * u(rng);
     const State s = coe_to_rv(el);
     const TaylorArc arc(s.r, s.v);
     ASSERT_GT(arc.reach(), 0.5);  // LEO: several seconds
@@ -319,7 +335,8 @@ TEST(Maneuvers, HohmannPlaneChangeIsGridOptimal) {
     const auto h = hohmann_plane_change(r1, r2, th);
     const auto hm = hohmann(r1, r2);
     const double v1 = circular_velocity(r1), v2 = circular_velocity(r2);
-    const double vp = std::sqrt(MU_EARTH * (2 / r1 - 1 / hm.a_transfer)), va = std::sqrt(MU_EARTH * (2 / r2 - 1 / hm.a_transfer));
+    const double vp = std::sqrt(MU_EARTH * (2 / r1 - 1 / hm.a_transfer)),
+                 va = std::sqrt(MU_EARTH * (2 / r2 - 1 / hm.a_transfer));
     double best = 1e9;
     for (int g = 0; g <= 2000; ++g) {
       const double x = th * g / 2000.0;
@@ -394,8 +411,10 @@ TEST(Lambert, RandomCasesPropagateToTarget) {
   std::uniform_real_distribution<double> u(0.0, 1.0);
   int checked = 0, multirev = 0, retro = 0;
   for (int k = 0; k < 1500; ++k) {
-    const Vec3 r1 = Vec3(2 * u(rng) - 1, 2 * u(rng) - 1, 2 * u(rng) - 1).normalized() * (6700 + 20000 * u(rng));
-    const Vec3 r2 = Vec3(2 * u(rng) - 1, 2 * u(rng) - 1, 2 * u(rng) - 1).normalized() * (6700 + 20000 * u(rng));
+    const Vec3 r1 =
+        Vec3(2 * u(rng) - 1, 2 * u(rng) - 1, 2 * u(rng) - 1).normalized() * (6700 + 20000 * u(rng));
+    const Vec3 r2 =
+        Vec3(2 * u(rng) - 1, 2 * u(rng) - 1, 2 * u(rng) - 1).normalized() * (6700 + 20000 * u(rng));
     const double tof = 600.0 + 80000.0 * u(rng);
     const bool prograde = (k % 3) != 0;
     const auto sols = lambert(r1, r2, tof, MU_EARTH, prograde, 5);
@@ -421,5 +440,6 @@ TEST(Lambert, BadInputsThrow) {
   EXPECT_THROW((void)lambert(Vec3(7000, 0, 0), Vec3(0, 7000, 0), -1.0), std::domain_error);
   EXPECT_THROW((void)lambert(Vec3(7000, 0, 0), Vec3(8000, 0, 0), 100.0), std::domain_error);
   EXPECT_THROW((void)lambert(Vec3(0, 0, 0), Vec3(8000, 0, 0), 100.0), std::domain_error);
-  EXPECT_THROW((void)lambert(Vec3(7000, 0, 0), Vec3(0, 7000, 0), 100.0, MU_EARTH, true, -1), std::domain_error);
+  EXPECT_THROW((void)lambert(Vec3(7000, 0, 0), Vec3(0, 7000, 0), 100.0, MU_EARTH, true, -1),
+               std::domain_error);
 }

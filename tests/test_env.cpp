@@ -17,7 +17,8 @@ std::shared_ptr<const Catalogue> catalogue() {
 }
 int random_valid(const Env& e, Rng& rng) {
   std::vector<int> v;
-  for (int a = 0; a < e.n_actions(); ++a) if (e.valid(a)) v.push_back(a);
+  for (int a = 0; a < e.n_actions(); ++a)
+    if (e.valid(a)) v.push_back(a);
   return v[rng.below(v.size())];
 }
 Config no_hazards() {
@@ -63,7 +64,11 @@ TEST(Env, VisitRefuelEligibilityAndTrace) {
   int cheapest = -1;
   for (int j = 0; j < 50; ++j) {
     const TransferCost c = e.transfer_cost(j);
-    if (c.dv < dv) { dv = c.dv; dur = c.duration; cheapest = j; }
+    if (c.dv < dv) {
+      dv = c.dv;
+      dur = c.duration;
+      cheapest = j;
+    }
   }
   const auto r = e.step(cheapest);
   EXPECT_EQ(r.reward, 1.0);
@@ -72,7 +77,7 @@ TEST(Env, VisitRefuelEligibilityAndTrace) {
   EXPECT_NEAR(e.fuel(), 3.0 - dv, 1e-12);
   EXPECT_NEAR(e.time(), dur, 1e-9);
   EXPECT_FALSE(e.valid(cheapest));  // visited
-  EXPECT_TRUE(e.valid(50));  // eligible after a rendezvous
+  EXPECT_TRUE(e.valid(50));         // eligible after a rendezvous
   const double rdur = e.action_cost(50).duration;
   const auto rr = e.step(50);
   EXPECT_EQ(rr.reward, 0.0);
@@ -257,8 +262,9 @@ TEST(Env, CachedCostsEqualFreshPlans) {
         ASSERT_EQ(x.duration, p.duration);
         ASSERT_EQ(e.transfer(j).dv, p.dv);
         // the way back to a depot after visiting j (the greedy refuel rule)
-        const double back = transfer_cost(e.scenario().debris[j].orbit, e.scenario().depots[0], e.time() + p.duration,
-                                          e.config()).dv;
+        const double back = transfer_cost(e.scenario().debris[j].orbit, e.scenario().depots[0],
+                                          e.time() + p.duration, e.config())
+                                .dv;
         ASSERT_EQ(e.depot_dv_after(j, e.time() + p.duration), back);
         ++checked;
       }
@@ -287,7 +293,10 @@ TEST(Env, DeterminismAndCloneIndependence) {
     std::vector<double> out;
     while (!e.done()) {
       const auto r = e.step(random_valid(e, rng));
-      out.push_back(r.reward); out.push_back(r.dv); out.push_back(r.duration); out.push_back(r.hazard);
+      out.push_back(r.reward);
+      out.push_back(r.dv);
+      out.push_back(r.duration);
+      out.push_back(r.hazard);
     }
     return out;
   };
@@ -333,7 +342,9 @@ TEST(Env, ObservationMarginEntriesFollowTheirDefinition) {
       if (e.visited(j)) continue;
       const TransferCost x = e.transfer_cost(j);
       EXPECT_NEAR(o[G + F * j + 11], std::clamp((e.fuel() - x.dv) / c.dv_max(), -1.0, 1.0), 1e-6) << j;
-      EXPECT_NEAR(o[G + F * j + 12], std::clamp((c.t_max() - e.time() - x.duration) / c.t_max(), -1.0, 1.0), 1e-6) << j;
+      EXPECT_NEAR(o[G + F * j + 12], std::clamp((c.t_max() - e.time() - x.duration) / c.t_max(), -1.0, 1.0),
+                  1e-6)
+          << j;
     }
     (void)e.step(g.choose(e));
   }
@@ -350,8 +361,15 @@ TEST(Env, ObservationFiniteAndWithinScale) {
   std::uint64_t seed = 0;
   e.reset(seed, seed);
   while (steps < 10000) {
-    if (e.done()) { ++seed; e.reset(seed, seed); }
-    if (e.n_valid() == 0) { ++seed; e.reset(seed, seed); continue; }
+    if (e.done()) {
+      ++seed;
+      e.reset(seed, seed);
+    }
+    if (e.n_valid() == 0) {
+      ++seed;
+      e.reset(seed, seed);
+      continue;
+    }
     e.observe(o.data());
     for (size_t k = 0; k < o.size(); ++k) {
       ASSERT_TRUE(std::isfinite(o[k])) << k;
@@ -375,7 +393,8 @@ TEST(VectorEnv, MatchesSingleEnvsAndThreadsAgree) {
   for (int t = 0; t < 200; ++t) {
     for (int i = 0; i < 8; ++i) {
       std::vector<int> valid;
-      for (int a = 0; a < v1.n_actions(); ++a) if (v1.masks()[i * v1.n_actions() + a]) valid.push_back(a);
+      for (int a = 0; a < v1.n_actions(); ++a)
+        if (v1.masks()[i * v1.n_actions() + a]) valid.push_back(a);
       act[i] = valid[rng.below(valid.size())];
     }
     v1.step(act.data());

@@ -19,9 +19,7 @@ namespace {
 std::string config_error(const std::string& text) {
   try {
     (void)config_from_toml(text, "test.toml");
-  } catch (const ConfigError& e) {
-    return e.what();
-  }
+  } catch (const ConfigError& e) { return e.what(); }
   ADD_FAILURE() << "no error for " << text;
   return "";
 }
@@ -57,7 +55,8 @@ TEST(Config, ErrorsNameFileLineAndKey) {
   m = config_error("[budget\n");
   EXPECT_NE(m.find("test.toml:1"), std::string::npos) << m;
   m = config_error("[ppo]\nminibatch = 4096\n");
-  EXPECT_NE(m.find("test.toml: [ppo] minibatch (4096) must not exceed n_steps (2048)"), std::string::npos) << m;
+  EXPECT_NE(m.find("test.toml: [ppo] minibatch (4096) must not exceed n_steps (2048)"), std::string::npos)
+      << m;
   m = config_error("[ppo]\nnum_envs = 3\n");
   EXPECT_NE(m.find("multiple of num_envs"), std::string::npos) << m;
   m = config_error("[ppo]\nnetwork = \"cnn\"\n");
@@ -69,7 +68,8 @@ TEST(Scenario, CatalogueFilterAndSampling) {
   Config c;
   const auto cat = load_catalogue(c);
   EXPECT_EQ(cat->objects.size(), 163u);  // data/README.md: 164 in the band, minus the parent
-  const Scenario s1 = make_scenario(c, *cat, 7), s2 = make_scenario(c, *cat, 7), s3 = make_scenario(c, *cat, 8);
+  const Scenario s1 = make_scenario(c, *cat, 7), s2 = make_scenario(c, *cat, 7),
+                 s3 = make_scenario(c, *cat, 8);
   ASSERT_EQ(s1.debris.size(), 50u);
   std::set<int> ids;
   for (const auto& d : s1.debris) ids.insert(d.norad_id);
@@ -258,7 +258,8 @@ TEST(Transfer, PlanArcsMeetTheTarget) {
         EXPECT_LT((end - p.arcs[a + 1].r0).norm(), 1e-5) << k << " arc " << a;
       }
       const Vec3 end = p.position(p.t_end());
-      EXPECT_LT((end - to.position(p.t_end())).norm(), c.transfer.phasing_gap_km + 1e-6) << k << " detour " << detour;
+      EXPECT_LT((end - to.position(p.t_end())).norm(), c.transfer.phasing_gap_km + 1e-6)
+          << k << " detour " << detour;
     }
   }
 }
@@ -268,7 +269,7 @@ TEST(Hazard, OverlapMetricIsTheScaledBoxDistance) {
   z.half = 2.5;
   Keepout k{5, 5, 5};
   EXPECT_EQ(overlap_metric(z, k, Vec3(0, 0, 0)), 0.0);
-  EXPECT_NEAR(overlap_metric(z, k, Vec3(7.5, 0, 0)), 1.0, 1e-12);   // touching a face
+  EXPECT_NEAR(overlap_metric(z, k, Vec3(7.5, 0, 0)), 1.0, 1e-12);  // touching a face
   EXPECT_NEAR(overlap_metric(z, k, Vec3(7.6, 0, 0)), 1.02, 1e-12);
   // corner: sphere of radius 5 around (2.5 + 3, 2.5 + 4, 0) touches the corner edge (3-4-5)
   EXPECT_NEAR(overlap_metric(z, k, Vec3(5.5, 6.5, 0.0)), 1.0, 1e-12);
@@ -334,8 +335,11 @@ TEST(Hazard, SkippedRefinementChangesNothing) {
         if (e.metric < exact.metric) exact = e;
         for (double cut : {1.0, 3.0}) {
           const auto b = closest_approach(p.arcs[a], z, k, 60.0, Refine::exact, cut);
-          if (b.bounded) { ++skipped; EXPECT_GT(e.metric, cut) << j << " " << off; EXPECT_GT(b.metric, cut); }
-          else EXPECT_EQ(b.metric, e.metric);
+          if (b.bounded) {
+            ++skipped;
+            EXPECT_GT(e.metric, cut) << j << " " << off;
+            EXPECT_GT(b.metric, cut);
+          } else EXPECT_EQ(b.metric, e.metric);
         }
       }
       const auto plan = closest_approach(p, z, k, 60.0);
@@ -355,7 +359,12 @@ TEST(Hazard, EccentricArcSamplesTheRightWindow) {
   // zone's direction must come from Kepler's equation, not from the starting rate (which puts it
   // 1,240 s early here, far outside the +-3 samples).
   Elements el;
-  el.a = 8000; el.e = 0.3; el.i = 0.5; el.raan = 1.0; el.argp = 0.3; el.nu = 0.0;
+  el.a = 8000;
+  el.e = 0.3;
+  el.i = 0.5;
+  el.raan = 1.0;
+  el.argp = 0.3;
+  el.nu = 0.0;
   const State s0 = coe_to_rv(el);
   const double period = TWO_PI * std::sqrt(el.a * el.a * el.a / MU_EARTH);
   const Arc arc{ArcKind::transfer, 0.0, 0.5 * period, s0.r, s0.v};

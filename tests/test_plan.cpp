@@ -32,7 +32,10 @@ TEST(Greedy, PicksLeastDvValidVisitByBruteForce) {
         for (int j = 0; j < e.n_debris(); ++j) {
           if (!e.valid(j)) continue;
           const double dv = e.transfer(j).dv;  // full plan, independent of the cache
-          if (dv < best) { best = dv; arg = j; }
+          if (dv < best) {
+            best = dv;
+            arg = j;
+          }
         }
         EXPECT_EQ(a, arg);
       }
@@ -59,7 +62,10 @@ TEST(Greedy, FollowsTheRefuelRule) {
         if (!e.valid(j)) continue;
         Env probe = e;
         const double dv = probe.step(s.visit(j)).dv;
-        if (!probe.done() && dv < cheapest_dv) { cheapest_dv = dv; cheapest = j; }
+        if (!probe.done() && dv < cheapest_dv) {
+          cheapest_dv = dv;
+          cheapest = j;
+        }
       }
       if (s.is_visit(a) && cheapest >= 0) {
         EXPECT_EQ(a, cheapest);
@@ -161,7 +167,8 @@ TEST(Eval, IdenticalForOneAndTwoJobsAndCsvSchema) {
   Config c;
   std::vector<EvalJob> jobs = {{"greedy-greedy", 3, 2}, {"random", 3, 2}, {"beam", 2, 1}};
   EvalOptions o1, o2;
-  o1.jobs = 1; o2.jobs = 2;
+  o1.jobs = 1;
+  o2.jobs = 2;
   o1.progress = o2.progress = false;
   const auto r1 = evaluate(c, jobs, o1), r2 = evaluate(c, jobs, o2);
   ASSERT_EQ(r1.size(), r2.size());
@@ -174,15 +181,21 @@ TEST(Eval, IdenticalForOneAndTwoJobsAndCsvSchema) {
   }
   const std::string csv = episodes_csv(r1);
   const std::string header = csv.substr(0, csv.find('\n'));
-  for (const char* col : {"strategy", "case", "trial", "scenario_seed", "hazard_seed", "debris_visited", "mission_time_h",
-                          "total_dv_kms", "collisions", "refuels", "ca_maneuvers", "hazards", "reason", "decision_ms", "mission"})
+  for (const char* col : {"strategy", "case", "trial", "scenario_seed", "hazard_seed", "debris_visited",
+                          "mission_time_h", "total_dv_kms", "collisions", "refuels", "ca_maneuvers",
+                          "hazards", "reason", "decision_ms", "mission"})
     EXPECT_NE(header.find(col), std::string::npos) << col;
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 15);
   // summary arithmetic against a hand computation
   const auto s = summarize(r1);
   ASSERT_EQ(s.size(), 3u);
   double sum = 0, mn = 1e9, mx = -1;
-  for (const auto& r : r1) if (r.strategy == "greedy-greedy") { sum += r.debris_visited; mn = std::min<double>(mn, r.debris_visited); mx = std::max<double>(mx, r.debris_visited); }
+  for (const auto& r : r1)
+    if (r.strategy == "greedy-greedy") {
+      sum += r.debris_visited;
+      mn = std::min<double>(mn, r.debris_visited);
+      mx = std::max<double>(mx, r.debris_visited);
+    }
   EXPECT_DOUBLE_EQ(s[0].avg, sum / 6.0);
   EXPECT_EQ(s[0].min, mn);
   EXPECT_EQ(s[0].max, mx);

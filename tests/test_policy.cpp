@@ -32,9 +32,14 @@ MlpPolicy random_policy(const Config& c, bool norm_obs, std::uint64_t seed) {
   info.seed = seed;
   MlpPolicy p(info);
   Rng r(seed);
-  auto fill = [&](auto& m, double s) { m = m.unaryExpr([&](float) { return static_cast<float>(r.uniform(-s, s)); }); };
+  auto fill = [&](auto& m, double s) {
+    m = m.unaryExpr([&](float) { return static_cast<float>(r.uniform(-s, s)); });
+  };
   for (auto* net : {&p.policy_layers(), &p.value_layers()})
-    for (auto& l : *net) { fill(l.w, 0.3); fill(l.b, 0.1); }
+    for (auto& l : *net) {
+      fill(l.w, 0.3);
+      fill(l.b, 0.1);
+    }
   if (norm_obs) {
     fill(p.obs_mean(), 0.2);
     p.obs_var() = p.obs_var().unaryExpr([&](float) { return static_cast<float>(r.uniform(0.1, 2.0)); });
@@ -59,9 +64,7 @@ void write(const std::string& p, const std::string& d) { std::ofstream(p, std::i
 std::string load_error(const std::string& path) {
   try {
     (void)MlpPolicy::load(path);
-  } catch (const PolicyError& e) {
-    return e.what();
-  }
+  } catch (const PolicyError& e) { return e.what(); }
   return "";
 }
 }  // namespace

@@ -110,7 +110,10 @@ TEST(Evaluator, AffordableActionsAndHeuristicValue) {
   std::vector<double> p(acts.size());
   CostPrior(0.25)(e, acts, p);
   double sum = 0.0;
-  for (double x : p) { EXPECT_GE(x, 0.0); sum += x; }
+  for (double x : p) {
+    EXPECT_GE(x, 0.0);
+    sum += x;
+  }
   EXPECT_NEAR(sum, 1.0, 1e-12);
   int cheap = 0, dear = 0;
   for (std::size_t q = 0; q < acts.size(); ++q) {

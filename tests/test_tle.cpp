@@ -18,9 +18,7 @@ const char* kIss2 = "2 25544  51.6416 247.4627 0006703 130.5360 325.0288 15.7212
 std::string expect_error(const std::string& text) {
   try {
     (void)parse_tle(text, "test.tle");
-  } catch (const TleError& e) {
-    return e.what();
-  }
+  } catch (const TleError& e) { return e.what(); }
   ADD_FAILURE() << "no error for:\n" << text;
   return "";
 }
@@ -81,7 +79,8 @@ TEST(Tle, WrongChecksumNamesLine) {
 }
 
 TEST(Tle, TruncatedLineNamesLine) {
-  const std::string msg = expect_error(std::string("ISS\n") + std::string(kIss1).substr(0, 50) + "\n" + kIss2 + "\n");
+  const std::string msg =
+      expect_error(std::string("ISS\n") + std::string(kIss1).substr(0, 50) + "\n" + kIss2 + "\n");
   EXPECT_NE(msg.find("test.tle:2:"), std::string::npos) << msg;
   EXPECT_NE(msg.find("truncated"), std::string::npos) << msg;
 }

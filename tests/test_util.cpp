@@ -55,14 +55,20 @@ TEST(WriteAtomic, WritesWholeFilesAndLeavesNoTemporaries) {
   in >> s;
   EXPECT_EQ(s, "two");
   int files = 0;
-  for (const auto& e : fs::directory_iterator(dir / "a")) { (void)e; ++files; }
+  for (const auto& e : fs::directory_iterator(dir / "a")) {
+    (void)e;
+    ++files;
+  }
   EXPECT_EQ(files, 1);
   // a folder that cannot be written: an error naming the file, nothing left behind
   fs::create_directories(dir / "ro");
   fs::create_directories(dir / "ro" / "y.txt");  // a folder where the file should go
   EXPECT_THROW(write_atomic((dir / "ro" / "y.txt").string(), "z"), std::runtime_error);
   files = 0;
-  for (const auto& e : fs::directory_iterator(dir / "ro")) { (void)e; ++files; }
+  for (const auto& e : fs::directory_iterator(dir / "ro")) {
+    (void)e;
+    ++files;
+  }
   EXPECT_EQ(files, 1);
   fs::remove_all(dir);
 }

@@ -37,35 +37,43 @@ static nlohmann::ordered_json astro_figures() {
   using namespace kessler::astro;
   nlohmann::ordered_json j;
   const Vec3 r0(1131.340, -2282.343, 6672.423), v0(-5.64305, 4.30333, 2.42879);
-  j["propagate_ns"] = time_ns_per_call([&](int n) {
-    for (int k = 0; k < n; ++k) sink(propagate(r0, v0, 2400.0 + (k & 7)).r.x());
-  }, 200000, 5);
+  j["propagate_ns"] = time_ns_per_call(
+      [&](int n) {
+        for (int k = 0; k < n; ++k) sink(propagate(r0, v0, 2400.0 + (k & 7)).r.x());
+      },
+      200000, 5);
   const Vec3 r1(15945.34, 0, 0), r2(12214.83399, 10249.46731, 0);
-  j["lambert_ns"] = time_ns_per_call([&](int n) {
-    for (int k = 0; k < n; ++k) sink(lambert(r1, r2, 4560.0 + (k & 7))[0].v1.x());
-  }, 100000, 5);
-  j["hohmann_plane_change_ns"] = time_ns_per_call([&](int n) {
-    for (int k = 0; k < n; ++k) sink(hohmann_plane_change(6569.137, 42158.137, 0.4974 + 1e-4 * (k & 7)).dv_total);
-  }, 500000, 5);
+  j["lambert_ns"] = time_ns_per_call(
+      [&](int n) {
+        for (int k = 0; k < n; ++k) sink(lambert(r1, r2, 4560.0 + (k & 7))[0].v1.x());
+      },
+      100000, 5);
+  j["hohmann_plane_change_ns"] = time_ns_per_call(
+      [&](int n) {
+        for (int k = 0; k < n; ++k)
+          sink(hohmann_plane_change(6569.137, 42158.137, 0.4974 + 1e-4 * (k & 7)).dv_total);
+      },
+      500000, 5);
   return j;
 }
 
 void add_bench(CLI::App& app) {
-  auto* sub = app.add_subcommand("bench", "Measure Kessler's speed figures on this machine (one core unless stated)");
+  auto* sub =
+      app.add_subcommand("bench", "Measure Kessler's speed figures on this machine (one core unless stated)");
   static bool json = false;
   static bool quick = false;
   sub->add_flag("--json", json, "Print one JSON object of named figures");
   sub->add_flag("--quick", quick, "Fewer repetitions (noisier figures)");
   registry().push_back({sub, [] {
-    nlohmann::ordered_json j = astro_figures();
-    for (auto& f : bench_sections()) f(j, quick);
-    if (json) {
-      fmt::print("{}\n", j.dump(2));
-    } else {
-      for (auto& [k, v] : j.items()) fmt::print("{:<28} {}\n", k, v.dump());
-    }
-    return 0;
-  }});
+                          nlohmann::ordered_json j = astro_figures();
+                          for (auto& f : bench_sections()) f(j, quick);
+                          if (json) {
+                            fmt::print("{}\n", j.dump(2));
+                          } else {
+                            for (auto& [k, v] : j.items()) fmt::print("{:<28} {}\n", k, v.dump());
+                          }
+                          return 0;
+                        }});
 }
 
 std::vector<std::function<void(nlohmann::ordered_json&, bool)>>& bench_sections() {

@@ -28,7 +28,10 @@ double env_steps_per_s(const Config& c, std::shared_ptr<const Catalogue> cat, bo
     e.reset(seed, seed);
     const auto t0 = std::chrono::steady_clock::now();
     for (int k = 0; k < steps; ++k) {
-      if (e.done() || e.n_valid() == 0) { ++seed; e.reset(seed, seed); }
+      if (e.done() || e.n_valid() == 0) {
+        ++seed;
+        e.reset(seed, seed);
+      }
       (void)e.step(rnd.choose(e));
       if (observe) e.observe(obs.data());
     }
@@ -68,7 +71,12 @@ double decision_ms(Planner& p, const Config& c, std::shared_ptr<const Catalogue>
   e.reset(seed, seed);
   p.begin_episode(seed);
   while (n < decisions) {
-    if (e.done() || e.n_valid() == 0) { ++seed; e.reset(seed, seed); p.begin_episode(seed); continue; }
+    if (e.done() || e.n_valid() == 0) {
+      ++seed;
+      e.reset(seed, seed);
+      p.begin_episode(seed);
+      continue;
+    }
     const auto t0 = std::chrono::steady_clock::now();
     const int a = p.choose(e);
     total += seconds_since(t0) * 1e3;
@@ -90,26 +98,35 @@ struct Register {
       j["env_step_noobs_per_s"] = env_steps_per_s(paper, cat, false, steps);
       const Scenario s = make_scenario(paper, *cat, 1);
       // one transfer evaluation: the cost (dv, duration) the environment computes per debris and step
-      j["transfer_ns"] = time_ns_per_call([&](int n) {
-        for (int k = 0; k < n; ++k) {
-          const TransferCost c = transfer_cost(s.debris[k % 50].orbit, s.debris[(k + 7) % 50].orbit, 1000.0 + k, paper);
-          sink(c.dv + c.duration);
-        }
-      }, quick ? 20000 : 100000, 5);
+      j["transfer_ns"] = time_ns_per_call(
+          [&](int n) {
+            for (int k = 0; k < n; ++k) {
+              const TransferCost c =
+                  transfer_cost(s.debris[k % 50].orbit, s.debris[(k + 7) % 50].orbit, 1000.0 + k, paper);
+              sink(c.dv + c.duration);
+            }
+          },
+          quick ? 20000 : 100000, 5);
       // the same from the catalogue's pair table of Hohmann legs, as the environment evaluates
       // its cost table between debris
-      j["transfer_cached_ns"] = time_ns_per_call([&](int n) {
-        for (int k = 0; k < n; ++k) {
-          const auto& a = s.debris[k % 50];
-          const auto& b = s.debris[(k + 7) % 50];
-          const TransferCost c = transfer_cost(a.orbit, b.orbit, 1000.0 + k, paper, *cat->leg(a.catalogue_index, b.catalogue_index));
-          sink(c.dv + c.duration);
-        }
-      }, quick ? 20000 : 100000, 5);
+      j["transfer_cached_ns"] = time_ns_per_call(
+          [&](int n) {
+            for (int k = 0; k < n; ++k) {
+              const auto& a = s.debris[k % 50];
+              const auto& b = s.debris[(k + 7) % 50];
+              const TransferCost c = transfer_cost(a.orbit, b.orbit, 1000.0 + k, paper,
+                                                   *cat->leg(a.catalogue_index, b.catalogue_index));
+              sink(c.dv + c.duration);
+            }
+          },
+          quick ? 20000 : 100000, 5);
       // the full plan with burns and arcs (executed actions, drawing)
-      j["transfer_plan_ns"] = time_ns_per_call([&](int n) {
-        for (int k = 0; k < n; ++k) sink(plan_transfer(s.debris[k % 50].orbit, s.debris[(k + 7) % 50].orbit, 1000.0 + k, paper).dv);
-      }, quick ? 20000 : 100000, 5);
+      j["transfer_plan_ns"] = time_ns_per_call(
+          [&](int n) {
+            for (int k = 0; k < n; ++k)
+              sink(plan_transfer(s.debris[k % 50].orbit, s.debris[(k + 7) % 50].orbit, 1000.0 + k, paper).dv);
+          },
+          quick ? 20000 : 100000, 5);
       const int iters = quick ? 200 : 1500;
       const double one = vector_steps_per_s(c, cat, 1, iters), two = vector_steps_per_s(c, cat, 2, iters);
       j["vector_env_1thread_steps_per_s"] = one;
@@ -142,7 +159,8 @@ struct Register {
       MlpPolicy pol(info);
       Rng wr(7);
       for (auto* net : {&pol.policy_layers(), &pol.value_layers()})
-        for (auto& l : *net) l.w = l.w.unaryExpr([&](float) { return static_cast<float>(wr.uniform(-0.05, 0.05)); });
+        for (auto& l : *net)
+          l.w = l.w.unaryExpr([&](float) { return static_cast<float>(wr.uniform(-0.05, 0.05)); });
       RlPlanner rl(std::make_shared<const MlpPolicy>(pol), RlRole::all);
       j["policy_decision_us"] = decision_ms(rl, paper, cat, quick ? 200 : 2000) * 1e3;
     });

@@ -25,10 +25,10 @@ std::vector<std::string> split(const std::string& s) {
   std::vector<std::string> out;
   std::stringstream ss(s);
   std::string x;
-  while (std::getline(ss, x, ',')) if (!x.empty()) out.push_back(x);
+  while (std::getline(ss, x, ','))
+    if (!x.empty()) out.push_back(x);
   return out;
 }
-
 
 // Episode trace and sampled trajectory of one mission, for the report's timeline and 3-D figure.
 nlohmann::json mission_json(const Env& env, const EpisodeResult& r) {
@@ -44,13 +44,19 @@ nlohmann::json mission_json(const Env& env, const EpisodeResult& r) {
   j["t_max_h"] = env.config().t_max() / 3600.0;
   auto& tr = j["trace"] = nlohmann::json::array();
   for (const auto& e : env.log().trace)
-    tr.push_back({{"label", e.label}, {"executed", e.executed}, {"dv_kms", e.dv}, {"duration_s", e.duration},
-                  {"fuel_after", e.fuel_after}, {"time_after_h", e.time_after / 3600.0}, {"hazard", e.hazard},
+    tr.push_back({{"label", e.label},
+                  {"executed", e.executed},
+                  {"dv_kms", e.dv},
+                  {"duration_s", e.duration},
+                  {"fuel_after", e.fuel_after},
+                  {"time_after_h", e.time_after / 3600.0},
+                  {"hazard", e.hazard},
                   {"reason", reason_name(e.reason)}});
   auto& arcs = j["arcs"] = nlohmann::json::array();
   for (const auto& p : env.log().executed) {
     std::vector<std::array<double, 3>> pts;
-    const double t1 = p.t_start + p.t_wait + p.t_hohmann + p.t_correction;  // the pass (phasing drawn separately would clutter)
+    const double t1 = p.t_start + p.t_wait + p.t_hohmann +
+                      p.t_correction;  // the pass (phasing drawn separately would clutter)
     const double step = env.config().hazard.sample_step_s;  // the collision check's sampling step
     for (double t = p.t_start + p.t_wait; t <= t1 + 1e-9; t += step) {
       const auto x = p.position(t);
@@ -60,11 +66,13 @@ nlohmann::json mission_json(const Env& env, const EpisodeResult& r) {
   }
   auto& orbits = j["debris_orbits"] = nlohmann::json::array();
   for (const auto& d : env.scenario().debris)
-    orbits.push_back({{"a", d.orbit.a}, {"i", d.orbit.i}, {"raan", d.orbit.raan}, {"visited", env.visited(d.index)}});
+    orbits.push_back(
+        {{"a", d.orbit.a}, {"i", d.orbit.i}, {"raan", d.orbit.raan}, {"visited", env.visited(d.index)}});
   return j;
 }
 
-int run_eval(const Config& cfg, std::vector<EvalJob> jobs, const EvalOptions& opt, const std::string& out_dir, bool print_table) {
+int run_eval(const Config& cfg, std::vector<EvalJob> jobs, const EvalOptions& opt, const std::string& out_dir,
+             bool print_table) {
   const auto t0 = std::chrono::steady_clock::now();
   auto results = evaluate(cfg, jobs, opt);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -76,10 +84,12 @@ int run_eval(const Config& cfg, std::vector<EvalJob> jobs, const EvalOptions& op
   std::string md = "# Kessler evaluation\n\n";
   for (const auto& j : jobs) md += fmt::format("- {}: {} cases x {} trials\n", j.strategy, j.cases, j.trials);
   const auto& m = opt.params.mcts;
-  md += fmt::format("- MCTS: {} simulations, rollout depth {}, c = {}, evaluator {} ({} rollouts), prior {}, tree reuse {}; "
-                    "beam: width {}, depth {}\n- wall time {:.1f} s on {} jobs\n\n",
-                    m.simulations, m.rollout_depth, m.c_uct, m.evaluator, m.rollout_policy, m.prior, m.reuse_tree ? "on" : "off",
-                    opt.params.beam.width, opt.params.beam.depth, wall, opt.jobs);
+  md += fmt::format(
+      "- MCTS: {} simulations, rollout depth {}, c = {}, evaluator {} ({} rollouts), prior {}, tree reuse "
+      "{}; "
+      "beam: width {}, depth {}\n- wall time {:.1f} s on {} jobs\n\n",
+      m.simulations, m.rollout_depth, m.c_uct, m.evaluator, m.rollout_policy, m.prior,
+      m.reuse_tree ? "on" : "off", opt.params.beam.width, opt.params.beam.depth, wall, opt.jobs);
   md += summary_markdown(summary);
   write_atomic((fs::path(out_dir) / "summary.md").string(), md);
   // one example mission per strategy (case 0, trial 0) for the report's timeline and 3-D view
@@ -138,13 +148,21 @@ void add_eval_command(CLI::App& app) {
   auto* sub = app.add_subcommand("eval", "Run the evaluation protocol: strategies x test cases x trials");
   a->config.add(sub);
   a->policy.add(sub);
-  sub->add_option("--strategies", a->strategies, fmt::format("Comma-separated: {} [default: all seven when a policy is available, "
-                                                             "else the four non-learned ones]", fmt::join(strategy_names(), ", ")));
-  sub->add_option("--cases", a->cases, "Test cases (scenario seeds), at most 100 in the protocol")->capture_default_str()->check(CLI::Range(1, 100000));
-  sub->add_option("--trials", a->trials, "Hazard seeds per case")->capture_default_str()->check(CLI::Range(1, 100000));
-  sub->add_option("--first-case", a->first_case, "First test case: cases K .. K + N - 1 (scenario seeds 1,000,000 + k); "
-                                                 "cases past 99 check a result outside the protocol's")
-      ->capture_default_str()->check(CLI::Range(0, 999999));
+  sub->add_option("--strategies", a->strategies,
+                  fmt::format("Comma-separated: {} [default: all seven when a policy is available, "
+                              "else the four non-learned ones]",
+                              fmt::join(strategy_names(), ", ")));
+  sub->add_option("--cases", a->cases, "Test cases (scenario seeds), at most 100 in the protocol")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100000));
+  sub->add_option("--trials", a->trials, "Hazard seeds per case")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100000));
+  sub->add_option("--first-case", a->first_case,
+                  "First test case: cases K .. K + N - 1 (scenario seeds 1,000,000 + k); "
+                  "cases past 99 check a result outside the protocol's")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 999999));
   sub->add_option("--jobs", a->jobs, "Parallel workers")->capture_default_str()->check(CLI::Range(1, 256));
   sub->add_option("--out", a->out, "Output folder")->capture_default_str();
   sub->add_flag("--quiet", a->quiet, "No progress bar");
@@ -165,7 +183,8 @@ int main_command(const MainArgs& a) {
   EvalOptions opt;
   opt.jobs = a.jobs;
   // MCTS on 3 trials per case by default (its decisions take milliseconds), all 10 with --full
-  std::vector<EvalJob> js = {{"greedy-greedy", 100, 10}, {"beam", 100, 10}, {"mcts", 100, a.full ? 10 : 3}, {"random", 100, 10}};
+  std::vector<EvalJob> js = {
+      {"greedy-greedy", 100, 10}, {"beam", 100, 10}, {"mcts", 100, a.full ? 10 : 3}, {"random", 100, 10}};
   const Config cfg = a.planner.apply(a.config.resolve());
   opt.params.mcts = cfg.mcts;
   opt.params.beam = cfg.beam;
@@ -178,17 +197,21 @@ int main_command(const MainArgs& a) {
       fmt::print(stderr, "kessler main: skipping the RL strategies: {}\n", e.what());
     }
   }
-  fmt::print("Kessler main job ({}): {}\n", a.full ? "full protocol" : "default: MCTS on 3 trials per case instead of 10; --full for the complete protocol",
+  fmt::print("Kessler main job ({}): {}\n",
+             a.full ? "full protocol"
+                    : "default: MCTS on 3 trials per case instead of 10; --full for the complete protocol",
              a.config.file.empty() ? "preset " + a.config.preset : a.config.file);
   return run_eval(cfg, js, opt, a.out, true);
 }
 
 void add_main_command(CLI::App& app) {
   auto a = std::make_shared<MainArgs>();
-  auto* sub = app.add_subcommand("main", "The main job: every strategy on the 100-case test set (the RL ones with the bundled policy)");
+  auto* sub = app.add_subcommand(
+      "main", "The main job: every strategy on the 100-case test set (the RL ones with the bundled policy)");
   a->config.add(sub);
   a->planner.add(sub);
-  sub->add_flag("--full", a->full, "The complete protocol: 100 cases x 10 trials for every strategy, MCTS included");
+  sub->add_flag("--full", a->full,
+                "The complete protocol: 100 cases x 10 trials for every strategy, MCTS included");
   sub->add_option("--jobs", a->jobs, "Parallel workers")->capture_default_str()->check(CLI::Range(1, 256));
   sub->add_option("--out", a->out, "Output folder")->capture_default_str();
   registry().push_back({sub, [a] { return main_command(*a); }});
@@ -214,12 +237,14 @@ int plan_command(const PlanArgs& a) {
   auto pl = make_planner(a.strategy, params);
   const auto r = run_episode(proto, *pl, a.strategy, a.test_case, a.trial, &fin);
   fmt::print("{}\n\n", r.mission.empty() ? "(nothing executed)" : r.mission);
-  fmt::print("strategy {} | case {} trial {} (scenario seed {}, hazard seed {})\n", a.strategy, a.test_case, a.trial, r.scenario_seed,
-             r.hazard_seed);
-  fmt::print("debris visited {} | mission time {:.1f} h | total dv {:.3f} km/s | refuels {} | CA {} | hazards {} | collisions {} | "
-             "end: {} | {:.3f} ms/decision\n",
-             r.debris_visited, r.mission_time_h, r.total_dv_kms, r.refuels, r.ca_maneuvers, r.hazards, r.collisions, r.reason,
-             r.decision_ms);
+  fmt::print("strategy {} | case {} trial {} (scenario seed {}, hazard seed {})\n", a.strategy, a.test_case,
+             a.trial, r.scenario_seed, r.hazard_seed);
+  fmt::print(
+      "debris visited {} | mission time {:.1f} h | total dv {:.3f} km/s | refuels {} | CA {} | hazards {} | "
+      "collisions {} | "
+      "end: {} | {:.3f} ms/decision\n",
+      r.debris_visited, r.mission_time_h, r.total_dv_kms, r.refuels, r.ca_maneuvers, r.hazards, r.collisions,
+      r.reason, r.decision_ms);
   if (!a.out.empty()) {
     nlohmann::json arr = nlohmann::json::array();
     arr.push_back(mission_json(fin, r));
@@ -234,8 +259,12 @@ void add_plan_command(CLI::App& app) {
   a->config.add(sub);
   a->policy.add(sub);
   sub->add_option("--strategy", a->strategy, "Strategy name")->capture_default_str();
-  sub->add_option("--case", a->test_case, "Test case (scenario seed 1000000 + case)")->capture_default_str()->check(CLI::NonNegativeNumber);
-  sub->add_option("--trial", a->trial, "Trial (hazard seed)")->capture_default_str()->check(CLI::NonNegativeNumber);
+  sub->add_option("--case", a->test_case, "Test case (scenario seed 1000000 + case)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  sub->add_option("--trial", a->trial, "Trial (hazard seed)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   sub->add_option("--out", a->out, "Write mission.json (trace and trajectory) into this folder");
   a->planner.add(sub);
   registry().push_back({sub, [a] { return plan_command(*a); }});
@@ -253,7 +282,8 @@ int run_program(const std::vector<std::string>& argv) {
   if (rc != 0) throw std::runtime_error(fmt::format("cannot run {}: {}", argv[0], std::strerror(rc)));
   int status = 0;
   while (waitpid(pid, &status, 0) < 0)
-    if (errno != EINTR) throw std::runtime_error(fmt::format("waiting for {}: {}", argv[0], std::strerror(errno)));
+    if (errno != EINTR)
+      throw std::runtime_error(fmt::format("waiting for {}: {}", argv[0], std::strerror(errno)));
   return WIFEXITED(status) ? WEXITSTATUS(status) : 1;
 }
 
@@ -261,10 +291,12 @@ void add_report_command(CLI::App& app) {
   auto dir = std::make_shared<std::string>();
   auto* sub = app.add_subcommand("report", "Draw the figures (PNG) of an evaluation output folder");
   sub->add_option("dir", *dir, "Output folder of kessler eval / main, or a training run folder")->required();
-  registry().push_back({sub, [dir] {
-    if (!std::filesystem::is_directory(*dir)) throw std::runtime_error(fmt::format("kessler report: '{}' is not a folder", *dir));
-    return run_program({"/usr/bin/python3", data_path("../scripts/report.py"), *dir}) == 0 ? 0 : 1;
-  }});
+  registry().push_back(
+      {sub, [dir] {
+         if (!std::filesystem::is_directory(*dir))
+           throw std::runtime_error(fmt::format("kessler report: '{}' is not a folder", *dir));
+         return run_program({"/usr/bin/python3", data_path("../scripts/report.py"), *dir}) == 0 ? 0 : 1;
+       }});
 }
 
 }  // namespace

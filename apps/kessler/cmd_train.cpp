@@ -52,35 +52,51 @@ struct RegisterBench {
 }  // namespace
 
 void add_train(CLI::App& app) {
-  auto* sub = app.add_subcommand("train", "Train the masked PPO policy (MODEL.md section 9) on the vector environment");
+  auto* sub = app.add_subcommand(
+      "train", "Train the masked PPO policy (MODEL.md section 9) on the vector environment");
   static ConfigOptions copt;
   static learn::TrainOptions opt;
   static bool quiet = false;
   copt.add(sub);
-  sub->add_option("--steps", opt.total_steps, "Environment steps in total (over all environments)")->capture_default_str()->check(CLI::PositiveNumber);
-  sub->add_option("--out", opt.out_dir, "Run folder: config.toml, checkpoint.kckpt, progress.csv, validation.csv, policy.kpol")->capture_default_str();
-  sub->add_option("--seed", opt.seed, "Seed of the network initialisation, sampling and training scenarios")->capture_default_str();
-  sub->add_option("--threads", opt.threads, "Threads for the environments and LibTorch")->capture_default_str()->check(CLI::Range(1, 256));
-  sub->add_flag("--resume", opt.resume, "Continue the run in --out from its checkpoint (with its config.toml) up to --steps");
+  sub->add_option("--steps", opt.total_steps, "Environment steps in total (over all environments)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--out", opt.out_dir,
+                  "Run folder: config.toml, checkpoint.kckpt, progress.csv, validation.csv, policy.kpol")
+      ->capture_default_str();
+  sub->add_option("--seed", opt.seed, "Seed of the network initialisation, sampling and training scenarios")
+      ->capture_default_str();
+  sub->add_option("--threads", opt.threads, "Threads for the environments and LibTorch")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 256));
+  sub->add_flag("--resume", opt.resume,
+                "Continue the run in --out from its checkpoint (with its config.toml) up to --steps");
   sub->add_flag("--quiet", quiet, "No progress bar");
-  registry().push_back({sub, [] {
-    if (opt.resume && !copt.file.empty())
-      fmt::print(stderr, "kessler train: --resume uses the run's own config.toml; --config {} is ignored\n", copt.file);
-    opt.progress = !quiet;
-    opt.command_line = command_line();
-    const auto t0 = std::chrono::steady_clock::now();
-    learn::Trainer t(opt.resume ? Config{} : copt.resolve(), opt);
-    const auto s = t.run();
-    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    const double total = std::max(1e-9, s.env_s + s.inference_s + s.update_s);
-    fmt::print("trained to {} steps ({} updates this session) in {:.1f} s: {:.0f} steps/s; time in env {:.0f}%, inference {:.0f}%, update {:.0f}%; "
-               "peak memory {:.0f} MiB\n",
-               s.steps, s.updates, wall, s.sps, 100 * s.env_s / total, 100 * s.inference_s / total, 100 * s.update_s / total,
-               s.peak_rss_kib / 1024.0);
-    if (s.last_validation >= 0) fmt::print("validation (rl-rl, {} scenarios): {:.2f} debris visited\n", t.config().ppo.eval_cases, s.last_validation);
-    fmt::print("wrote {}/checkpoint.kckpt, policy.kpol, progress.csv, validation.csv\n", opt.out_dir);
-    return 0;
-  }});
+  registry().push_back(
+      {sub, [] {
+         if (opt.resume && !copt.file.empty())
+           fmt::print(stderr,
+                      "kessler train: --resume uses the run's own config.toml; --config {} is ignored\n",
+                      copt.file);
+         opt.progress = !quiet;
+         opt.command_line = command_line();
+         const auto t0 = std::chrono::steady_clock::now();
+         learn::Trainer t(opt.resume ? Config{} : copt.resolve(), opt);
+         const auto s = t.run();
+         const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+         const double total = std::max(1e-9, s.env_s + s.inference_s + s.update_s);
+         fmt::print(
+             "trained to {} steps ({} updates this session) in {:.1f} s: {:.0f} steps/s; time in env "
+             "{:.0f}%, inference {:.0f}%, update {:.0f}%; "
+             "peak memory {:.0f} MiB\n",
+             s.steps, s.updates, wall, s.sps, 100 * s.env_s / total, 100 * s.inference_s / total,
+             100 * s.update_s / total, s.peak_rss_kib / 1024.0);
+         if (s.last_validation >= 0)
+           fmt::print("validation (rl-rl, {} scenarios): {:.2f} debris visited\n", t.config().ppo.eval_cases,
+                      s.last_validation);
+         fmt::print("wrote {}/checkpoint.kckpt, policy.kpol, progress.csv, validation.csv\n", opt.out_dir);
+         return 0;
+       }});
 }
 
 }  // namespace kessler::cli

@@ -7,7 +7,6 @@
 
 #include "kessler/mission/scenario.hpp"
 
-
 namespace kessler::cli {
 
 std::vector<Command>& registry() {
@@ -31,8 +30,10 @@ std::string& command_line() {
 }
 
 void PolicyOptions::add(CLI::App* sub) {
-  sub->add_option("--policy", file, "Trained policy (.kpol) for the RL strategies [default: the bundled models/paper.kpol]");
-  sub->add_flag("--rl-sample", sample, "RL planners sample from the masked policy instead of taking its most likely action");
+  sub->add_option("--policy", file,
+                  "Trained policy (.kpol) for the RL strategies [default: the bundled models/paper.kpol]");
+  sub->add_flag("--rl-sample", sample,
+                "RL planners sample from the masked policy instead of taking its most likely action");
 }
 
 std::string PolicyOptions::bundled() { return kessler::data_path("../models/paper.kpol"); }
@@ -60,9 +61,15 @@ void ConfigOptions::add(CLI::App* sub) {
 }
 
 void PlannerOptions::add(CLI::App* sub) {
-  struct Opt { const char* flag; const char* key; const char* help; bool quoted; };
+  struct Opt {
+    const char* flag;
+    const char* key;
+    const char* help;
+    bool quoted;
+  };
   static const Opt opts[] = {
-      {"--mcts-sims", "mcts.simulations", "MCTS simulations per decision ([mcts] simulations, paper 200)", false},
+      {"--mcts-sims", "mcts.simulations", "MCTS simulations per decision ([mcts] simulations, paper 200)",
+       false},
       {"--mcts-depth", "mcts.rollout_depth", "MCTS rollout depth ([mcts] rollout_depth, paper 15)", false},
       {"--mcts-c", "mcts.c_uct", "MCTS exploration constant ([mcts] c_uct, paper 1.5)", false},
       {"--mcts-evaluator", "mcts.evaluator", "MCTS leaf evaluator: rollout or heuristic", true},
@@ -73,23 +80,26 @@ void PlannerOptions::add(CLI::App* sub) {
       {"--beam-depth", "beam.depth", "Beam depth, decisions looked ahead ([beam] depth)", false},
   };
   for (const Opt& o : opts) {
-    sub->add_option_function<std::string>(o.flag, [this, o](const std::string& v) {
-      std::string val = v;
-      if (!o.quoted)
-        for (char ch : v)
-          if (!std::isalnum(static_cast<unsigned char>(ch)) && ch != '.' && ch != '+' && ch != '-')
-            throw CLI::ValidationError(o.flag, fmt::format("'{}' is not a number or true/false", v));
-      if (o.quoted) {
-        val = "\"";
-        for (char ch : v) {
-          if (ch == '"' || ch == '\\') val += '\\';
-          if (static_cast<unsigned char>(ch) < 0x20) continue;  // no control characters in a name
-          val += ch;
-        }
-        val += "\"";
-      }
-      values.push_back({o.flag, o.key, val});
-    }, o.help);
+    sub->add_option_function<std::string>(
+        o.flag,
+        [this, o](const std::string& v) {
+          std::string val = v;
+          if (!o.quoted)
+            for (char ch : v)
+              if (!std::isalnum(static_cast<unsigned char>(ch)) && ch != '.' && ch != '+' && ch != '-')
+                throw CLI::ValidationError(o.flag, fmt::format("'{}' is not a number or true/false", v));
+          if (o.quoted) {
+            val = "\"";
+            for (char ch : v) {
+              if (ch == '"' || ch == '\\') val += '\\';
+              if (static_cast<unsigned char>(ch) < 0x20) continue;  // no control characters in a name
+              val += ch;
+            }
+            val += "\"";
+          }
+          values.push_back({o.flag, o.key, val});
+        },
+        o.help);
   }
 }
 

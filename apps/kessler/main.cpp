@@ -14,9 +14,7 @@ int main(int argc, char** argv) {
   for (int k = 0; k < argc; ++k) kessler::cli::command_line() += (k ? " " : "") + std::string(argv[k]);
   try {
     app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e);
-  }
+  } catch (const CLI::ParseError& e) { return app.exit(e); }
   try {
     return kessler::cli::run_selected(app);
   } catch (const std::exception& e) {

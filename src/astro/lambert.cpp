@@ -87,12 +87,16 @@ struct IzzoSolver {
       dtdx(x0, tof, dt, ddt, dddt);
       const double delta = tof - target;
       const double dt2 = dt * dt;
-      const double xnew = x0 - delta * (dt2 - delta * ddt / 2.0) / (dt * (dt2 - delta * ddt) + dddt * delta * delta / 6.0);
+      const double xnew =
+          x0 - delta * (dt2 - delta * ddt / 2.0) / (dt * (dt2 - delta * ddt) + dddt * delta * delta / 6.0);
       err = std::abs(x0 - xnew);
       x0 = xnew;
       ++it;
       if (!std::isfinite(x0)) return it;
-      if (err <= eps) { converged = true; break; }
+      if (err <= eps) {
+        converged = true;
+        break;
+      }
     }
     return it;
   }
@@ -105,7 +109,8 @@ std::vector<LambertSolution> lambert(const Vec3& r1, const Vec3& r2, double tof,
   if (!(tof > 0.0) || !std::isfinite(tof))
     throw std::domain_error("lambert: time of flight must be positive, got " + std::to_string(tof));
   if (!(mu > 0.0)) throw std::domain_error("lambert: mu must be positive, got " + std::to_string(mu));
-  if (max_revs < 0) throw std::domain_error("lambert: max_revs must be >= 0, got " + std::to_string(max_revs));
+  if (max_revs < 0)
+    throw std::domain_error("lambert: max_revs must be >= 0, got " + std::to_string(max_revs));
   const double R1 = r1.norm(), R2 = r2.norm();
   if (!(R1 > 0.0) || !(R2 > 0.0)) throw std::domain_error("lambert: position vectors must be non-zero");
   const Vec3 cvec = r2 - r1;
@@ -166,7 +171,11 @@ std::vector<LambertSolution> lambert(const Vec3& r1, const Vec3& r2, double tof,
   out.reserve(1 + 2 * static_cast<size_t>(std::max(0, nmax)));
   auto push = [&](double x, int revs, const char* branch, int iters, bool conv) {
     LambertSolution ls;
-    ls.x = x; ls.revs = revs; ls.branch = branch; ls.iterations = iters; ls.converged = conv;
+    ls.x = x;
+    ls.revs = revs;
+    ls.branch = branch;
+    ls.iterations = iters;
+    ls.converged = conv;
     out.push_back(ls);
   };
   {

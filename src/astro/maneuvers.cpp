@@ -10,7 +10,8 @@ namespace kessler::astro {
 namespace {
 void require_positive(const char* fn, const char* name, double x) {
   if (!(x > 0.0) || !std::isfinite(x))
-    throw std::domain_error(std::string(fn) + ": " + name + " must be positive and finite, got " + std::to_string(x));
+    throw std::domain_error(std::string(fn) + ": " + name + " must be positive and finite, got " +
+                            std::to_string(x));
 }
 }  // namespace
 
@@ -72,7 +73,9 @@ HohmannPlaneChangeResult hohmann_plane_change(double r1, double r2, double dthet
   // (angle subtraction for (theta - x)/2): burn magnitudes in the accurate half-angle form of
   // combined_burn_dv, sin and cos of both angles for J'(x) and J''(x).
   const double sh = std::sin(0.5 * dtheta), ch = std::cos(0.5 * dtheta);
-  struct At { double d1, d2, g, gp; };
+  struct At {
+    double d1, d2, g, gp;
+  };
   auto at = [&](double x) {
     const double sa = std::sin(0.5 * x), ca = std::cos(0.5 * x);
     const double sb = sh * ca - ch * sa, cb = ch * ca + sh * sa;  // sin, cos of (theta - x) / 2
@@ -96,13 +99,20 @@ HohmannPlaneChangeResult hohmann_plane_change(double r1, double r2, double dthet
     x = dtheta * va / (vp + va);
     for (int it = 0; it < 40; ++it) {
       cur = at(x);
-      if (cur.g < 0) lo = x; else hi = x;
+      if (cur.g < 0) lo = x;
+      else hi = x;
       // A Newton step this small converges (quadratically) to the round-off floor of J': taken
       // as it is, even when it lands on the bracket's edge (bisecting there only wanders).
-      if (cur.gp > 0 && std::abs(cur.g / cur.gp) < 1e-12 * (1.0 + dtheta)) { x -= cur.g / cur.gp; break; }
+      if (cur.gp > 0 && std::abs(cur.g / cur.gp) < 1e-12 * (1.0 + dtheta)) {
+        x -= cur.g / cur.gp;
+        break;
+      }
       double xn = (cur.gp > 0) ? x - cur.g / cur.gp : 0.5 * (lo + hi);
       if (!(xn > lo && xn < hi)) xn = 0.5 * (lo + hi);
-      if (hi - lo < 1e-15) { x = xn; break; }
+      if (hi - lo < 1e-15) {
+        x = xn;
+        break;
+      }
       x = xn;
     }
     cur = at(x);
@@ -112,8 +122,16 @@ HohmannPlaneChangeResult hohmann_plane_change(double r1, double r2, double dthet
   const double j0 = std::abs(e1) + std::sqrt(e2 * e2 + 4.0 * A2 * sh * sh);  // x = 0
   const double jt = std::sqrt(e1 * e1 + 4.0 * A1 * sh * sh) + std::abs(e2);  // x = theta
   double d1 = cur.d1, d2 = cur.d2;
-  if (j0 < d1 + d2) { x = 0.0; d1 = std::abs(e1); d2 = std::sqrt(e2 * e2 + 4.0 * A2 * sh * sh); }
-  if (jt < d1 + d2) { x = dtheta; d1 = std::sqrt(e1 * e1 + 4.0 * A1 * sh * sh); d2 = std::abs(e2); }
+  if (j0 < d1 + d2) {
+    x = 0.0;
+    d1 = std::abs(e1);
+    d2 = std::sqrt(e2 * e2 + 4.0 * A2 * sh * sh);
+  }
+  if (jt < d1 + d2) {
+    x = dtheta;
+    d1 = std::sqrt(e1 * e1 + 4.0 * A1 * sh * sh);
+    d2 = std::abs(e2);
+  }
   out.dtheta1 = x;
   out.dv1 = d1;
   out.dv2 = d2;

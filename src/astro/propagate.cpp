@@ -33,7 +33,9 @@ struct UniversalKepler {
     const double ps = x * x * alpha;
     double cc2, cc3;
     stumpff(ps, cc2, cc3);
-    psi = ps; c2 = cc2; c3 = cc3;
+    psi = ps;
+    c2 = cc2;
+    c3 = cc3;
     const double x2 = x * x;
     rr = x2 * cc2 + rdv_s * x * (1.0 - ps * cc3) + r0m * (1.0 - ps * cc2);
     return smu * t - x2 * x * cc3 - rdv_s * x2 * cc2 - r0m * x * (1.0 - ps * cc3);
@@ -42,8 +44,8 @@ struct UniversalKepler {
 
 // The first guess of chi and a bracket [lo, hi] around the root; an elliptic orbit's time is
 // reduced to one period first (k.t).
-void initial_bracket(UniversalKepler& k, const Vec3& r0, const Vec3& v0, double rdv, double mu, double dt, double& chi,
-                     double& lo, double& hi) {
+void initial_bracket(UniversalKepler& k, const Vec3& r0, const Vec3& v0, double rdv, double mu, double dt,
+                     double& chi, double& lo, double& hi) {
   const double alpha = k.alpha, r0m = k.r0m;
   double& t = k.t;
   if (alpha * r0m > 1e-9) {
@@ -72,7 +74,8 @@ void initial_bracket(UniversalKepler& k, const Vec3& r0, const Vec3& v0, double 
     // Grow the far end of the bracket until the residual changes sign.
     double rr;
     double far = chi;
-    for (int g = 0; g < 200 && (t > 0 ? k.residual(far, rr) > 0.0 : k.residual(far, rr) < 0.0); ++g) far *= 2.0;
+    for (int g = 0; g < 200 && (t > 0 ? k.residual(far, rr) > 0.0 : k.residual(far, rr) < 0.0); ++g)
+      far *= 2.0;
     lo = t > 0 ? 0.0 : far;
     hi = t > 0 ? far : 0.0;
   }
@@ -85,7 +88,8 @@ double solve_chi(UniversalKepler& k, double chi, double lo, double hi, double& r
   double prev_step = INFINITY;
   for (; it < 100; ++it) {
     const double f = k.residual(chi, r);
-    if (f > 0.0) lo = chi; else hi = chi;
+    if (f > 0.0) lo = chi;
+    else hi = chi;
     double next = chi + f / r;
     if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);  // Newton left the bracket: bisect
     const double step = std::abs(next - chi), scale = 1.0 + std::abs(chi);
@@ -120,7 +124,9 @@ PropagateResult propagate(const Vec3& r0, const Vec3& v0, double dt, double mu) 
   if (!(r0m > 0.0)) throw std::domain_error("propagate: initial position is zero");
   PropagateResult out;
   if (dt == 0.0) {
-    out.r = r0; out.v = v0; out.converged = true;
+    out.r = r0;
+    out.v = v0;
+    out.converged = true;
     return out;
   }
   const double smu = std::sqrt(mu);
@@ -141,11 +147,12 @@ PropagateResult propagate(const Vec3& r0, const Vec3& v0, double dt, double mu) 
   return out;
 }
 
-KeplerArc::KeplerArc(const Vec3& r0, const Vec3& v0, double mu) : m_r0(r0), m_v0(v0), m_mu(mu), m_r0n(r0.norm()) {
+KeplerArc::KeplerArc(const Vec3& r0, const Vec3& v0, double mu)
+    : m_r0(r0), m_v0(v0), m_mu(mu), m_r0n(r0.norm()) {
   if (!(mu > 0.0)) throw std::domain_error("KeplerArc: mu must be positive, got " + std::to_string(mu));
   if (!(m_r0n > 0.0)) throw std::domain_error("KeplerArc: initial position is zero");
   const double alpha = 2.0 / m_r0n - v0.squaredNorm() / mu;  // 1/a
-  if (!(alpha * m_r0n > 1e-6)) return;                        // not (safely) elliptic: propagate()
+  if (!(alpha * m_r0n > 1e-6)) return;                       // not (safely) elliptic: propagate()
   m_elliptic = true;
   m_a = 1.0 / alpha;
   m_n = std::sqrt(mu * alpha * alpha * alpha);
@@ -170,7 +177,8 @@ namespace {
 inline void series_sin_cos(double d, double& s, double& c) {
   const double d2 = d * d;
   // Horner in d^2 with the coefficients 1 / (2k + 1)! and 1 / (2k)!.
-  constexpr double s3 = -1.0 / 6.0, s5 = 1.0 / 120.0, s7 = -1.0 / 5040.0, s9 = 1.0 / 362880.0, s11 = -1.0 / 39916800.0;
+  constexpr double s3 = -1.0 / 6.0, s5 = 1.0 / 120.0, s7 = -1.0 / 5040.0, s9 = 1.0 / 362880.0,
+                   s11 = -1.0 / 39916800.0;
   constexpr double c2 = -0.5, c4 = 1.0 / 24.0, c6 = -1.0 / 720.0, c8 = 1.0 / 40320.0, c10 = -1.0 / 3628800.0,
                    c12 = 1.0 / 479001600.0;
   s = d + d * d2 * (s3 + d2 * (s5 + d2 * (s7 + d2 * (s9 + d2 * s11))));
@@ -201,7 +209,10 @@ double KeplerArc::solve(double dt, Warm* warm, double& t, double& s, double& c, 
   if (warm && warm->set) {
     const double g = warm->x + (M - warm->M) * warm->dxdM;
     if (g > lo && g < hi) x = g;
-    xr = warm->x; sr = warm->s; cr = warm->c; chain = warm->chain;
+    xr = warm->x;
+    sr = warm->s;
+    cr = warm->c;
+    chain = warm->chain;
     ref = true;
   }
   auto sin_cos = [&](double y) {
@@ -220,7 +231,9 @@ double KeplerArc::solve(double dt, Warm* warm, double& t, double& s, double& c, 
       c = std::cos(y);
       chain = 0;
     }
-    xr = y; sr = s; cr = c;
+    xr = y;
+    sr = s;
+    cr = c;
     ref = true;
   };
   double inv_fp = 1.0;
@@ -229,7 +242,8 @@ double KeplerArc::solve(double dt, Warm* warm, double& t, double& s, double& c, 
     sin_cos(x);
     const double f = x - m_B * s + m_A * (1.0 - c) - M;
     inv_fp = 1.0 / (1.0 - m_B * c + m_A * s);
-    if (f > 0.0) hi = x; else lo = x;
+    if (f > 0.0) hi = x;
+    else lo = x;
     double xn = x - f * inv_fp;
     if (!(xn >= lo && xn <= hi)) xn = 0.5 * (lo + hi);
     const double dx = xn - x;
@@ -244,7 +258,11 @@ double KeplerArc::solve(double dt, Warm* warm, double& t, double& s, double& c, 
       break;
     }
   }
-  if (!converged) { s = std::sin(x); c = std::cos(x); chain = 0; }
+  if (!converged) {
+    s = std::sin(x);
+    c = std::cos(x);
+    chain = 0;
+  }
   if (warm) *warm = Warm{M, x, inv_fp, s, c, chain, true};  // dE/dM = a / r
   return x;
 }

@@ -9,7 +9,9 @@
 namespace kessler::astro {
 
 TleError::TleError(const std::string& source, int line, const std::string& reason)
-    : std::runtime_error(source + ":" + std::to_string(line) + ": " + reason), m_source(source), m_line(line) {}
+    : std::runtime_error(source + ":" + std::to_string(line) + ": " + reason),
+      m_source(source),
+      m_line(line) {}
 
 int tle_checksum(const std::string& line) {
   int sum = 0;
@@ -23,8 +25,7 @@ int tle_checksum(const std::string& line) {
 
 double julian_date(int year, int month, int day, int hour, int minute, double second) {
   return 367.0 * year - std::floor(7.0 * (year + std::floor((month + 9) / 12.0)) * 0.25) +
-         std::floor(275.0 * month / 9.0) + day + 1721013.5 +
-         ((second / 60.0 + minute) / 60.0 + hour) / 24.0;
+         std::floor(275.0 * month / 9.0) + day + 1721013.5 + ((second / 60.0 + minute) / 60.0 + hour) / 24.0;
 }
 
 std::string jd_to_iso(double jd) {
@@ -33,7 +34,10 @@ std::string jd_to_iso(double jd) {
   double z = std::floor(jd_shift);
   double frac = jd_shift - z;
   long long ms = std::llround(frac * 86400000.0);
-  if (ms >= 86400000LL) { ms -= 86400000LL; z += 1.0; }
+  if (ms >= 86400000LL) {
+    ms -= 86400000LL;
+    z += 1.0;
+  }
   long long l = static_cast<long long>(z) + 68569;
   const long long n = 4 * l / 146097;
   l = l - (146097 * n + 3) / 4;
@@ -46,7 +50,8 @@ std::string jd_to_iso(double jd) {
   const long long year = 100 * (n - 49) + i + l;
   const long long hh = ms / 3600000, mm = (ms / 60000) % 60, ss = (ms / 1000) % 60, mss = ms % 1000;
   char buf[64];
-  std::snprintf(buf, sizeof buf, "%04lld-%02lld-%02lldT%02lld:%02lld:%02lld.%03lldZ", year, month, day, hh, mm, ss, mss);
+  std::snprintf(buf, sizeof buf, "%04lld-%02lld-%02lldT%02lld:%02lld:%02lld.%03lldZ", year, month, day, hh,
+                mm, ss, mss);
   return buf;
 }
 
@@ -87,12 +92,20 @@ struct FieldReader {
     std::string f = trim(field(col0, len));
     if (f.empty()) return 0.0;
     double sign = 1.0;
-    if (f[0] == '-' || f[0] == '+') { if (f[0] == '-') sign = -1.0; f = f.substr(1); }
+    if (f[0] == '-' || f[0] == '+') {
+      if (f[0] == '-') sign = -1.0;
+      f = f.substr(1);
+    }
     const size_t ep = f.find_last_of("+-");
-    if (ep == std::string::npos || ep == 0) throw TleError(src, line, std::string("bad exponent field ") + what + " '" + f + "'");
+    if (ep == std::string::npos || ep == 0)
+      throw TleError(src, line, std::string("bad exponent field ") + what + " '" + f + "'");
     const std::string mant = f.substr(0, ep), ex = f.substr(ep);
-    for (char ch : mant) if (!std::isdigit(static_cast<unsigned char>(ch))) throw TleError(src, line, std::string("bad ") + what + " '" + f + "'");
-    for (size_t k = 1; k < ex.size(); ++k) if (!std::isdigit(static_cast<unsigned char>(ex[k]))) throw TleError(src, line, std::string("bad ") + what + " '" + f + "'");
+    for (char ch : mant)
+      if (!std::isdigit(static_cast<unsigned char>(ch)))
+        throw TleError(src, line, std::string("bad ") + what + " '" + f + "'");
+    for (size_t k = 1; k < ex.size(); ++k)
+      if (!std::isdigit(static_cast<unsigned char>(ex[k])))
+        throw TleError(src, line, std::string("bad ") + what + " '" + f + "'");
     return sign * std::stod("0." + mant) * std::pow(10.0, std::stod(ex));
   }
 };
@@ -102,7 +115,9 @@ void check_line(const std::string& src, int lineno, const std::string& l, char e
     throw TleError(src, lineno, "truncated line: " + std::to_string(l.size()) + " characters, 69 expected");
   if (l[0] != expected || l[1] != ' ') {
     if (l[0] == (expected == '1' ? '2' : '1'))
-      throw TleError(src, lineno, std::string("line ") + l[0] + " found where line " + expected + " was expected (line order)");
+      throw TleError(
+          src, lineno,
+          std::string("line ") + l[0] + " found where line " + expected + " was expected (line order)");
     throw TleError(src, lineno, std::string("line ") + expected + " must begin with '" + expected + " '");
   }
   if (!std::isdigit(static_cast<unsigned char>(l[68])))
@@ -110,7 +125,9 @@ void check_line(const std::string& src, int lineno, const std::string& l, char e
   const int want = l[68] - '0';
   const int got = tle_checksum(l);
   if (want != got)
-    throw TleError(src, lineno, "checksum mismatch: line says " + std::to_string(want) + ", computed " + std::to_string(got));
+    throw TleError(
+        src, lineno,
+        "checksum mismatch: line says " + std::to_string(want) + ", computed " + std::to_string(got));
 }
 
 Tle parse_record(const std::string& src, const std::string& name, const std::string& l1, int n1,
@@ -123,7 +140,8 @@ Tle parse_record(const std::string& src, const std::string& name, const std::str
   const int id1 = static_cast<int>(f1.number(2, 5, "satellite number"));
   const int id2 = static_cast<int>(f2.number(2, 5, "satellite number"));
   if (id1 != id2)
-    throw TleError(src, n2, "satellite number " + std::to_string(id2) + " differs from line 1's " + std::to_string(id1));
+    throw TleError(
+        src, n2, "satellite number " + std::to_string(id2) + " differs from line 1's " + std::to_string(id1));
   t.norad_id = id1;
   t.name = name.empty() ? "NORAD " + std::to_string(id1) : name;
   t.intl_designator = trim(f1.field(9, 8));
@@ -132,7 +150,8 @@ Tle parse_record(const std::string& src, const std::string& name, const std::str
   bool ok = ep.size() == 14 && ep[5] == '.';
   for (size_t k = 0; ok && k < 14; ++k)
     if (k != 5 && !std::isdigit(static_cast<unsigned char>(ep[k])) && !(k > 5 && ep[k] == ' ')) ok = false;
-  for (size_t k = 0; ok && k < 5; ++k) if (!std::isdigit(static_cast<unsigned char>(ep[k]))) ok = false;
+  for (size_t k = 0; ok && k < 5; ++k)
+    if (!std::isdigit(static_cast<unsigned char>(ep[k]))) ok = false;
   if (!ok) throw TleError(src, n1, "unknown epoch format '" + ep + "' (expected YYDDD.DDDDDDDD)");
   const int yy = std::stoi(ep.substr(0, 2));
   const double doy = std::stod(trim(ep.substr(2)));
@@ -148,15 +167,22 @@ Tle parse_record(const std::string& src, const std::string& name, const std::str
   const double inc = f2.number(8, 8, "inclination");
   const double raan = f2.number(17, 8, "RAAN");
   const std::string ecc = f2.field(26, 7);
-  for (char ch : ecc) if (!std::isdigit(static_cast<unsigned char>(ch))) throw TleError(src, n2, "eccentricity '" + ecc + "' must be 7 digits");
+  for (char ch : ecc)
+    if (!std::isdigit(static_cast<unsigned char>(ch)))
+      throw TleError(src, n2, "eccentricity '" + ecc + "' must be 7 digits");
   const double argp = f2.number(34, 8, "argument of perigee");
   const double ma = f2.number(43, 8, "mean anomaly");
   const double mm = f2.number(52, 11, "mean motion");
-  if (!(inc >= 0.0 && inc <= 180.0)) throw TleError(src, n2, "inclination " + std::to_string(inc) + " deg outside [0, 180]");
-  if (!(raan >= 0.0 && raan < 360.0)) throw TleError(src, n2, "RAAN " + std::to_string(raan) + " deg outside [0, 360)");
-  if (!(argp >= 0.0 && argp < 360.0)) throw TleError(src, n2, "argument of perigee " + std::to_string(argp) + " deg outside [0, 360)");
-  if (!(ma >= 0.0 && ma < 360.0)) throw TleError(src, n2, "mean anomaly " + std::to_string(ma) + " deg outside [0, 360)");
-  if (!(mm > 0.0 && mm < 20.0)) throw TleError(src, n2, "mean motion " + std::to_string(mm) + " rev/day outside (0, 20)");
+  if (!(inc >= 0.0 && inc <= 180.0))
+    throw TleError(src, n2, "inclination " + std::to_string(inc) + " deg outside [0, 180]");
+  if (!(raan >= 0.0 && raan < 360.0))
+    throw TleError(src, n2, "RAAN " + std::to_string(raan) + " deg outside [0, 360)");
+  if (!(argp >= 0.0 && argp < 360.0))
+    throw TleError(src, n2, "argument of perigee " + std::to_string(argp) + " deg outside [0, 360)");
+  if (!(ma >= 0.0 && ma < 360.0))
+    throw TleError(src, n2, "mean anomaly " + std::to_string(ma) + " deg outside [0, 360)");
+  if (!(mm > 0.0 && mm < 20.0))
+    throw TleError(src, n2, "mean motion " + std::to_string(mm) + " rev/day outside (0, 20)");
   el.e = std::stod("0." + ecc);
   el.i = inc * DEG;
   el.raan = raan * DEG;
@@ -192,7 +218,8 @@ TleLoadResult parse_tle(const std::string& text, const std::string& source, bool
       const bool looks_data = l0.size() >= 2 && (l0[0] == '1' || l0[0] == '2') && l0[1] == ' ';
       if (!looks_data) {
         name = trim(l0);
-        if (name.size() > 2 && name[0] == '0' && name[1] == ' ') name = trim(name.substr(2));  // "0 NAME" form
+        if (name.size() > 2 && name[0] == '0' && name[1] == ' ')
+          name = trim(name.substr(2));  // "0 NAME" form
         ++k;
       }
       if (k >= lines.size()) throw TleError(source, lines[start].first, "record ends after its name line");
@@ -207,7 +234,9 @@ TleLoadResult parse_tle(const std::string& text, const std::string& source, bool
       out.errors.emplace_back(e.what());
       // Resynchronise: skip to the next line that could start a record (a name or a line 1).
       k = std::max(k, start + 1);
-      while (k < lines.size() && lines[k].second.size() >= 2 && lines[k].second[0] == '2' && lines[k].second[1] == ' ') ++k;
+      while (k < lines.size() && lines[k].second.size() >= 2 && lines[k].second[0] == '2' &&
+             lines[k].second[1] == ' ')
+        ++k;
     }
   }
   return out;

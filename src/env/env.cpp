@@ -14,14 +14,22 @@ using namespace astro;
 
 const char* reason_name(Reason r) {
   switch (r) {
-    case Reason::none: return "";
-    case Reason::fuel_exhausted: return "fuel_exhausted";
-    case Reason::time_exhausted: return "time_exhausted";
-    case Reason::collision: return "collision";
-    case Reason::invalid_action: return "invalid_action";
-    case Reason::no_feasible_action: return "no_feasible_action";
-    case Reason::all_visited: return "all_visited";
-    case Reason::step_limit: return "step_limit";
+    case Reason::none:
+      return "";
+    case Reason::fuel_exhausted:
+      return "fuel_exhausted";
+    case Reason::time_exhausted:
+      return "time_exhausted";
+    case Reason::collision:
+      return "collision";
+    case Reason::invalid_action:
+      return "invalid_action";
+    case Reason::no_feasible_action:
+      return "no_feasible_action";
+    case Reason::all_visited:
+      return "all_visited";
+    case Reason::step_limit:
+      return "step_limit";
   }
   return "?";
 }
@@ -53,7 +61,9 @@ Env::Env(const Config& config, std::shared_ptr<const Catalogue> catalogue)
 
 Env::Env(const Config& config) : Env(config, load_catalogue(config)) {}
 
-std::uint64_t Env::default_hazard_seed(std::uint64_t scenario_seed) { return derive_seed(scenario_seed, Stream::default_hazard); }
+std::uint64_t Env::default_hazard_seed(std::uint64_t scenario_seed) {
+  return derive_seed(scenario_seed, Stream::default_hazard);
+}
 
 void Env::reset(std::uint64_t scenario_seed, std::uint64_t hazard_seed) {
   m_scenario = make_scenario(m_config, *m_catalogue, scenario_seed);
@@ -106,10 +116,14 @@ Action Env::decode(int action) const {
 int Env::encode(const Action& a) const {
   const ActionSpace s = actions();
   switch (a.kind) {
-    case ActionKind::visit: return s.visit(a.debris);
-    case ActionKind::refuel: return s.refuel();
-    case ActionKind::ca_above: return s.ca_above(a.debris);
-    case ActionKind::ca_below: return s.ca_below(a.debris);
+    case ActionKind::visit:
+      return s.visit(a.debris);
+    case ActionKind::refuel:
+      return s.refuel();
+    case ActionKind::ca_above:
+      return s.ca_above(a.debris);
+    case ActionKind::ca_below:
+      return s.ca_below(a.debris);
   }
   return -1;
 }
@@ -117,10 +131,14 @@ int Env::encode(const Action& a) const {
 std::string Env::action_label(int action) const {
   const Action a = decode(action);
   switch (a.kind) {
-    case ActionKind::visit: return fmt::format("DEBRIS_{}", a.debris);
-    case ActionKind::refuel: return "REFUEL";
-    case ActionKind::ca_above: return fmt::format("CA_ABOVE_DEBRIS_{}", a.debris);
-    case ActionKind::ca_below: return fmt::format("CA_BELOW_DEBRIS_{}", a.debris);
+    case ActionKind::visit:
+      return fmt::format("DEBRIS_{}", a.debris);
+    case ActionKind::refuel:
+      return "REFUEL";
+    case ActionKind::ca_above:
+      return fmt::format("CA_ABOVE_DEBRIS_{}", a.debris);
+    case ActionKind::ca_below:
+      return fmt::format("CA_BELOW_DEBRIS_{}", a.debris);
   }
   return "?";
 }
@@ -144,12 +162,14 @@ TransferCost Env::depot_cost(int d) const { return depot_cost_from(m_orbit, m_or
 TransferCost Env::depot_cost_from(const CircularOrbit& from, int object, double t, int d) const {
   if (m_tanker) return {0.0, 0.0};  // the tanker comes to the servicer
   const CircularOrbit& depot = m_scenario.depots[d];
-  if (const auto* leg = leg_to_depot(object, d)) return kessler::transfer_cost(from, depot, t, m_config, *leg);
+  if (const auto* leg = leg_to_depot(object, d))
+    return kessler::transfer_cost(from, depot, t, m_config, *leg);
   return kessler::transfer_cost(from, depot, t, m_config);
 }
 
 double Env::depot_dv_after(int j, double t) const {
-  if (j < 0 || j >= n_debris()) throw std::out_of_range(fmt::format("Env::depot_dv_after: debris {} outside [0, {})", j, n_debris()));
+  if (j < 0 || j >= n_debris())
+    throw std::out_of_range(fmt::format("Env::depot_dv_after: debris {} outside [0, {})", j, n_debris()));
   const Debris& deb = m_scenario.debris[j];
   double best = INFINITY;
   for (int d = 0; d < static_cast<int>(m_scenario.depots.size()); ++d)
@@ -160,12 +180,14 @@ double Env::depot_dv_after(int j, double t) const {
 TransferPlan Env::depot_plan(int d) const {
   if (m_tanker) return coast_plan(m_orbit, m_time, 0.0);
   const CircularOrbit& depot = m_scenario.depots[d];
-  if (const auto* leg = leg_to_depot(m_orbit_object, d)) return plan_transfer(m_orbit, depot, m_time, m_config, *leg);
+  if (const auto* leg = leg_to_depot(m_orbit_object, d))
+    return plan_transfer(m_orbit, depot, m_time, m_config, *leg);
   return plan_transfer(m_orbit, depot, m_time, m_config);
 }
 
 TransferCost Env::direct_cost(int j) const {
-  if (const auto* leg = leg_to(j)) return kessler::transfer_cost(m_orbit, m_scenario.debris[j].orbit, m_time, m_config, *leg);
+  if (const auto* leg = leg_to(j))
+    return kessler::transfer_cost(m_orbit, m_scenario.debris[j].orbit, m_time, m_config, *leg);
   return kessler::transfer_cost(m_orbit, m_scenario.debris[j].orbit, m_time, m_config);
 }
 
@@ -178,13 +200,16 @@ void Env::ensure_transfers() const {
 }
 
 TransferPlan Env::transfer(int j) const {
-  if (j < 0 || j >= n_debris()) throw std::out_of_range(fmt::format("Env::transfer: debris {} outside [0, {})", j, n_debris()));
-  if (const auto* leg = leg_to(j)) return plan_transfer(m_orbit, m_scenario.debris[j].orbit, m_time, m_config, *leg);
+  if (j < 0 || j >= n_debris())
+    throw std::out_of_range(fmt::format("Env::transfer: debris {} outside [0, {})", j, n_debris()));
+  if (const auto* leg = leg_to(j))
+    return plan_transfer(m_orbit, m_scenario.debris[j].orbit, m_time, m_config, *leg);
   return plan_transfer(m_orbit, m_scenario.debris[j].orbit, m_time, m_config);
 }
 
 TransferCost Env::transfer_cost(int j) const {
-  if (j < 0 || j >= n_debris()) throw std::out_of_range(fmt::format("Env::transfer_cost: debris {} outside [0, {})", j, n_debris()));
+  if (j < 0 || j >= n_debris())
+    throw std::out_of_range(fmt::format("Env::transfer_cost: debris {} outside [0, {})", j, n_debris()));
   if (m_cache.costs_ok || m_visited[j]) {
     ensure_transfers();
     return m_cache.costs[j];
@@ -198,7 +223,10 @@ void Env::ensure_depots() const {
   int bi = 0;
   for (int d = 0; d < static_cast<int>(m_scenario.depots.size()); ++d) {
     m_cache.depot_costs[d] = depot_cost(d);
-    if (m_cache.depot_costs[d].dv < best) { best = m_cache.depot_costs[d].dv; bi = d; }
+    if (m_cache.depot_costs[d].dv < best) {
+      best = m_cache.depot_costs[d].dv;
+      bi = d;
+    }
   }
   m_cache.depot_index = bi;
 }
@@ -211,7 +239,8 @@ DepotChoice Env::nearest_depot() const {
 std::optional<TransferPlan> Env::action_plan(int action) const {
   const Action a = decode(action);
   switch (a.kind) {
-    case ActionKind::visit: return transfer(a.debris);
+    case ActionKind::visit:
+      return transfer(a.debris);
     case ActionKind::refuel: {
       return depot_plan(nearest_depot().depot);
     }
@@ -230,7 +259,8 @@ std::optional<TransferPlan> Env::action_plan(int action) const {
 TransferCost Env::action_cost(int action) const {
   const Action a = decode(action);
   switch (a.kind) {
-    case ActionKind::visit: return transfer_cost(a.debris);
+    case ActionKind::visit:
+      return transfer_cost(a.debris);
     case ActionKind::refuel: {
       const TransferCost c = nearest_depot().cost;
       // no depot reachable: the service time alone (the action is unaffordable anyway)
@@ -257,7 +287,10 @@ bool Env::affordable(int action) const {
 void Env::compute_mask() const {
   const int n = n_debris();
   std::fill(m_cache.mask.begin(), m_cache.mask.end(), 0);
-  if (m_done) { m_cache.mask_ok = true; return; }
+  if (m_done) {
+    m_cache.mask_ok = true;
+    return;
+  }
   const bool inf = m_config.env.mask_infeasible;
   const double tmax = m_config.t_max();
   auto feasible = [&](int action) {
@@ -290,7 +323,8 @@ int Env::n_valid() const {
 }
 
 Rng Env::hazard_stream(int j) const {
-  return Rng(derive_seed(m_hazard_seed ^ (0x9E37ULL * static_cast<std::uint64_t>(j + 1)), Stream::hazard_draw, m_attempts[j]));
+  return Rng(derive_seed(m_hazard_seed ^ (0x9E37ULL * static_cast<std::uint64_t>(j + 1)), Stream::hazard_draw,
+                         m_attempts[j]));
 }
 
 void Env::draw_hazard(int j) {
@@ -349,13 +383,19 @@ void Env::record(int action, const StepResult& r, bool executed) {
   m_log.trace.push_back(std::move(e));
 }
 
-void Env::execute(int action, const TransferPlan& plan, double duration, const CircularOrbit& target, int target_depot,
-                  StepResult& r) {
+void Env::execute(int action, const TransferPlan& plan, double duration, const CircularOrbit& target,
+                  int target_depot, StepResult& r) {
   const Action a = decode(action);
   const double dv = plan.dv;
   m_applied = false;
-  if (!plan.feasible || dv > m_fuel) { finish(r, Reason::fuel_exhausted, -m_config.reward.penalty); return; }
-  if (m_time + duration > m_config.t_max()) { finish(r, Reason::time_exhausted, -m_config.reward.penalty); return; }
+  if (!plan.feasible || dv > m_fuel) {
+    finish(r, Reason::fuel_exhausted, -m_config.reward.penalty);
+    return;
+  }
+  if (m_time + duration > m_config.t_max()) {
+    finish(r, Reason::time_exhausted, -m_config.reward.penalty);
+    return;
+  }
   // A CA detour was verified against its own zone; every other pending zone is checked here.
   const int own = (a.kind == ActionKind::ca_above || a.kind == ActionKind::ca_below) ? a.debris : -1;
   if (!m_pending.empty() && collides_with_pending(plan, own)) {
@@ -407,14 +447,18 @@ StepResult Env::step(int action) {
   bool executed = false;
   auto invalid = [&] { finish(r, Reason::invalid_action, -m_config.reward.penalty); };
   if (!ok && m_config.env.checked)
-    throw std::invalid_argument(fmt::format("Env::step: action {} ({}) is masked", action, action_label(action)));
+    throw std::invalid_argument(
+        fmt::format("Env::step: action {} ({}) is masked", action, action_label(action)));
   if (!ok && m_config.env.enforce_mask) {
     invalid();
   } else {
     switch (a.kind) {
       case ActionKind::visit: {
         const int j = a.debris;
-        if (m_visited[j]) { invalid(); break; }
+        if (m_visited[j]) {
+          invalid();
+          break;
+        }
         if (m_hazard_slot[j] < 0) {
           // Draw number m_attempts[j] of Visit(j): the same for every strategy.
           Rng rng = hazard_stream(j);
@@ -433,7 +477,10 @@ StepResult Env::step(int action) {
         break;
       }
       case ActionKind::refuel: {
-        if (!m_eligible) { invalid(); break; }
+        if (!m_eligible) {
+          invalid();
+          break;
+        }
         const int d = nearest_depot().depot;
         const double service = m_config.depot.service_time_h * 3600.0;
         // tanker: the servicer coasts on its orbit through the service (checked against pending zones)
@@ -446,7 +493,10 @@ StepResult Env::step(int action) {
       case ActionKind::ca_below: {
         const PendingHazard* h = hazard(a.debris);
         const Detour* d = h ? (a.kind == ActionKind::ca_above ? &h->above : &h->below) : nullptr;
-        if (!d || !d->valid) { invalid(); break; }
+        if (!d || !d->valid) {
+          invalid();
+          break;
+        }
         const TransferPlan p = d->plan;  // copy: executing clears the hazard
         executed = true;
         execute(action, p, p.duration, m_scenario.debris[a.debris].orbit, -1, r);
@@ -488,13 +538,16 @@ std::string EpisodeLog::mission_string() const {
 std::size_t Env::memory_bytes() const {
   std::size_t b = sizeof(Env);
   b += m_scenario.debris.capacity() * sizeof(Debris) + m_scenario.depots.capacity() * sizeof(CircularOrbit);
-  b += m_attempts.capacity() * sizeof(std::uint16_t) + m_visited.capacity() + m_hazard_slot.capacity() * sizeof(std::int16_t);
+  b += m_attempts.capacity() * sizeof(std::uint16_t) + m_visited.capacity() +
+       m_hazard_slot.capacity() * sizeof(std::int16_t);
   b += m_pending.capacity() * sizeof(PendingHazard);
   b += m_log.refuel_times.capacity() * sizeof(double);
   b += m_log.trace.capacity() * sizeof(TraceEntry) + m_log.executed.capacity() * sizeof(TransferPlan);
-  b += (m_cache.costs.capacity() + m_cache.depot_costs.capacity()) * sizeof(TransferCost) + m_cache.mask.capacity();
+  b += (m_cache.costs.capacity() + m_cache.depot_costs.capacity()) * sizeof(TransferCost) +
+       m_cache.mask.capacity();
   if (m_depot_legs)  // shared by clones, counted in full
-    b += sizeof(DepotLegs) + (m_depot_legs->from_depot.capacity() + m_depot_legs->to_depot.capacity()) * sizeof(astro::HohmannPlaneChangeResult);
+    b += sizeof(DepotLegs) + (m_depot_legs->from_depot.capacity() + m_depot_legs->to_depot.capacity()) *
+                                 sizeof(astro::HohmannPlaneChangeResult);
   return b;
 }
 

@@ -66,7 +66,10 @@ void Env::observe(float* out) const {
   for (int j = 0; j < n_debris(); ++j) {
     float* q = p + j * per;
     std::fill(q, q + per, 0.0f);
-    if (m_visited[j]) { q[0] = 1.0f; continue; }
+    if (m_visited[j]) {
+      q[0] = 1.0f;
+      continue;
+    }
     const auto& o = m_scenario.debris[j].orbit;
     q[1] = clip((o.a - m_orbit.a) / DA_SCALE, -1.0, 1.0);
     q[2] = clip(m_scenario.debris[j].e / E_SCALE, 0.0, 1.0);
@@ -82,8 +85,8 @@ void Env::observe(float* out) const {
     if (transfers) {
       q[c++] = clip(m_cache.costs[j].dv / dv_scale, 0.0, 1.0);
       q[c++] = clip(m_cache.costs[j].duration / tmax, 0.0, 1.0);
-      q[c++] = clip((m_fuel - m_cache.costs[j].dv) / dvmax, -1.0, 1.0);                         // fuel left after it
-      q[c++] = clip((tmax - m_time - m_cache.costs[j].duration) / tmax, -1.0, 1.0);             // time left after it
+      q[c++] = clip((m_fuel - m_cache.costs[j].dv) / dvmax, -1.0, 1.0);              // fuel left after it
+      q[c++] = clip((tmax - m_time - m_cache.costs[j].duration) / tmax, -1.0, 1.0);  // time left after it
     }
     if (h) {
       q[c++] = clip(h->zone.offset / std::max(1e-9, hz.offset_max_km), -1.0, 1.0);

@@ -11,7 +11,8 @@ namespace kessler {
 VectorEnv::VectorEnv(int num_envs, const Config& config, std::uint64_t seed, int threads,
                      std::shared_ptr<const Catalogue> catalogue, bool observe)
     : m_seed(seed), m_observe(observe) {
-  if (num_envs < 1) throw std::invalid_argument("VectorEnv: num_envs must be >= 1, got " + std::to_string(num_envs));
+  if (num_envs < 1)
+    throw std::invalid_argument("VectorEnv: num_envs must be >= 1, got " + std::to_string(num_envs));
   if (!catalogue) catalogue = load_catalogue(config);
   m_envs.reserve(num_envs);
   m_envs.emplace_back(config, catalogue);
@@ -50,7 +51,8 @@ void VectorEnv::reset() {
       write(i);
     }
   };
-  if (m_pool) m_pool->parallel_for(num_envs(), body); else body(0, num_envs());
+  if (m_pool) m_pool->parallel_for(num_envs(), body);
+  else body(0, num_envs());
 }
 
 void VectorEnv::step_range(int b, int e, const int* actions) {
@@ -77,8 +79,8 @@ void VectorEnv::step(const int* actions) {
   // every action is checked before any environment steps, so a bad one changes nothing
   for (int i = 0; i < num_envs(); ++i)
     if (actions[i] < 0 || actions[i] >= m_n_actions)
-      throw std::out_of_range(fmt::format("VectorEnv::step: action {} of environment {} is outside [0, {})", actions[i], i,
-                                          m_n_actions));
+      throw std::out_of_range(fmt::format("VectorEnv::step: action {} of environment {} is outside [0, {})",
+                                          actions[i], i, m_n_actions));
   if (m_pool) m_pool->parallel_for(num_envs(), [&](int b, int e) { step_range(b, e, actions); });
   else step_range(0, num_envs(), actions);
 }

@@ -24,26 +24,35 @@ std::vector<std::string> strategy_names() {
 }
 
 std::unique_ptr<Planner> make_planner(const std::string& s, const StrategyParams& p) {
-  if (s == "greedy-greedy") return std::make_unique<Mode>(s, std::make_unique<GreedySequence>(), std::make_unique<GreedyCA>());
+  if (s == "greedy-greedy")
+    return std::make_unique<Mode>(s, std::make_unique<GreedySequence>(), std::make_unique<GreedyCA>());
   if (s == "mcts") return std::make_unique<Mcts>(p.mcts);
-  if (s == "beam") return std::make_unique<Mode>(s, std::make_unique<BeamSearch>(p.beam), std::make_unique<GreedyCA>());
+  if (s == "beam")
+    return std::make_unique<Mode>(s, std::make_unique<BeamSearch>(p.beam), std::make_unique<GreedyCA>());
   if (s == "random") return std::make_unique<RandomPlanner>();
   if (needs_policy(s)) {
-    if (!p.policy) throw std::invalid_argument(fmt::format("strategy '{}' needs a trained policy (--policy FILE)", s));
+    if (!p.policy)
+      throw std::invalid_argument(fmt::format("strategy '{}' needs a trained policy (--policy FILE)", s));
     if (s == "rl-rl") return std::make_unique<RlPlanner>(p.policy, RlRole::all, p.rl_sample);
     if (s == "rl-greedy")
-      return std::make_unique<Mode>(s, std::make_unique<RlPlanner>(p.policy, RlRole::sequence, p.rl_sample), std::make_unique<GreedyCA>());
-    return std::make_unique<Mode>(s, std::make_unique<GreedySequence>(), std::make_unique<RlPlanner>(p.policy, RlRole::ca, p.rl_sample));
+      return std::make_unique<Mode>(s, std::make_unique<RlPlanner>(p.policy, RlRole::sequence, p.rl_sample),
+                                    std::make_unique<GreedyCA>());
+    return std::make_unique<Mode>(s, std::make_unique<GreedySequence>(),
+                                  std::make_unique<RlPlanner>(p.policy, RlRole::ca, p.rl_sample));
   }
-  throw std::invalid_argument(fmt::format("unknown strategy '{}' (known: {})", s, fmt::join(strategy_names(), ", ")));
+  throw std::invalid_argument(
+      fmt::format("unknown strategy '{}' (known: {})", s, fmt::join(strategy_names(), ", ")));
 }
 
 bool needs_policy(const std::string& s) { return s == "rl-rl" || s == "rl-greedy" || s == "greedy-rl"; }
 
 std::uint64_t test_scenario_seed(int c) { return TEST_SEED_BASE + static_cast<std::uint64_t>(c); }
-std::uint64_t test_hazard_seed(int c, int trial) { return derive_seed(test_scenario_seed(c), Stream::test_hazard, static_cast<std::uint64_t>(trial)); }
+std::uint64_t test_hazard_seed(int c, int trial) {
+  return derive_seed(test_scenario_seed(c), Stream::test_hazard, static_cast<std::uint64_t>(trial));
+}
 
-EpisodeResult run_episode(const Env& prototype, Planner& planner, const std::string& strategy, int c, int trial, Env* final_state) {
+EpisodeResult run_episode(const Env& prototype, Planner& planner, const std::string& strategy, int c,
+                          int trial, Env* final_state) {
   Env env = prototype;
   EpisodeResult r;
   r.strategy = strategy;
@@ -70,10 +79,13 @@ EpisodeResult run_episode(const Env& prototype, Planner& planner, const std::str
   return r;
 }
 
-std::vector<EpisodeResult> evaluate(const Config& config, const std::vector<EvalJob>& jobs, const EvalOptions& opt) {
+std::vector<EpisodeResult> evaluate(const Config& config, const std::vector<EvalJob>& jobs,
+                                    const EvalOptions& opt) {
   const auto cat = load_catalogue(config);
   const Env prototype(config, cat);
-  struct Item { int job, c, trial; };
+  struct Item {
+    int job, c, trial;
+  };
   std::vector<Item> items;
   for (int j = 0; j < static_cast<int>(jobs.size()); ++j) {
     (void)make_planner(jobs[j].strategy, opt.params);  // fail early on a bad name or a missing policy
@@ -133,9 +145,16 @@ std::vector<StrategySummary> summarize(const std::vector<EpisodeResult>& results
   std::map<std::string, size_t> index;
   std::map<std::pair<std::string, int>, std::vector<int>> per_case;
   for (const auto& r : results) {
-    if (!index.count(r.strategy)) { index[r.strategy] = out.size(); out.push_back(StrategySummary{}); out.back().strategy = r.strategy; }
+    if (!index.count(r.strategy)) {
+      index[r.strategy] = out.size();
+      out.push_back(StrategySummary{});
+      out.back().strategy = r.strategy;
+    }
     auto& s = out[index[r.strategy]];
-    if (s.episodes == 0) { s.min = r.debris_visited; s.max = r.debris_visited; }
+    if (s.episodes == 0) {
+      s.min = r.debris_visited;
+      s.max = r.debris_visited;
+    }
     s.episodes += 1;
     s.avg += r.debris_visited;
     s.min = std::min<double>(s.min, r.debris_visited);
@@ -151,14 +170,21 @@ std::vector<StrategySummary> summarize(const std::vector<EpisodeResult>& results
   }
   for (auto& s : out) {
     const double n = s.episodes;
-    s.avg /= n; s.mean_time_h /= n; s.mean_dv /= n; s.mean_collisions /= n; s.mean_refuels /= n;
-    s.mean_ca /= n; s.mean_hazards /= n; s.mean_decision_ms /= n;
+    s.avg /= n;
+    s.mean_time_h /= n;
+    s.mean_dv /= n;
+    s.mean_collisions /= n;
+    s.mean_refuels /= n;
+    s.mean_ca /= n;
+    s.mean_hazards /= n;
+    s.mean_decision_ms /= n;
   }
   for (const auto& [key, v] : per_case) {
     auto& s = out[index[key.first]];
     double sum = 0;
     for (int x : v) sum += x;
-    s.per_case.push_back({key.second, sum / v.size(), static_cast<double>(*std::min_element(v.begin(), v.end())),
+    s.per_case.push_back({key.second, sum / v.size(),
+                          static_cast<double>(*std::min_element(v.begin(), v.end())),
                           static_cast<double>(*std::max_element(v.begin(), v.end()))});
     s.cases += 1;
   }
@@ -166,38 +192,46 @@ std::vector<StrategySummary> summarize(const std::vector<EpisodeResult>& results
 }
 
 std::string episodes_csv(const std::vector<EpisodeResult>& results) {
-  std::string s = "strategy,case,trial,scenario_seed,hazard_seed,debris_visited,mission_time_h,total_dv_kms,collisions,"
-                  "refuels,refuel_times_h,ca_maneuvers,hazards,reason,decisions,decision_ms,mission\n";
+  std::string s =
+      "strategy,case,trial,scenario_seed,hazard_seed,debris_visited,mission_time_h,total_dv_kms,collisions,"
+      "refuels,refuel_times_h,ca_maneuvers,hazards,reason,decisions,decision_ms,mission\n";
   for (const auto& r : results) {
     std::vector<std::string> rt;
     for (double t : r.refuel_times_h) rt.push_back(fmt::format("{:.4f}", t));
-    s += fmt::format("{},{},{},{},{},{},{:.6f},{:.6f},{},{},\"{}\",{},{},{},{},{:.4f},\"{}\"\n", r.strategy, r.test_case, r.trial,
-                     r.scenario_seed, r.hazard_seed, r.debris_visited, r.mission_time_h, r.total_dv_kms, r.collisions,
-                     r.refuels, fmt::join(rt, ";"), r.ca_maneuvers, r.hazards, r.reason, r.decisions, r.decision_ms, r.mission);
+    s += fmt::format("{},{},{},{},{},{},{:.6f},{:.6f},{},{},\"{}\",{},{},{},{},{:.4f},\"{}\"\n", r.strategy,
+                     r.test_case, r.trial, r.scenario_seed, r.hazard_seed, r.debris_visited, r.mission_time_h,
+                     r.total_dv_kms, r.collisions, r.refuels, fmt::join(rt, ";"), r.ca_maneuvers, r.hazards,
+                     r.reason, r.decisions, r.decision_ms, r.mission);
   }
   return s;
 }
 
 std::string summary_csv(const std::vector<StrategySummary>& ss) {
-  std::string s = "strategy,case,episodes,avg_debris,max_debris,min_debris,mean_mission_time_h,mean_total_dv_kms,"
-                  "mean_collisions,mean_refuels,mean_ca_maneuvers,mean_hazards,mean_decision_ms\n";
+  std::string s =
+      "strategy,case,episodes,avg_debris,max_debris,min_debris,mean_mission_time_h,mean_total_dv_kms,"
+      "mean_collisions,mean_refuels,mean_ca_maneuvers,mean_hazards,mean_decision_ms\n";
   for (const auto& x : ss) {
-    s += fmt::format("{},all,{},{:.4f},{},{},{:.4f},{:.4f},{:.4f},{:.4f},{:.4f},{:.4f},{:.4f}\n", x.strategy, x.episodes, x.avg,
-                     x.max, x.min, x.mean_time_h, x.mean_dv, x.mean_collisions, x.mean_refuels, x.mean_ca, x.mean_hazards,
-                     x.mean_decision_ms);
+    s += fmt::format("{},all,{},{:.4f},{},{},{:.4f},{:.4f},{:.4f},{:.4f},{:.4f},{:.4f},{:.4f}\n", x.strategy,
+                     x.episodes, x.avg, x.max, x.min, x.mean_time_h, x.mean_dv, x.mean_collisions,
+                     x.mean_refuels, x.mean_ca, x.mean_hazards, x.mean_decision_ms);
     for (const auto& c : x.per_case)
-      s += fmt::format("{},{},{},{:.4f},{},{},,,,,,,\n", x.strategy, c.test_case, x.episodes / std::max(1, x.cases), c.avg, c.max, c.min);
+      s += fmt::format("{},{},{},{:.4f},{},{},,,,,,,\n", x.strategy, c.test_case,
+                       x.episodes / std::max(1, x.cases), c.avg, c.max, c.min);
   }
   return s;
 }
 
 std::string summary_markdown(const std::vector<StrategySummary>& ss) {
-  std::string s = "| strategy | episodes | avg debris | max | min | mission time [h] | total dv [km/s] | collisions | refuels | CA | hazards | decision [ms] |\n"
-                  "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  std::string s =
+      "| strategy | episodes | avg debris | max | min | mission time [h] | total dv [km/s] | collisions | "
+      "refuels | CA | hazards | decision [ms] |\n"
+      "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& x : ss)
-    s += fmt::format("| {} | {} | {:.2f} | {:.0f} | {:.0f} | {:.1f} | {:.3f} | {:.3f} | {:.2f} | {:.2f} | {:.2f} | {:.3f} |\n", x.strategy,
-                     x.episodes, x.avg, x.max, x.min, x.mean_time_h, x.mean_dv, x.mean_collisions, x.mean_refuels, x.mean_ca,
-                     x.mean_hazards, x.mean_decision_ms);
+    s += fmt::format(
+        "| {} | {} | {:.2f} | {:.0f} | {:.0f} | {:.1f} | {:.3f} | {:.3f} | {:.2f} | {:.2f} | {:.2f} | {:.3f} "
+        "|\n",
+        x.strategy, x.episodes, x.avg, x.max, x.min, x.mean_time_h, x.mean_dv, x.mean_collisions,
+        x.mean_refuels, x.mean_ca, x.mean_hazards, x.mean_decision_ms);
   return s;
 }
 

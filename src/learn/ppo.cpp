@@ -31,7 +31,8 @@ torch::nn::Sequential mlp(int in, int hidden, int layers, int out, bool init, do
 std::vector<torch::nn::Linear> linears(torch::nn::Sequential& seq) {
   std::vector<torch::nn::Linear> out;
   for (const auto& m : seq->children())
-    if (m->as<torch::nn::LinearImpl>()) out.push_back(torch::nn::Linear(std::dynamic_pointer_cast<torch::nn::LinearImpl>(m)));
+    if (m->as<torch::nn::LinearImpl>())
+      out.push_back(torch::nn::Linear(std::dynamic_pointer_cast<torch::nn::LinearImpl>(m)));
   return out;
 }
 }  // namespace
@@ -56,7 +57,8 @@ ActorCriticImpl::ActorCriticImpl(const PolicyInfo& sh, bool init) : shape(sh) {
   if (sh.network == "set") {
     const int G = sh.global_size, F = sh.per_debris, H = sh.set_hidden;
     s1 = register_module("s1", torch::nn::Linear(G, H));  // global part of the first layer (with its bias)
-    s1f = register_module("s1f", torch::nn::Linear(torch::nn::LinearOptions(F, H).bias(false)));  // debris part
+    s1f =
+        register_module("s1f", torch::nn::Linear(torch::nn::LinearOptions(F, H).bias(false)));  // debris part
     s2 = register_module("s2", torch::nn::Linear(H, H));
     s3 = register_module("s3", torch::nn::Linear(H, 3));
     sr1 = register_module("sr1", torch::nn::Linear(G + 2 * H, H));  // refuel head: [g; mean h; max h]
@@ -88,14 +90,14 @@ torch::Tensor ActorCriticImpl::policy_logits(const torch::Tensor& obs) {
   const auto blocks = obs.narrow(1, G, n * F).reshape({B, n, F});
   // Plain 2-D products over B n rows; the first layer's global part is computed once per sample.
   // ReLU, not tanh: this LibTorch's tanh is scalar and would dominate the B n x set_hidden layers.
-  const auto shared = s1->forward(g);                                                       // B, H
+  const auto shared = s1->forward(g);  // B, H
   const auto pre = s1f->forward(blocks.reshape({B * n, F})).view({B, n, -1}) + shared.unsqueeze(1);
   const auto h1 = torch::relu(pre).view({B * n, -1});
-  const auto h2 = torch::relu(s2->forward(h1));                                             // B n, H
+  const auto h2 = torch::relu(s2->forward(h1));  // B n, H
   const auto lg = s3->forward(h2).view({B, n, 3});
   const auto hv = h2.view({B, n, -1});
   const auto pooled = torch::cat({g, hv.mean(1), std::get<0>(hv.max(1))}, 1);
-  const auto refuel = sr->forward(torch::relu(sr1->forward(pooled)));                      // B, 1
+  const auto refuel = sr->forward(torch::relu(sr1->forward(pooled)));  // B, 1
   return torch::cat({lg.select(2, 0), refuel, lg.select(2, 1), lg.select(2, 2)}, 1);
 }
 
@@ -111,23 +113,28 @@ void export_weights(ActorCritic& net, MlpPolicy& out) {
     const torch::Tensor w = lin->weight.detach().to(torch::kFloat32).contiguous();
     const torch::Tensor b = lin->bias.detach().to(torch::kFloat32).contiguous();
     if (w.size(0) != L.w.rows() || w.size(1) != L.w.cols()) throw PolicyError("export: layer shape mismatch");
-    L.w = Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(w.data_ptr<float>(), w.size(0), w.size(1));
+    L.w = Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+        w.data_ptr<float>(), w.size(0), w.size(1));
     L.b = Eigen::Map<const Eigen::VectorXf>(b.data_ptr<float>(), b.size(0));
   };
   auto copy = [&](std::vector<torch::nn::Linear> lins, std::vector<MlpPolicy::Layer>& layers) {
-    if (lins.size() != layers.size()) throw PolicyError("export: the network and the policy have different layer counts");
+    if (lins.size() != layers.size())
+      throw PolicyError("export: the network and the policy have different layer counts");
     for (size_t k = 0; k < lins.size(); ++k) put(lins[k], layers[k]);
   };
   if (net->shape.network == "set") {
     auto& L = out.policy_layers();
     if (L.size() != 5) throw PolicyError("export: the set policy needs 5 layers");
     const int G = net->shape.global_size;
-    MlpPolicy::Layer g{Eigen::MatrixXf(L[0].w.rows(), G), L[0].b}, f{Eigen::MatrixXf(L[0].w.rows(), L[0].w.cols() - G), Eigen::VectorXf()};
+    MlpPolicy::Layer g{Eigen::MatrixXf(L[0].w.rows(), G), L[0].b},
+        f{Eigen::MatrixXf(L[0].w.rows(), L[0].w.cols() - G), Eigen::VectorXf()};
     put(net->s1, g);
     {
       const torch::Tensor w = net->s1f->weight.detach().contiguous();
-      if (w.size(0) != f.w.rows() || w.size(1) != f.w.cols()) throw PolicyError("export: layer shape mismatch");
-      f.w = Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(w.data_ptr<float>(), w.size(0), w.size(1));
+      if (w.size(0) != f.w.rows() || w.size(1) != f.w.cols())
+        throw PolicyError("export: layer shape mismatch");
+      f.w = Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+          w.data_ptr<float>(), w.size(0), w.size(1));
     }
     L[0].w << g.w, f.w;
     L[0].b = g.b;
@@ -162,14 +169,20 @@ void sample_actions(const torch::Tensor& probs, Rng& rng, int* out) {
     double total = 0.0;
     int last = -1;
     for (int a = 0; a < A; ++a)
-      if (row[a] > 0.0f) { total += row[a]; last = a; }
+      if (row[a] > 0.0f) {
+        total += row[a];
+        last = a;
+      }
     if (last < 0) throw std::runtime_error("sample_actions: a row has no action of positive probability");
     double u = rng.uniform() * total;
     int pick = last;
     for (int a = 0; a < A; ++a) {
       if (row[a] <= 0.0f) continue;
       u -= row[a];
-      if (u < 0.0) { pick = a; break; }
+      if (u < 0.0) {
+        pick = a;
+        break;
+      }
     }
     out[b] = pick;
   }

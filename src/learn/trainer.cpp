@@ -32,7 +32,9 @@ constexpr const char* PROGRESS_HEADER =
     "losses/value_loss,losses/entropy,losses/approx_kl,losses/clipfrac,charts/learning_rate,charts/SPS,"
     "time/env_s,time/inference_s,time/update_s";
 
-double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
 
 std::string fmt_num(double x) { return std::isfinite(x) ? fmt::format("{:.6g}", x) : std::string(); }
 
@@ -58,7 +60,8 @@ Trainer::Trainer(const Config& config, TrainOptions opt) : m_config(config), m_o
   if (m_opt.resume) {
     const fs::path cfg = dir / "config.toml";
     if (!fs::exists(dir / "checkpoint.kckpt"))
-      throw CheckpointError(fmt::format("--resume: no checkpoint at '{}'", (dir / "checkpoint.kckpt").string()));
+      throw CheckpointError(
+          fmt::format("--resume: no checkpoint at '{}'", (dir / "checkpoint.kckpt").string()));
     m_config = load_config(cfg.string());
   }
   kessler::validate(m_config, "training configuration");
@@ -68,14 +71,16 @@ Trainer::Trainer(const Config& config, TrainOptions opt) : m_config(config), m_o
   const auto& p = m_config.ppo;
   m_catalogue = load_catalogue(m_config);
   m_net = ActorCritic(network_shape(m_config, m_catalogue), p.ortho_init);
-  m_optim = std::make_unique<torch::optim::Adam>(m_net->parameters(), torch::optim::AdamOptions(p.learning_rate).eps(p.adam_eps));
+  m_optim = std::make_unique<torch::optim::Adam>(m_net->parameters(),
+                                                 torch::optim::AdamOptions(p.learning_rate).eps(p.adam_eps));
   m_obs_stat.init(m_net->shape.obs_size);
   if (m_opt.resume) {
     load_checkpoint((dir / "checkpoint.kckpt").string());
     ++m_env_generation;  // episodes in flight at the checkpoint are not saved; start fresh ones
   } else {
     if (fs::exists(dir / "checkpoint.kckpt"))
-      throw CheckpointError(fmt::format("'{}' already holds a run (checkpoint.kckpt); use --resume or another --out", dir.string()));
+      throw CheckpointError(fmt::format(
+          "'{}' already holds a run (checkpoint.kckpt); use --resume or another --out", dir.string()));
     fs::create_directories(dir);
     write_atomic((dir / "config.toml").string(), config_to_toml(m_config));
   }
@@ -101,8 +106,22 @@ struct Trainer::Rollout {
   double ret_sum = 0.0, vis_sum = 0.0;
   int episodes = 0;
   Rollout(int n, int t, int o, int a)
-      : N(n), T(t), B(n * t), O(o), A(a), obs(static_cast<size_t>(B) * O), rewards(B), values(B), next_values(B), logp(B),
-        adv(B), ret(B), masks(static_cast<size_t>(B) * A), term(B), trunc(B), actions(B) {}
+      : N(n),
+        T(t),
+        B(n * t),
+        O(o),
+        A(a),
+        obs(static_cast<size_t>(B) * O),
+        rewards(B),
+        values(B),
+        next_values(B),
+        logp(B),
+        adv(B),
+        ret(B),
+        masks(static_cast<size_t>(B) * A),
+        term(B),
+        trunc(B),
+        actions(B) {}
 };
 
 // A normalised copy of raw observations (or a plain copy without observation normalisation).
@@ -123,7 +142,9 @@ void Trainer::collect(Rollout& r, UpdateStats& st) {
     prepare_obs(m_venv->observations(), o, N);
     std::memcpy(r.masks.data() + static_cast<size_t>(t) * N * A, m_venv->masks(), static_cast<size_t>(N) * A);
     const auto obs_t = torch::from_blob(o, {N, O}, torch::kFloat32);
-    const auto mask_t = torch::from_blob(r.masks.data() + static_cast<size_t>(t) * N * A, {N, A}, torch::kUInt8).to(torch::kBool);
+    const auto mask_t =
+        torch::from_blob(r.masks.data() + static_cast<size_t>(t) * N * A, {N, A}, torch::kUInt8)
+            .to(torch::kBool);
     auto [logits, v] = m_net->forward(obs_t);
     const auto lp = masked_log_softmax(logits, mask_t);
     int* act = r.actions.data() + static_cast<size_t>(t) * N;
@@ -167,9 +188,11 @@ void Trainer::record_step(Rollout& r, int t) {
   const int R = static_cast<int>(truncated_rows.size());
   std::vector<float> fo(static_cast<size_t>(R) * O);
   for (int q = 0; q < R; ++q)
-    prepare_obs(m_venv->final_observations() + static_cast<size_t>(truncated_rows[q]) * O, fo.data() + static_cast<size_t>(q) * O, 1);
+    prepare_obs(m_venv->final_observations() + static_cast<size_t>(truncated_rows[q]) * O,
+                fo.data() + static_cast<size_t>(q) * O, 1);
   const auto fv = m_net->value(torch::from_blob(fo.data(), {R, O}, torch::kFloat32)).contiguous();
-  for (int q = 0; q < R; ++q) r.next_values[static_cast<size_t>(t) * N + truncated_rows[q]] = fv.data_ptr<float>()[q];
+  for (int q = 0; q < R; ++q)
+    r.next_values[static_cast<size_t>(t) * N + truncated_rows[q]] = fv.data_ptr<float>()[q];
 }
 
 // V(s_{t+1}) for every step that did not end its episode, then GAE.
@@ -187,8 +210,8 @@ void Trainer::bootstrap(Rollout& r, UpdateStats& st) {
       r.next_values[k] = t + 1 < T ? r.values[k + N] : last_v.data_ptr<float>()[i];
     }
   st.inference_s += seconds_since(t0);
-  compute_gae(T, N, r.rewards.data(), r.values.data(), r.next_values.data(), r.term.data(), r.trunc.data(), p.gamma,
-              p.gae_lambda, r.adv.data(), r.ret.data());
+  compute_gae(T, N, r.rewards.data(), r.values.data(), r.next_values.data(), r.term.data(), r.trunc.data(),
+              p.gamma, p.gae_lambda, r.adv.data(), r.ret.data());
 }
 
 // The clipped-surrogate epochs over shuffled minibatches (early stop above target_kl).
@@ -220,7 +243,8 @@ void Trainer::update(Rollout& r, UpdateStats& st) {
       const auto lp = masked_log_softmax(logits, m);
       const auto new_logp = lp.gather(1, b_act.index_select(0, idx).unsqueeze(1)).squeeze(1);
       const auto ent = masked_entropy(lp, m);
-      auto L = ppo_loss(new_logp, b_logp.index_select(0, idx), b_adv.index_select(0, idx), v, b_ret.index_select(0, idx), ent, p);
+      auto L = ppo_loss(new_logp, b_logp.index_select(0, idx), b_adv.index_select(0, idx), v,
+                        b_ret.index_select(0, idx), ent, p);
       m_optim->zero_grad();
       L.total.backward();
       if (p.max_grad_norm > 0) torch::nn::utils::clip_grad_norm_(m_net->parameters(), p.max_grad_norm);
@@ -247,11 +271,11 @@ void Trainer::update(Rollout& r, UpdateStats& st) {
 
 // The update's row of progress.csv and the progress bar's running means.
 void Trainer::log_update(const UpdateStats& st) {
-  m_progress_rows.push_back(fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}", st.global_step, st.update,
-                                        fmt_num(st.episodic_return), fmt_num(st.debris_visited), st.episodes, fmt_num(st.policy_loss),
-                                        fmt_num(st.value_loss), fmt_num(st.entropy), fmt_num(st.approx_kl), fmt_num(st.clipfrac),
-                                        fmt_num(st.learning_rate), fmt_num(st.sps), fmt_num(st.env_s), fmt_num(st.inference_s),
-                                        fmt_num(st.update_s)));
+  m_progress_rows.push_back(fmt::format(
+      "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}", st.global_step, st.update, fmt_num(st.episodic_return),
+      fmt_num(st.debris_visited), st.episodes, fmt_num(st.policy_loss), fmt_num(st.value_loss),
+      fmt_num(st.entropy), fmt_num(st.approx_kl), fmt_num(st.clipfrac), fmt_num(st.learning_rate),
+      fmt_num(st.sps), fmt_num(st.env_s), fmt_num(st.inference_s), fmt_num(st.update_s)));
   const size_t keep = 200;  // episodes in the progress bar's running means
   if (m_recent_returns.size() > keep) {
     m_recent_returns.erase(m_recent_returns.begin(), m_recent_returns.end() - keep);
@@ -263,8 +287,10 @@ UpdateStats Trainer::step_update() {
   const auto& p = m_config.ppo;
   UpdateStats st;
   const auto t_start = Clock::now();
-  const double lr = p.anneal_lr ? p.learning_rate * std::max(0.0, 1.0 - static_cast<double>(m_step) / std::max<std::int64_t>(1, m_opt.total_steps))
-                                : p.learning_rate;
+  const double lr =
+      p.anneal_lr ? p.learning_rate * std::max(0.0, 1.0 - static_cast<double>(m_step) /
+                                                              std::max<std::int64_t>(1, m_opt.total_steps))
+                  : p.learning_rate;
   for (auto& g : m_optim->param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);
   st.learning_rate = lr;
   Rollout r(p.num_envs, p.n_steps / p.num_envs, m_venv->obs_size(), m_venv->n_actions());
@@ -333,11 +359,14 @@ Trainer::Demonstrations Trainer::collect_demonstrations() {
       (void)play_episode(env, *teacher, raw, hooks);
       ep.ret.resize(rew.size());
       double run = 0.0;
-      for (int t = static_cast<int>(rew.size()) - 1; t >= 0; --t) ep.ret[t] = static_cast<float>(run = rew[t] + p.gamma * run);
+      for (int t = static_cast<int>(rew.size()) - 1; t >= 0; --t)
+        ep.ret[t] = static_cast<float>(run = rew[t] + p.gamma * run);
       ep.visited = env.visited_count();
     }
   };
-  if (m_opt.progress) fmt::print(stderr, "collecting {} {} demonstration episodes on {} threads\n", p.bc_episodes, p.bc_teacher, m_opt.threads);
+  if (m_opt.progress)
+    fmt::print(stderr, "collecting {} {} demonstration episodes on {} threads\n", p.bc_episodes, p.bc_teacher,
+               m_opt.threads);
   ThreadPool pool(std::max(1, m_opt.threads));
   pool.parallel_for(p.bc_episodes, collect);
   Demonstrations d;
@@ -407,8 +436,9 @@ void Trainer::fit_demonstrations(Demonstrations& d, CloneStats& cs) {
     cs.loss = loss_sum / std::max(1, n);
     cs.accuracy = hit / std::max(1, n);
     if (m_opt.progress)
-      fmt::print(stderr, "\rcloning {}: epoch {}/{} | cross-entropy {:.4f} | teacher actions matched {:.1f}%   ", p.bc_teacher, epoch + 1,
-                 p.bc_epochs, cs.loss, 100.0 * cs.accuracy);
+      fmt::print(stderr,
+                 "\rcloning {}: epoch {}/{} | cross-entropy {:.4f} | teacher actions matched {:.1f}%   ",
+                 p.bc_teacher, epoch + 1, p.bc_epochs, cs.loss, 100.0 * cs.accuracy);
   }
   if (m_opt.progress) fmt::print(stderr, "\n");
   m_cloned = true;
@@ -431,7 +461,8 @@ MlpPolicy Trainer::export_policy() const {
 }
 
 namespace {
-double validation_mean(const Config& config, std::shared_ptr<const Catalogue> catalogue, Planner& planner, int cases) {
+double validation_mean(const Config& config, std::shared_ptr<const Catalogue> catalogue, Planner& planner,
+                       int cases) {
   Env env(config, std::move(catalogue));
   env.set_recording(false);
   double sum = 0.0;
@@ -483,14 +514,17 @@ void Trainer::save_checkpoint(const std::string& path) const {
 
 void Trainer::load_checkpoint(const std::string& path) {
   auto [h, payload] = read_framed<CheckpointError>(path, CKPT_MAGIC, "checkpoint");
-  auto bad = [&](const std::string& why) { return CheckpointError(fmt::format("{}: not a valid checkpoint: {}", path, why)); };
+  auto bad = [&](const std::string& why) {
+    return CheckpointError(fmt::format("{}: not a valid checkpoint: {}", path, why));
+  };
   try {
     const std::string cfg = h.at("config").get<std::string>();
     if (cfg != config_to_toml(m_config))
       throw bad("it was written with another configuration than this run's config.toml");
     const auto mean = h.at("obs_mean").get<std::vector<double>>();
     const auto var = h.at("obs_var").get<std::vector<double>>();
-    if (mean.size() != m_obs_stat.mean.size() || var.size() != mean.size()) throw bad("observation statistics have the wrong size");
+    if (mean.size() != m_obs_stat.mean.size() || var.size() != mean.size())
+      throw bad("observation statistics have the wrong size");
     std::istringstream is(payload);
     torch::serialize::InputArchive root, model, optim;
     root.load_from(is);
@@ -511,9 +545,7 @@ void Trainer::load_checkpoint(const std::string& path) {
     m_validation_rows = h.at("validation").get<std::vector<std::string>>();
   } catch (const nlohmann::json::exception& e) {
     throw bad(std::string("header: ") + e.what());
-  } catch (const c10::Error& e) {
-    throw bad(std::string("network state: ") + e.what_without_backtrace());
-  }
+  } catch (const c10::Error& e) { throw bad(std::string("network state: ") + e.what_without_backtrace()); }
 }
 
 void Trainer::write_progress() const {
@@ -533,21 +565,29 @@ TrainSummary Trainer::run() {
   const auto t0 = Clock::now();
   const std::int64_t step0 = m_step;
   if (m_opt.progress)
-    fmt::print(stderr, "training {} -> {} steps: {} envs x {} steps per rollout, {} epochs, minibatch {}, lr {}, {} threads\n", m_step,
-               m_opt.total_steps, p.num_envs, p.n_steps / p.num_envs, p.epochs, p.minibatch, p.learning_rate, m_opt.threads);
+    fmt::print(stderr,
+               "training {} -> {} steps: {} envs x {} steps per rollout, {} epochs, minibatch {}, lr {}, {} "
+               "threads\n",
+               m_step, m_opt.total_steps, p.num_envs, p.n_steps / p.num_envs, p.epochs, p.minibatch,
+               p.learning_rate, m_opt.threads);
   if (m_opt.progress && p.eval_every > 0)
-    fmt::print(stderr, "validation baseline (greedy-greedy, {} scenarios): {:.2f} debris\n", p.eval_cases, validate_greedy(p.eval_cases));
+    fmt::print(stderr, "validation baseline (greedy-greedy, {} scenarios): {:.2f} debris\n", p.eval_cases,
+               validate_greedy(p.eval_cases));
   if (p.bc_episodes > 0 && m_step == 0 && !m_cloned) {
     const auto tc = Clock::now();
     const auto cs = clone_teacher();
     sum.clone_s = seconds_since(tc);
     if (m_opt.progress)
-      fmt::print(stderr, "cloned {} {} episodes ({} samples, {:.2f} debris each) in {:.1f} s: cross-entropy {:.4f}, {:.1f}% matched\n",
-                 cs.episodes, p.bc_teacher, cs.samples, cs.demo_debris, sum.clone_s, cs.loss, 100.0 * cs.accuracy);
+      fmt::print(stderr,
+                 "cloned {} {} episodes ({} samples, {:.2f} debris each) in {:.1f} s: cross-entropy {:.4f}, "
+                 "{:.1f}% matched\n",
+                 cs.episodes, p.bc_teacher, cs.samples, cs.demo_debris, sum.clone_s, cs.loss,
+                 100.0 * cs.accuracy);
     if (p.eval_every > 0) {
       sum.last_validation = validate(p.eval_cases);
       m_validation_rows.push_back(fmt::format("{},{},{:.4f}", m_step, m_update, sum.last_validation));
-      if (m_opt.progress) fmt::print(stderr, "validation after cloning: {:.2f} debris\n", sum.last_validation);
+      if (m_opt.progress)
+        fmt::print(stderr, "validation after cloning: {:.2f} debris\n", sum.last_validation);
     }
   }
   auto checkpoint = [&] {
@@ -574,11 +614,14 @@ TrainSummary Trainer::run() {
       const double frac = std::min(1.0, static_cast<double>(m_step) / m_opt.total_steps);
       const int w = 24, fill = static_cast<int>(frac * w);
       auto mean = [](const std::vector<float>& v) {
-        return v.empty() ? std::numeric_limits<double>::quiet_NaN() : std::accumulate(v.begin(), v.end(), 0.0) / v.size();
+        return v.empty() ? std::numeric_limits<double>::quiet_NaN()
+                         : std::accumulate(v.begin(), v.end(), 0.0) / v.size();
       };
-      fmt::print(stderr, "\r[{}{}] {:>10}/{} steps | {:>6.0f} sps | ETA {:>7} | return {:6.2f} | debris {:5.2f}{}   ",
+      fmt::print(stderr,
+                 "\r[{}{}] {:>10}/{} steps | {:>6.0f} sps | ETA {:>7} | return {:6.2f} | debris {:5.2f}{}   ",
                  std::string(fill, '#'), std::string(w - fill, '.'), m_step, m_opt.total_steps, sps,
-                 fmt_duration((m_opt.total_steps - m_step) / std::max(1e-9, sps)), mean(m_recent_returns), mean(m_recent_visited),
+                 fmt_duration((m_opt.total_steps - m_step) / std::max(1e-9, sps)), mean(m_recent_returns),
+                 mean(m_recent_visited),
                  sum.last_validation >= 0 ? fmt::format(" | val {:.2f}", sum.last_validation) : "");
       if (last) fmt::print(stderr, "\n");
     }

@@ -13,62 +13,207 @@ namespace kessler {
 
 std::vector<ConfigField> config_fields(Config& c) {
   constexpr double INF = 1e300;
-  auto& s = c.scenario; auto& y = c.synthetic; auto& d = c.depot; auto& b = c.budget;
-  auto& t = c.transfer; auto& h = c.hazard; auto& e = c.env; auto& r = c.reward;
+  auto& s = c.scenario;
+  auto& y = c.synthetic;
+  auto& d = c.depot;
+  auto& b = c.budget;
+  auto& t = c.transfer;
+  auto& h = c.hazard;
+  auto& e = c.env;
+  auto& r = c.reward;
   auto& p = c.ppo;
   auto& m = c.mcts;
   auto& bm = c.beam;
   return {
-      {"scenario", "source", &s.source, 0, 0, "\"iridium33\" (bundled catalogue), \"synthetic\", or a TLE file path", {}},
+      {"scenario",
+       "source",
+       &s.source,
+       0,
+       0,
+       "\"iridium33\" (bundled catalogue), \"synthetic\", or a TLE file path",
+       {}},
       {"scenario", "n_debris", &s.n_debris, 1, 400, "debris sampled per episode", {}},
-      {"scenario", "min_altitude_km", &s.min_altitude_km, 0, 40000, "catalogue filter: lowest mean altitude a - R", {}},
-      {"scenario", "max_altitude_km", &s.max_altitude_km, 0, 40000, "catalogue filter: highest mean altitude", {}},
+      {"scenario",
+       "min_altitude_km",
+       &s.min_altitude_km,
+       0,
+       40000,
+       "catalogue filter: lowest mean altitude a - R",
+       {}},
+      {"scenario",
+       "max_altitude_km",
+       &s.max_altitude_km,
+       0,
+       40000,
+       "catalogue filter: highest mean altitude",
+       {}},
       {"scenario", "exclude_norad", &s.exclude_norad, 0, 999999, "NORAD ids that are never targets", {}},
-      {"scenario", "epoch_offset_max_days", &s.epoch_offset_max_days, 0, 3650, "t0 = latest TLE epoch + U[0, this) days", {}},
-      {"synthetic", "min_altitude_km", &y.min_altitude_km, 100, 40000, "altitude band of generated debris", {}},
+      {"scenario",
+       "epoch_offset_max_days",
+       &s.epoch_offset_max_days,
+       0,
+       3650,
+       "t0 = latest TLE epoch + U[0, this) days",
+       {}},
+      {"synthetic",
+       "min_altitude_km",
+       &y.min_altitude_km,
+       100,
+       40000,
+       "altitude band of generated debris",
+       {}},
       {"synthetic", "max_altitude_km", &y.max_altitude_km, 100, 40000, "", {}},
       {"synthetic", "max_eccentricity", &y.max_eccentricity, 0, 0.5, "eccentricity drawn in [0, this)", {}},
       {"synthetic", "inclination_deg", &y.inclination_deg, 0, 180, "mean inclination", {}},
-      {"synthetic", "inclination_spread_deg", &y.inclination_spread_deg, 0, 90, "standard deviation of inclination", {}},
+      {"synthetic",
+       "inclination_spread_deg",
+       &y.inclination_spread_deg,
+       0,
+       90,
+       "standard deviation of inclination",
+       {}},
       {"synthetic", "raan_deg", &y.raan_deg, 0, 360, "mean RAAN", {}},
       {"synthetic", "raan_spread_deg", &y.raan_spread_deg, 0, 180, "standard deviation of RAAN", {}},
-      {"depot", "plane", &d.plane, 0, 0, "\"fixed\" (inclination_deg) or \"debris-mean\" (the cloud's mean plane)", {"fixed", "debris-mean"}},
-      {"depot", "altitude_km", &d.altitude_km, 100, 40000, "circular depot altitude, one entry per depot", {}},
+      {"depot",
+       "plane",
+       &d.plane,
+       0,
+       0,
+       "\"fixed\" (inclination_deg) or \"debris-mean\" (the cloud's mean plane)",
+       {"fixed", "debris-mean"}},
+      {"depot",
+       "altitude_km",
+       &d.altitude_km,
+       100,
+       40000,
+       "circular depot altitude, one entry per depot",
+       {}},
       {"depot", "inclination_deg", &d.inclination_deg, 0, 180, "depot inclination (plane = \"fixed\")", {}},
-      {"depot", "raan_offset_deg", &d.raan_offset_deg, -360, 360, "depot RAAN minus the catalogue's circular mean RAAN", {}},
+      {"depot",
+       "raan_offset_deg",
+       &d.raan_offset_deg,
+       -360,
+       360,
+       "depot RAAN minus the catalogue's circular mean RAAN",
+       {}},
       {"depot", "u_deg", &d.u_deg, -360, 360, "depot argument of latitude at t0", {}},
       {"depot", "service_time_h", &d.service_time_h, 0, 1000, "refuelling service time", {}},
-      {"depot", "refuel", &d.refuel, 0, 0, "\"depot\" (fly to the nearest depot) or \"tanker\" (a tanker comes; no transfer, the servicer coasts)", {"depot", "tanker"}},
+      {"depot",
+       "refuel",
+       &d.refuel,
+       0,
+       0,
+       "\"depot\" (fly to the nearest depot) or \"tanker\" (a tanker comes; no transfer, the servicer "
+       "coasts)",
+       {"depot", "tanker"}},
       {"budget", "dv_max_kms", &b.dv_max_kms, 1e-6, 100, "tank capacity as delta-v", {}},
       {"budget", "t_max_days", &b.t_max_days, 1e-6, 3650, "mission duration", {}},
       {"transfer", "k_max", &t.k_max, 1, 100000, "most phasing revolutions", {}},
-      {"transfer", "time_weight", &t.time_weight, 0, 1e6, "phasing cost J = dv + time_weight * (dv_max / T_max) * time", {}},
-      {"transfer", "phasing_min_altitude_km", &t.phasing_min_altitude_km, 0, 40000, "lowest other apsis of a phasing orbit", {}},
-      {"transfer", "phasing_max_altitude_km", &t.phasing_max_altitude_km, 0, 400000, "highest other apsis of a phasing orbit", {}},
-      {"transfer", "phasing_gap_km", &t.phasing_gap_km, 0, 1e5, "arrival gap below which no phasing is flown", {}},
-      {"transfer", "plane_tolerance_rad", &t.plane_tolerance_rad, 0, 0.1, "planes closer than this are coplanar (no node wait)", {}},
+      {"transfer",
+       "time_weight",
+       &t.time_weight,
+       0,
+       1e6,
+       "phasing cost J = dv + time_weight * (dv_max / T_max) * time",
+       {}},
+      {"transfer",
+       "phasing_min_altitude_km",
+       &t.phasing_min_altitude_km,
+       0,
+       40000,
+       "lowest other apsis of a phasing orbit",
+       {}},
+      {"transfer",
+       "phasing_max_altitude_km",
+       &t.phasing_max_altitude_km,
+       0,
+       400000,
+       "highest other apsis of a phasing orbit",
+       {}},
+      {"transfer",
+       "phasing_gap_km",
+       &t.phasing_gap_km,
+       0,
+       1e5,
+       "arrival gap below which no phasing is flown",
+       {}},
+      {"transfer",
+       "plane_tolerance_rad",
+       &t.plane_tolerance_rad,
+       0,
+       0.1,
+       "planes closer than this are coplanar (no node wait)",
+       {}},
       {"hazard", "probability", &h.probability, 0, 1, "chance that a Visit draws a collision zone", {}},
       {"hazard", "zone_size_km", &h.zone_size_km, 1e-3, 1000, "edge of the cubic zone", {}},
       {"hazard", "nu_min_deg", &h.nu_min_deg, 0, 180, "zone position past departure on the Hohmann arc", {}},
       {"hazard", "nu_max_deg", &h.nu_max_deg, 0, 180, "", {}},
-      {"hazard", "offset_max_km", &h.offset_max_km, 0, 1000, "zone centre radial offset drawn in [-this, this]", {}},
+      {"hazard",
+       "offset_max_km",
+       &h.offset_max_km,
+       0,
+       1000,
+       "zone centre radial offset drawn in [-this, this]",
+       {}},
       {"hazard", "keepout_r_km", &h.keepout_r_km, 1e-3, 1000, "keep-out ellipsoid semi-axis, radial", {}},
-      {"hazard", "keepout_t_km", &h.keepout_t_km, 1e-3, 1000, "keep-out ellipsoid semi-axis, along-track", {}},
+      {"hazard",
+       "keepout_t_km",
+       &h.keepout_t_km,
+       1e-3,
+       1000,
+       "keep-out ellipsoid semi-axis, along-track",
+       {}},
       {"hazard", "keepout_n_km", &h.keepout_n_km, 1e-3, 1000, "keep-out ellipsoid semi-axis, normal", {}},
-      {"hazard", "sample_step_s", &h.sample_step_s, 1e-3, 3600, "trajectory sampling step before refinement", {}},
+      {"hazard",
+       "sample_step_s",
+       &h.sample_step_s,
+       1e-3,
+       3600,
+       "trajectory sampling step before refinement",
+       {}},
       {"hazard", "max_detour_km", &h.max_detour_km, 0, 1000, "largest detour offset tried", {}},
-      {"hazard", "detour_step_km", &h.detour_step_km, 1e-3, 100, "growth step of the detour offset while verifying", {}},
-      {"env", "mask_infeasible", &e.mask_infeasible, 0, 0, "also mask actions beyond the fuel or time left", {}},
-      {"env", "observe_transfers", &e.observe_transfers, 0, 0, "per-debris direct transfer dv and time in the observation", {}},
+      {"hazard",
+       "detour_step_km",
+       &h.detour_step_km,
+       1e-3,
+       100,
+       "growth step of the detour offset while verifying",
+       {}},
+      {"env",
+       "mask_infeasible",
+       &e.mask_infeasible,
+       0,
+       0,
+       "also mask actions beyond the fuel or time left",
+       {}},
+      {"env",
+       "observe_transfers",
+       &e.observe_transfers,
+       0,
+       0,
+       "per-debris direct transfer dv and time in the observation",
+       {}},
       {"env", "max_steps", &e.max_steps, 1, 1000000, "step cap (truncation)", {}},
       {"env", "checked", &e.checked, 0, 0, "a masked action throws instead of ending the episode", {}},
-      {"env", "enforce_mask", &e.enforce_mask, 0, 0, "false: masked actions are executed (to study ignored hazards)", {}},
+      {"env",
+       "enforce_mask",
+       &e.enforce_mask,
+       0,
+       0,
+       "false: masked actions are executed (to study ignored hazards)",
+       {}},
       {"reward", "visit", &r.visit, -INF, INF, "reward per rendezvous", {}},
       {"reward", "collision", &r.collision, -INF, INF, "cost of a collision", {}},
       {"reward", "penalty", &r.penalty, -INF, INF, "cost of an infeasible or masked action", {}},
       {"ppo", "learning_rate", &p.learning_rate, 0, 1, "Adam step size (paper 5e-6)", {}},
       {"ppo", "num_envs", &p.num_envs, 1, 4096, "environments stepped together", {}},
-      {"ppo", "n_steps", &p.n_steps, 1, 1 << 24, "samples per rollout, all environments together (paper 2048); a multiple of num_envs", {}},
+      {"ppo",
+       "n_steps",
+       &p.n_steps,
+       1,
+       1 << 24,
+       "samples per rollout, all environments together (paper 2048); a multiple of num_envs",
+       {}},
       {"ppo", "epochs", &p.epochs, 1, 1000, "passes over each rollout", {}},
       {"ppo", "minibatch", &p.minibatch, 1, 1 << 24, "samples per gradient step", {}},
       {"ppo", "gamma", &p.gamma, 0, 1, "discount factor", {}},
@@ -78,40 +223,160 @@ std::vector<ConfigField> config_fields(Config& c) {
       {"ppo", "vf_coef", &p.vf_coef, 0, 100, "value loss weight", {}},
       {"ppo", "max_grad_norm", &p.max_grad_norm, 0, 1e6, "global gradient-norm clip (0: off)", {}},
       {"ppo", "adam_eps", &p.adam_eps, 0, 1, "Adam epsilon", {}},
-      {"ppo", "network", &p.network, 0, 0, "policy network: \"mlp\" (the paper's) or \"set\" (one scorer shared by all debris, docs/learning.md)", {"mlp", "set"}},
-      {"ppo", "set_hidden", &p.set_hidden, 1, 4096, "units of each of the two per-debris layers of the \"set\" network", {}},
-      {"ppo", "hidden", &p.hidden, 1, 65536, "units per hidden layer (tanh), policy and value networks alike", {}},
+      {"ppo",
+       "network",
+       &p.network,
+       0,
+       0,
+       "policy network: \"mlp\" (the paper's) or \"set\" (one scorer shared by all debris, docs/learning.md)",
+       {"mlp", "set"}},
+      {"ppo",
+       "set_hidden",
+       &p.set_hidden,
+       1,
+       4096,
+       "units of each of the two per-debris layers of the \"set\" network",
+       {}},
+      {"ppo",
+       "hidden",
+       &p.hidden,
+       1,
+       65536,
+       "units per hidden layer (tanh), policy and value networks alike",
+       {}},
       {"ppo", "layers", &p.layers, 1, 16, "hidden layers per network", {}},
-      {"ppo", "ortho_init", &p.ortho_init, 0, 0, "orthogonal initialisation (hidden gain sqrt 2, policy head 0.01, value head 1)", {}},
+      {"ppo",
+       "ortho_init",
+       &p.ortho_init,
+       0,
+       0,
+       "orthogonal initialisation (hidden gain sqrt 2, policy head 0.01, value head 1)",
+       {}},
       {"ppo", "norm_adv", &p.norm_adv, 0, 0, "normalise advantages per minibatch", {}},
       {"ppo", "norm_obs", &p.norm_obs, 0, 0, "running mean / variance normalisation of observations", {}},
       {"ppo", "anneal_lr", &p.anneal_lr, 0, 0, "decay the learning rate linearly to 0 over the run", {}},
-      {"ppo", "target_kl", &p.target_kl, 0, 100, "stop an update's epochs early when approx KL exceeds this (0: off)", {}},
-      {"ppo", "train_seeds", &p.train_seeds, 1, 1000000, "distinct training scenarios; seeds wrap modulo this (below the test seeds)", {}},
-      {"ppo", "bc_episodes", &p.bc_episodes, 0, 10000000, "demonstration episodes cloned (policy and value) before PPO; 0: pure PPO", {}},
-      {"ppo", "bc_teacher", &p.bc_teacher, 0, 0, "planner whose decisions are cloned", {"greedy-greedy", "beam"}},
+      {"ppo",
+       "target_kl",
+       &p.target_kl,
+       0,
+       100,
+       "stop an update's epochs early when approx KL exceeds this (0: off)",
+       {}},
+      {"ppo",
+       "train_seeds",
+       &p.train_seeds,
+       1,
+       1000000,
+       "distinct training scenarios; seeds wrap modulo this (below the test seeds)",
+       {}},
+      {"ppo",
+       "bc_episodes",
+       &p.bc_episodes,
+       0,
+       10000000,
+       "demonstration episodes cloned (policy and value) before PPO; 0: pure PPO",
+       {}},
+      {"ppo",
+       "bc_teacher",
+       &p.bc_teacher,
+       0,
+       0,
+       "planner whose decisions are cloned",
+       {"greedy-greedy", "beam"}},
       {"ppo", "bc_epochs", &p.bc_epochs, 1, 1000, "passes over the demonstrations", {}},
       {"ppo", "bc_learning_rate", &p.bc_learning_rate, 0, 1, "Adam step size of the cloning phase", {}},
       {"ppo", "checkpoint_every", &p.checkpoint_every, 1, 1000000, "updates between checkpoints", {}},
       {"ppo", "eval_every", &p.eval_every, 0, 1000000, "updates between validation evaluations (0: off)", {}},
       {"ppo", "eval_cases", &p.eval_cases, 1, 100000, "validation scenarios (seeds 2,000,000 + case)", {}},
       {"mcts", "simulations", &m.simulations, 1, 10000000, "simulations per decision (paper 200)", {}},
-      {"mcts", "rollout_depth", &m.rollout_depth, 0, 100000, "rollout-policy steps below a new leaf (paper 15)", {}},
-      {"mcts", "c_uct", &m.c_uct, 0, 1e6, "exploration constant on returns normalised to [0, 1] (paper 1.5)", {}},
-      {"mcts", "evaluator", &m.evaluator, 0, 0, "leaf value: \"rollout\" (rollout policy, then the heuristic) or \"heuristic\" alone", {"rollout", "heuristic"}},
-      {"mcts", "rollout_policy", &m.rollout_policy, 0, 0, "rollout policy over affordable actions", {"greedy", "random"}},
-      {"mcts", "prior", &m.prior, 0, 0, "\"none\" (UCT) or \"cost\" (PUCT, prior from the transfer costs)", {"none", "cost"}},
-      {"mcts", "prior_scale_kms", &m.prior_scale_kms, 1e-6, 1e6, "cost prior: weight exp(-(dv + lambda * time) / this)", {}},
-      {"mcts", "reuse_tree", &m.reuse_tree, 0, 0, "keep the subtree of the action played and the outcome seen", {}},
-      {"mcts", "widening", &m.widening, 0, 1, "progressive widening: a node with N visits considers widening_base + N^this edges (0: all)", {}},
-      {"mcts", "widening_base", &m.widening_base, 1, 100000, "edges a new node considers (greedy's choice first, Refuel next, then by cost)", {}},
+      {"mcts",
+       "rollout_depth",
+       &m.rollout_depth,
+       0,
+       100000,
+       "rollout-policy steps below a new leaf (paper 15)",
+       {}},
+      {"mcts",
+       "c_uct",
+       &m.c_uct,
+       0,
+       1e6,
+       "exploration constant on returns normalised to [0, 1] (paper 1.5)",
+       {}},
+      {"mcts",
+       "evaluator",
+       &m.evaluator,
+       0,
+       0,
+       "leaf value: \"rollout\" (rollout policy, then the heuristic) or \"heuristic\" alone",
+       {"rollout", "heuristic"}},
+      {"mcts",
+       "rollout_policy",
+       &m.rollout_policy,
+       0,
+       0,
+       "rollout policy over affordable actions",
+       {"greedy", "random"}},
+      {"mcts",
+       "prior",
+       &m.prior,
+       0,
+       0,
+       "\"none\" (UCT) or \"cost\" (PUCT, prior from the transfer costs)",
+       {"none", "cost"}},
+      {"mcts",
+       "prior_scale_kms",
+       &m.prior_scale_kms,
+       1e-6,
+       1e6,
+       "cost prior: weight exp(-(dv + lambda * time) / this)",
+       {}},
+      {"mcts",
+       "reuse_tree",
+       &m.reuse_tree,
+       0,
+       0,
+       "keep the subtree of the action played and the outcome seen",
+       {}},
+      {"mcts",
+       "widening",
+       &m.widening,
+       0,
+       1,
+       "progressive widening: a node with N visits considers widening_base + N^this edges (0: all)",
+       {}},
+      {"mcts",
+       "widening_base",
+       &m.widening_base,
+       1,
+       100000,
+       "edges a new node considers (greedy's choice first, Refuel next, then by cost)",
+       {}},
       {"beam", "width", &bm.width, 1, 100000, "states kept per level", {}},
       {"beam", "depth", &bm.depth, 1, 10000, "decisions looked ahead", {}},
       {"beam", "visit_weight", &bm.visit_weight, 0, 1e6, "score per visit", {}},
       {"beam", "fuel_weight", &bm.fuel_weight, 0, 1e6, "score per fuel fraction left", {}},
-      {"beam", "time_weight", &bm.time_weight, 0, 1e6, "score per fraction of the mission time left (charges for service hours)", {}},
-      {"beam", "stranded_penalty", &bm.stranded_penalty, 0, 1e6, "score lost when no depot is reachable with the fuel left", {}},
-      {"beam", "completion", &bm.completion, 0, 0, "rank the deepest level by visits + a greedy completion (\"greedy\") or by the score (\"none\")", {"greedy", "none"}},
+      {"beam",
+       "time_weight",
+       &bm.time_weight,
+       0,
+       1e6,
+       "score per fraction of the mission time left (charges for service hours)",
+       {}},
+      {"beam",
+       "stranded_penalty",
+       &bm.stranded_penalty,
+       0,
+       1e6,
+       "score lost when no depot is reachable with the fuel left",
+       {}},
+      {"beam",
+       "completion",
+       &bm.completion,
+       0,
+       0,
+       "rank the deepest level by visits + a greedy completion (\"greedy\") or by the score (\"none\")",
+       {"greedy", "none"}},
   };
 }
 
@@ -133,7 +398,8 @@ Config preset(const std::string& name) {
 
 namespace {
 
-std::string where(const std::string& source, const toml::node& n, const std::string& sec, const std::string& key) {
+std::string where(const std::string& source, const toml::node& n, const std::string& sec,
+                  const std::string& key) {
   const auto& src = n.source();
   return fmt::format("{}:{}: [{}] {}", source, src.begin.line, sec, key);
 }
@@ -152,51 +418,55 @@ void check_range(const std::string& at, double x, double lo, double hi) {
 }
 
 void assign(const ConfigField& f, const toml::node& n, const std::string& at) {
-  std::visit([&](auto* p) {
-    using T = std::remove_pointer_t<decltype(p)>;
-    if constexpr (std::is_same_v<T, bool>) {
-      auto v = n.as_boolean();
-      if (!v) throw ConfigError(at + ": expected true or false");
-      *p = v->get();
-    } else if constexpr (std::is_same_v<T, int>) {
-      auto v = n.as_integer();
-      if (!v) throw ConfigError(at + ": expected an integer");
-      check_range(at, static_cast<double>(v->get()), f.lo, f.hi);
-      *p = static_cast<int>(v->get());
-    } else if constexpr (std::is_same_v<T, double>) {
-      bool ok;
-      const double x = number_of(n, ok);
-      if (!ok) throw ConfigError(at + ": expected a number");
-      check_range(at, x, f.lo, f.hi);
-      *p = x;
-    } else if constexpr (std::is_same_v<T, std::string>) {
-      auto v = n.as_string();
-      if (!v) throw ConfigError(at + ": expected a string");
-      if (!f.choices.empty() && std::find(f.choices.begin(), f.choices.end(), v->get()) == f.choices.end())
-        throw ConfigError(fmt::format("{}: '{}' is not one of: {}", at, v->get(), fmt::join(f.choices, ", ")));
-      *p = v->get();
-    } else {
-      using E = typename T::value_type;
-      auto arr = n.as_array();
-      if (!arr) throw ConfigError(at + ": expected a list");
-      T out;
-      for (const auto& el : *arr) {
-        if constexpr (std::is_same_v<E, int>) {
-          auto v = el.as_integer();
-          if (!v) throw ConfigError(at + ": list entries must be integers");
+  std::visit(
+      [&](auto* p) {
+        using T = std::remove_pointer_t<decltype(p)>;
+        if constexpr (std::is_same_v<T, bool>) {
+          auto v = n.as_boolean();
+          if (!v) throw ConfigError(at + ": expected true or false");
+          *p = v->get();
+        } else if constexpr (std::is_same_v<T, int>) {
+          auto v = n.as_integer();
+          if (!v) throw ConfigError(at + ": expected an integer");
           check_range(at, static_cast<double>(v->get()), f.lo, f.hi);
-          out.push_back(static_cast<int>(v->get()));
-        } else {
+          *p = static_cast<int>(v->get());
+        } else if constexpr (std::is_same_v<T, double>) {
           bool ok;
-          const double x = number_of(el, ok);
-          if (!ok) throw ConfigError(at + ": list entries must be numbers");
+          const double x = number_of(n, ok);
+          if (!ok) throw ConfigError(at + ": expected a number");
           check_range(at, x, f.lo, f.hi);
-          out.push_back(x);
+          *p = x;
+        } else if constexpr (std::is_same_v<T, std::string>) {
+          auto v = n.as_string();
+          if (!v) throw ConfigError(at + ": expected a string");
+          if (!f.choices.empty() &&
+              std::find(f.choices.begin(), f.choices.end(), v->get()) == f.choices.end())
+            throw ConfigError(
+                fmt::format("{}: '{}' is not one of: {}", at, v->get(), fmt::join(f.choices, ", ")));
+          *p = v->get();
+        } else {
+          using E = typename T::value_type;
+          auto arr = n.as_array();
+          if (!arr) throw ConfigError(at + ": expected a list");
+          T out;
+          for (const auto& el : *arr) {
+            if constexpr (std::is_same_v<E, int>) {
+              auto v = el.as_integer();
+              if (!v) throw ConfigError(at + ": list entries must be integers");
+              check_range(at, static_cast<double>(v->get()), f.lo, f.hi);
+              out.push_back(static_cast<int>(v->get()));
+            } else {
+              bool ok;
+              const double x = number_of(el, ok);
+              if (!ok) throw ConfigError(at + ": list entries must be numbers");
+              check_range(at, x, f.lo, f.hi);
+              out.push_back(x);
+            }
+          }
+          *p = std::move(out);
         }
-      }
-      *p = std::move(out);
-    }
-  }, f.value);
+      },
+      f.value);
 }
 
 std::string fmt_double(double x) {
@@ -216,15 +486,19 @@ void validate(const Config& c, const std::string& source) {
   const auto& d = c.depot;
   const size_t n = d.altitude_km.size();
   if (n == 0) fail("[depot] altitude_km needs at least one depot");
-  if (d.raan_offset_deg.size() != n || d.u_deg.size() != n || (d.plane == "fixed" && d.inclination_deg.size() != n))
-    fail(fmt::format("[depot] altitude_km, inclination_deg, raan_offset_deg and u_deg must have one entry per depot ({})", n));
+  if (d.raan_offset_deg.size() != n || d.u_deg.size() != n ||
+      (d.plane == "fixed" && d.inclination_deg.size() != n))
+    fail(fmt::format(
+        "[depot] altitude_km, inclination_deg, raan_offset_deg and u_deg must have one entry per depot ({})",
+        n));
   if (c.hazard.nu_min_deg > c.hazard.nu_max_deg) fail("[hazard] nu_min_deg must not exceed nu_max_deg");
   if (c.transfer.phasing_min_altitude_km >= c.transfer.phasing_max_altitude_km)
     fail("[transfer] phasing_min_altitude_km must be below phasing_max_altitude_km");
   if (c.ppo.minibatch > c.ppo.n_steps)
     fail(fmt::format("[ppo] minibatch ({}) must not exceed n_steps ({})", c.ppo.minibatch, c.ppo.n_steps));
   if (c.ppo.n_steps % c.ppo.num_envs != 0)
-    fail(fmt::format("[ppo] n_steps ({}) must be a multiple of num_envs ({})", c.ppo.n_steps, c.ppo.num_envs));
+    fail(
+        fmt::format("[ppo] n_steps ({}) must be a multiple of num_envs ({})", c.ppo.n_steps, c.ppo.num_envs));
 }
 
 Config config_from_toml(const std::string& text, const std::string& source, Config base) {
@@ -238,14 +512,19 @@ Config config_from_toml(const std::string& text, const std::string& source, Conf
   auto fields = config_fields(c);
   for (const auto& [sec_key, sec_node] : tbl) {
     const std::string sec(sec_key.str());
-    const bool known_section = std::any_of(fields.begin(), fields.end(), [&](const ConfigField& f) { return f.section == sec; });
+    const bool known_section =
+        std::any_of(fields.begin(), fields.end(), [&](const ConfigField& f) { return f.section == sec; });
     if (!known_section)
-      throw ConfigError(fmt::format("{}:{}: unknown section [{}]", source, sec_node.source().begin.line, sec));
+      throw ConfigError(
+          fmt::format("{}:{}: unknown section [{}]", source, sec_node.source().begin.line, sec));
     const auto* t = sec_node.as_table();
-    if (!t) throw ConfigError(fmt::format("{}:{}: [{}] must be a table", source, sec_node.source().begin.line, sec));
+    if (!t)
+      throw ConfigError(
+          fmt::format("{}:{}: [{}] must be a table", source, sec_node.source().begin.line, sec));
     for (const auto& [key, node] : *t) {
       const std::string k(key.str());
-      auto it = std::find_if(fields.begin(), fields.end(), [&](const ConfigField& f) { return f.section == sec && f.key == k; });
+      auto it = std::find_if(fields.begin(), fields.end(),
+                             [&](const ConfigField& f) { return f.section == sec && f.key == k; });
       const std::string at = where(source, node, sec, k);
       if (it == fields.end()) throw ConfigError(at + ": unknown key");
       assign(*it, node, at);
@@ -273,24 +552,29 @@ std::string config_to_toml(const Config& cc, bool without_learning) {
       section = f.section;
       out += "\n[" + section + "]\n";
     }
-    std::string val = std::visit([&](auto* p) -> std::string {
-      using T = std::remove_pointer_t<decltype(p)>;
-      if constexpr (std::is_same_v<T, bool>) return *p ? "true" : "false";
-      else if constexpr (std::is_same_v<T, int>) return std::to_string(*p);
-      else if constexpr (std::is_same_v<T, double>) return fmt_double(*p);
-      else if constexpr (std::is_same_v<T, std::string>) {
-        std::string s = "\"";
-        for (char ch : *p) { if (ch == '"' || ch == '\\') s += '\\'; s += ch; }
-        return s + "\"";
-      } else {
-        std::vector<std::string> parts;
-        for (auto x : *p) {
-          if constexpr (std::is_same_v<typename T::value_type, int>) parts.push_back(std::to_string(x));
-          else parts.push_back(fmt_double(x));
-        }
-        return "[" + fmt::format("{}", fmt::join(parts, ", ")) + "]";
-      }
-    }, f.value);
+    std::string val = std::visit(
+        [&](auto* p) -> std::string {
+          using T = std::remove_pointer_t<decltype(p)>;
+          if constexpr (std::is_same_v<T, bool>) return *p ? "true" : "false";
+          else if constexpr (std::is_same_v<T, int>) return std::to_string(*p);
+          else if constexpr (std::is_same_v<T, double>) return fmt_double(*p);
+          else if constexpr (std::is_same_v<T, std::string>) {
+            std::string s = "\"";
+            for (char ch : *p) {
+              if (ch == '"' || ch == '\\') s += '\\';
+              s += ch;
+            }
+            return s + "\"";
+          } else {
+            std::vector<std::string> parts;
+            for (auto x : *p) {
+              if constexpr (std::is_same_v<typename T::value_type, int>) parts.push_back(std::to_string(x));
+              else parts.push_back(fmt_double(x));
+            }
+            return "[" + fmt::format("{}", fmt::join(parts, ", ")) + "]";
+          }
+        },
+        f.value);
     out += fmt::format("{} = {}", f.key, val);
     if (!f.help.empty()) out += "  # " + f.help;
     out += "\n";

@@ -23,7 +23,9 @@ double overlap_metric(const Zone& z, const Keepout& k, const Vec3& x) {
 Zone make_zone(const TransferPlan& nominal, double nu, double offset, double size) {
   Zone z;
   const LegPoint q = nominal.hohmann_point(nu);
-  z.axis_r = q.R; z.axis_t = q.T; z.axis_n = q.N;
+  z.axis_r = q.R;
+  z.axis_t = q.T;
+  z.axis_n = q.N;
   z.centre = q.r + offset * q.R;
   z.half = 0.5 * size;
   z.nu = nu;
@@ -100,7 +102,8 @@ ClosestApproach closest_approach(const Arc& arc, const Zone& z, const Keepout& k
     w += 0.5 * t_est;
   }
   const long long i_lo = std::max(0LL, static_cast<long long>(std::floor((t_est - w) / step)));
-  const long long i_hi = std::min(static_cast<long long>(std::floor(dur / step)), static_cast<long long>(std::ceil((t_est + w) / step)));
+  const long long i_hi = std::min(static_cast<long long>(std::floor(dur / step)),
+                                  static_cast<long long>(std::ceil((t_est + w) / step)));
   double best_d2 = 1e300, best_t = arc.t0;
   double best_m2 = INFINITY;  // squared metric of best.t
   const SquaredMetric metric2(z, k);
@@ -112,9 +115,15 @@ ClosestApproach closest_approach(const Arc& arc, const Zone& z, const Keepout& k
     const Vec3 x = at.position(t);
     const double m2 = metric2(x);
     ++best.samples;
-    if (m2 < best_m2) { best_m2 = m2; best.t = t; }
+    if (m2 < best_m2) {
+      best_m2 = m2;
+      best.t = t;
+    }
     const double d2 = (x - z.centre).squaredNorm();
-    if (d2 < best_d2) { best_d2 = d2; best_t = t; }
+    if (d2 < best_d2) {
+      best_d2 = d2;
+      best_t = t;
+    }
   };
   for (long long i = i_lo; i <= i_hi; ++i) sample(arc.t0 + static_cast<double>(i) * step);
   if (i_hi < i_lo || t_est > dur + w) {
@@ -127,7 +136,8 @@ ClosestApproach closest_approach(const Arc& arc, const Zone& z, const Keepout& k
   // step) of it; its metric is at least (distance to the centre - half diagonal) / largest
   // semi-axis. When that bound and the samples are above the cutoff, refining changes nothing
   // the caller needs.
-  const double bound = (std::sqrt(best_d2) - at.max_speed() * step - std::sqrt(3.0) * z.half) / std::max({k.r, k.t, k.n});
+  const double bound =
+      (std::sqrt(best_d2) - at.max_speed() * step - std::sqrt(3.0) * z.half) / std::max({k.r, k.t, k.n});
   if (bound > cutoff && std::sqrt(best_m2) > cutoff) {
     best.bounded = true;
     return result();
@@ -144,7 +154,10 @@ ClosestApproach closest_approach(const Arc& arc, const Zone& z, const Keepout& k
     const double gp = e.v.squaredNorm() + d.dot(acc);
     if (!(gp > 0)) break;
     const double tn = std::clamp(t - g / gp, lo, hi);
-    if (std::abs(tn - t) < 1e-6) { t = tn; break; }
+    if (std::abs(tn - t) < 1e-6) {
+      t = tn;
+      break;
+    }
     t = tn;
   }
   // Golden section on the metric around it (a box is not a point: its closest time differs by
@@ -156,26 +169,45 @@ ClosestApproach closest_approach(const Arc& arc, const Zone& z, const Keepout& k
   std::optional<KeplerArc> local;
   if (span > series.reach()) local.emplace(mid.r, mid.v);
   KeplerArc::Warm warm;
-  auto metric_at = [&](double tt) { return metric2(local ? local->position(tt - t, &warm) : series.position(tt - t)); };
+  auto metric_at = [&](double tt) {
+    return metric2(local ? local->position(tt - t, &warm) : series.position(tt - t));
+  };
   double a = std::max(lo, t - span), b = std::min(hi, t + span);
   constexpr double gr = 0.6180339887498949;
   double x1 = b - gr * (b - a), x2 = a + gr * (b - a);
   double f1 = metric_at(x1), f2 = metric_at(x2);
   best.samples += 2;
   for (int it = 0; it < 24 && b - a > 1e-3; ++it) {
-    if (f1 < f2) { b = x2; x2 = x1; f2 = f1; x1 = b - gr * (b - a); f1 = metric_at(x1); }
-    else { a = x1; x1 = x2; f1 = f2; x2 = a + gr * (b - a); f2 = metric_at(x2); }
+    if (f1 < f2) {
+      b = x2;
+      x2 = x1;
+      f2 = f1;
+      x1 = b - gr * (b - a);
+      f1 = metric_at(x1);
+    } else {
+      a = x1;
+      x1 = x2;
+      f1 = f2;
+      x2 = a + gr * (b - a);
+      f2 = metric_at(x2);
+    }
     ++best.samples;
   }
   const double fm = std::min(f1, f2);
-  if (fm < best_m2) { best_m2 = fm; best.t = f1 < f2 ? x1 : x2; }
+  if (fm < best_m2) {
+    best_m2 = fm;
+    best.t = f1 < f2 ? x1 : x2;
+  }
   const double ft = metric2(mid.r);
-  if (ft < best_m2) { best_m2 = ft; best.t = t; }
+  if (ft < best_m2) {
+    best_m2 = ft;
+    best.t = t;
+  }
   return result();
 }
 
-ClosestApproach closest_approach(const TransferPlan& plan, const Zone& z, const Keepout& k, double step, bool include_phasing,
-                                 double cutoff) {
+ClosestApproach closest_approach(const TransferPlan& plan, const Zone& z, const Keepout& k, double step,
+                                 bool include_phasing, double cutoff) {
   ClosestApproach best;
   for (int i = 0; i < plan.n_arcs; ++i) {
     const Arc& a = plan.arcs[i];
@@ -184,12 +216,16 @@ ClosestApproach closest_approach(const TransferPlan& plan, const Zone& z, const 
     // An arc that provably can't come below the best so far leaves the minimum as it is.
     const auto c = closest_approach(a, z, k, step, Refine::exact, std::min(cutoff, best.metric));
     best.samples += c.samples;
-    if (c.metric < best.metric) { best.metric = c.metric; best.t = c.t; }
+    if (c.metric < best.metric) {
+      best.metric = c.metric;
+      best.t = c.t;
+    }
   }
   return best;
 }
 
-Detour find_detour(const CircularOrbit& from, const CircularOrbit& to, double t, const Zone& z, bool above, const Config& c) {
+Detour find_detour(const CircularOrbit& from, const CircularOrbit& to, double t, const Zone& z, bool above,
+                   const Config& c) {
   const auto& h = c.hazard;
   const Keepout k{h.keepout_r_km, h.keepout_t_km, h.keepout_n_km};
   Detour d;

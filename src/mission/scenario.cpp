@@ -49,12 +49,17 @@ std::shared_ptr<const Catalogue> load_catalogue(const Config& config) {
   for (const auto& t : tles.records) {
     const double alt = t.elements.a - R_EARTH;
     if (alt < sc.min_altitude_km || alt > sc.max_altitude_km) continue;
-    if (std::find(sc.exclude_norad.begin(), sc.exclude_norad.end(), t.norad_id) != sc.exclude_norad.end()) continue;
+    if (std::find(sc.exclude_norad.begin(), sc.exclude_norad.end(), t.norad_id) != sc.exclude_norad.end())
+      continue;
     CatalogueObject o;
     o.norad_id = t.norad_id;
     o.name = t.name;
-    o.a = t.elements.a; o.e = t.elements.e; o.i = t.elements.i; o.raan = t.elements.raan;
-    o.argp = t.elements.argp; o.mean_anomaly = t.elements.mean_anomaly;
+    o.a = t.elements.a;
+    o.e = t.elements.e;
+    o.i = t.elements.i;
+    o.raan = t.elements.raan;
+    o.argp = t.elements.argp;
+    o.mean_anomaly = t.elements.mean_anomaly;
     o.n = std::sqrt(MU_EARTH / (o.a * o.a * o.a));
     o.epoch_jd = t.epoch_jd;
     o.plane = make_circular_orbit(o.a, o.i, o.raan, 0.0);
@@ -65,8 +70,9 @@ std::shared_ptr<const Catalogue> load_catalogue(const Config& config) {
     si += o.i;
   }
   if (static_cast<int>(cat->objects.size()) < sc.n_debris)
-    throw ConfigError(fmt::format("{}: {} objects pass the altitude filter [{}, {}] km, fewer than [scenario] n_debris = {}",
-                                  path, cat->objects.size(), sc.min_altitude_km, sc.max_altitude_km, sc.n_debris));
+    throw ConfigError(fmt::format(
+        "{}: {} objects pass the altitude filter [{}, {}] km, fewer than [scenario] n_debris = {}", path,
+        cat->objects.size(), sc.min_altitude_km, sc.max_altitude_km, sc.n_debris));
   // The cloud's mean plane: mean inclination and circular mean RAAN.
   cat->mean_raan = wrap_two_pi(std::atan2(sy, sx));
   cat->mean_plane_i = si / static_cast<double>(cat->objects.size());
@@ -96,7 +102,8 @@ Scenario make_scenario(const Config& config, const Catalogue& cat, std::uint64_t
       d.norad_id = 900000 + k;
       const double a = R_EARTH + rng.uniform(sy.min_altitude_km, sy.max_altitude_km);
       d.e = rng.uniform(0.0, sy.max_eccentricity);
-      const double inc = std::clamp(sy.inclination_deg + sy.inclination_spread_deg * rng.normal(), 0.0, 180.0) * DEG;
+      const double inc =
+          std::clamp(sy.inclination_deg + sy.inclination_spread_deg * rng.normal(), 0.0, 180.0) * DEG;
       const double raan = wrap_two_pi((sy.raan_deg + sy.raan_spread_deg * rng.normal()) * DEG);
       d.orbit = make_circular_orbit(a, inc, raan, rng.uniform(0.0, TWO_PI));
       s.debris.push_back(d);

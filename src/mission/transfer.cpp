@@ -17,13 +17,14 @@ struct Family {
   double r, T, lead_eff, lambda, vc;
   double a_lim;  // semi-major axis limit from the other-apsis bound
   bool catch_up;
-  int k_lo;      // smallest k within the altitude band
+  int k_lo;  // smallest k within the altitude band
 };
 
 // Phasing evaluation for one k: semi-major axis, dv, time, cost.
 inline void eval_k(const Family& f, int k, double mu, double& a, double& dv, double& time, double& cost) {
   const double kk = static_cast<double>(k);
-  const double tph = f.catch_up ? f.T * (1.0 - f.lead_eff / (TWO_PI * kk)) : f.T * (1.0 + f.lead_eff / (TWO_PI * kk));
+  const double tph =
+      f.catch_up ? f.T * (1.0 - f.lead_eff / (TWO_PI * kk)) : f.T * (1.0 + f.lead_eff / (TWO_PI * kk));
   const double w = tph / TWO_PI;
   a = std::cbrt(mu * w * w);
   const double vph = std::sqrt(mu * (2.0 / f.r - 1.0 / a));
@@ -40,7 +41,8 @@ bool make_family(double r, double lead, bool catch_up, const Config& c, Family& 
   f.catch_up = catch_up;
   f.lambda = c.lambda();
   f.lead_eff = catch_up ? lead : TWO_PI - lead;
-  const double other = catch_up ? R_EARTH + c.transfer.phasing_min_altitude_km : R_EARTH + c.transfer.phasing_max_altitude_km;
+  const double other =
+      catch_up ? R_EARTH + c.transfer.phasing_min_altitude_km : R_EARTH + c.transfer.phasing_max_altitude_km;
   f.a_lim = 0.5 * (r + other);
   const double t_lim = TWO_PI * std::sqrt(f.a_lim * f.a_lim * f.a_lim / mu);
   // catch-up: T (1 - L / (2 pi k)) >= t_lim; fall-back: T (1 + L / (2 pi k)) <= t_lim.
@@ -56,12 +58,18 @@ bool make_family(double r, double lead, bool catch_up, const Config& c, Family& 
 // a: the phasing orbit's semi-major axis for the chosen k (from eval_k)
 bool within_band(const Family& f, double a, const Config& c) {
   const double other = 2.0 * a - f.r;
-  return other >= R_EARTH + c.transfer.phasing_min_altitude_km - 1e-9 && other <= R_EARTH + c.transfer.phasing_max_altitude_km + 1e-9;
+  return other >= R_EARTH + c.transfer.phasing_min_altitude_km - 1e-9 &&
+         other <= R_EARTH + c.transfer.phasing_max_altitude_km + 1e-9;
 }
 
 void consider(PhasingChoice& best, bool catch_up, int k, double dv, double time, double cost) {
   if (cost < best.cost || (cost == best.cost && !best.feasible)) {
-    best.feasible = true; best.k = k; best.catch_up = catch_up; best.dv = dv; best.time = time; best.cost = cost;
+    best.feasible = true;
+    best.k = k;
+    best.catch_up = catch_up;
+    best.dv = dv;
+    best.time = time;
+    best.cost = cost;
   }
 }
 
@@ -87,7 +95,11 @@ PhasingChoice best_phasing(double r, double lead, const Config& c) {
         double a2, dv2, t2, c2;
         eval_k(f, kn, MU_EARTH, a2, dv2, t2, c2);
         if (!(c2 < cost)) break;
-        k = kn; a = a2; dv = dv2; time = t2; cost = c2;
+        k = kn;
+        a = a2;
+        dv = dv2;
+        time = t2;
+        cost = c2;
       }
     }
     if (within_band(f, a, c)) consider(best, cu, k, dv, time, cost);
@@ -101,7 +113,8 @@ PhasingChoice best_phasing_brute_force(double r, double lead, const Config& c) {
     for (int k = 1; k <= c.transfer.k_max; ++k) {
       const auto p = phasing(r, lead, k, cu);
       if (p.other_apsis < R_EARTH + c.transfer.phasing_min_altitude_km - 1e-9 ||
-          p.other_apsis > R_EARTH + c.transfer.phasing_max_altitude_km + 1e-9) continue;
+          p.other_apsis > R_EARTH + c.transfer.phasing_max_altitude_km + 1e-9)
+        continue;
       consider(best, cu, k, p.dv_total, p.tof, p.dv_total + c.lambda() * p.tof);
     }
   }
@@ -109,7 +122,8 @@ PhasingChoice best_phasing_brute_force(double r, double lead, const Config& c) {
 }
 
 const Arc* TransferPlan::arc(ArcKind kind) const {
-  for (int k = 0; k < n_arcs; ++k) if (arcs[k].kind == kind) return &arcs[k];
+  for (int k = 0; k < n_arcs; ++k)
+    if (arcs[k].kind == kind) return &arcs[k];
   return nullptr;
 }
 
@@ -144,7 +158,8 @@ namespace {
 // The section 3 model. Build = false computes only what dv and duration need (no arcs, burns or
 // transfer-plane normal), with the same arithmetic, so both give bit-identical costs.
 // The angle between the planes and their (unnormalised) line of nodes from.h x to.h.
-inline double plane_angle(const CircularOrbit& from, const CircularOrbit& to, Vec3& nodes, double& sin_theta) {
+inline double plane_angle(const CircularOrbit& from, const CircularOrbit& to, Vec3& nodes,
+                          double& sin_theta) {
   const double cos_theta = std::clamp(from.h.dot(to.h), -1.0, 1.0);
   nodes = from.h.cross(to.h);
   sin_theta = nodes.norm();
@@ -153,8 +168,8 @@ inline double plane_angle(const CircularOrbit& from, const CircularOrbit& to, Ve
 
 // leg: hohmann_plane_change(from.a, to.a, theta) when known (only used without a detour).
 template <bool Build>
-TransferPlan transfer_impl(const CircularOrbit& from, const CircularOrbit& to, double t, const Config& c, double detour,
-                           const HohmannPlaneChangeResult* leg) {
+TransferPlan transfer_impl(const CircularOrbit& from, const CircularOrbit& to, double t, const Config& c,
+                           double detour, const HohmannPlaneChangeResult* leg) {
   const double mu = MU_EARTH;
   TransferPlan plan;
   plan.t_start = t;
@@ -252,12 +267,14 @@ TransferPlan transfer_impl(const CircularOrbit& from, const CircularOrbit& to, d
   plan.n_arcs = na;
   plan.n_burns = nb;
   plan.duration = plan.t_wait + plan.t_hohmann + plan.t_correction + plan.t_phasing;
-  plan.dv = plan.feasible ? plan.dv_hohmann + plan.dv_correction + plan.dv_phasing : std::numeric_limits<double>::infinity();
+  plan.dv = plan.feasible ? plan.dv_hohmann + plan.dv_correction + plan.dv_phasing
+                          : std::numeric_limits<double>::infinity();
   return plan;
 }
 }  // namespace
 
-TransferPlan plan_transfer(const CircularOrbit& from, const CircularOrbit& to, double t, const Config& c, double detour) {
+TransferPlan plan_transfer(const CircularOrbit& from, const CircularOrbit& to, double t, const Config& c,
+                           double detour) {
   return transfer_impl<true>(from, to, t, c, detour, nullptr);
 }
 

@@ -10,7 +10,8 @@ EpisodeRun play_episode(Env& env, Planner& planner, std::uint64_t planner_seed, 
   while (!env.done()) {
     const auto t0 = std::chrono::steady_clock::now();
     const int a = planner.choose(env);
-    run.decision_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    run.decision_ms +=
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     ++run.decisions;
     if (hooks.before_step) hooks.before_step(env, a);
     const StepResult r = env.step(a);

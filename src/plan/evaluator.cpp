@@ -26,7 +26,10 @@ double heuristic_value(const Env& env) {
   const double t_left = c.t_max() - env.time();
   // the cheapest few direct transfers set the pace
   constexpr int K = 5;
-  struct Leg { double dv, duration; int j; };
+  struct Leg {
+    double dv, duration;
+    int j;
+  };
   std::vector<Leg> legs;
   legs.reserve(env.n_debris());
   for (int j = 0; j < env.n_debris(); ++j) {
@@ -36,15 +39,20 @@ double heuristic_value(const Env& env) {
   }
   if (legs.empty()) return 0.0;
   const int k = std::min<int>(K, static_cast<int>(legs.size()));
-  std::partial_sort(legs.begin(), legs.begin() + k, legs.end(), [](const Leg& a, const Leg& b) { return a.dv < b.dv; });
+  std::partial_sort(legs.begin(), legs.begin() + k, legs.end(),
+                    [](const Leg& a, const Leg& b) { return a.dv < b.dv; });
   double dv = 0.0, dur = 0.0;
-  for (int q = 0; q < k; ++q) { dv += legs[q].dv; dur += legs[q].duration; }
+  for (int q = 0; q < k; ++q) {
+    dv += legs[q].dv;
+    dur += legs[q].duration;
+  }
   dv = std::max(dv / k, 1e-6);
   dur = std::max(dur / k, 1.0);
   const bool any_now = legs.front().dv <= env.fuel() && legs.front().duration <= t_left;
   // a refuel: the tanker's service, or a round trip to the nearest depot from a debris orbit
   const double service = c.depot.service_time_h * 3600.0;
-  const double back = env.tanker() ? 0.0 : env.depot_dv_after(legs.front().j, env.time() + legs.front().duration);
+  const double back =
+      env.tanker() ? 0.0 : env.depot_dv_after(legs.front().j, env.time() + legs.front().duration);
   const bool can_refuel_now = env.refuel_eligible() && env.affordable(env.actions().refuel());
   if (!any_now && !can_refuel_now) return 0.0;
   // visits on this tank: keep the way back to a refuel when one is reachable
@@ -69,7 +77,10 @@ void CostPrior::operator()(const Env& env, std::span<const int> actions, std::sp
   double wmax = 0.0, wmin = std::numeric_limits<double>::infinity();
   int refuel_at = -1;
   for (std::size_t q = 0; q < actions.size(); ++q) {
-    if (s.is_refuel(actions[q])) { refuel_at = static_cast<int>(q); continue; }
+    if (s.is_refuel(actions[q])) {
+      refuel_at = static_cast<int>(q);
+      continue;
+    }
     const TransferCost x = env.action_cost(actions[q]);
     out[q] = std::exp(-(x.dv + lambda * x.duration) / m_scale);
     wmax = std::max(wmax, out[q]);
@@ -89,8 +100,10 @@ void CostPrior::operator()(const Env& env, std::span<const int> actions, std::sp
 }
 
 RolloutEvaluator::RolloutEvaluator(const MctsConfig& c)
-    : m_depth(c.evaluator == "heuristic" ? 0 : c.rollout_depth), m_greedy(c.rollout_policy == "greedy"),
-      m_use_prior(c.prior == "cost"), m_prior(c.prior_scale_kms) {}
+    : m_depth(c.evaluator == "heuristic" ? 0 : c.rollout_depth),
+      m_greedy(c.rollout_policy == "greedy"),
+      m_use_prior(c.prior == "cost"),
+      m_prior(c.prior_scale_kms) {}
 
 double RolloutEvaluator::value(const Env& start, Rng& rng) {
   if (start.done()) return 0.0;
@@ -132,9 +145,11 @@ bool RolloutEvaluator::prior(const Env& env, std::span<const int> actions, std::
 
 std::unique_ptr<Evaluator> make_evaluator(const MctsConfig& c) {
   if (c.evaluator != "rollout" && c.evaluator != "heuristic")
-    throw std::invalid_argument(fmt::format("[mcts] evaluator: '{}' is not one of: rollout, heuristic", c.evaluator));
+    throw std::invalid_argument(
+        fmt::format("[mcts] evaluator: '{}' is not one of: rollout, heuristic", c.evaluator));
   if (c.rollout_policy != "greedy" && c.rollout_policy != "random")
-    throw std::invalid_argument(fmt::format("[mcts] rollout_policy: '{}' is not one of: greedy, random", c.rollout_policy));
+    throw std::invalid_argument(
+        fmt::format("[mcts] rollout_policy: '{}' is not one of: greedy, random", c.rollout_policy));
   if (c.prior != "none" && c.prior != "cost")
     throw std::invalid_argument(fmt::format("[mcts] prior: '{}' is not one of: none, cost", c.prior));
   return std::make_unique<RolloutEvaluator>(c);

@@ -9,13 +9,15 @@ namespace kessler {
 
 bool ca_decision_pending(const Env& env) {
   const auto& m = env.action_mask();
-  for (int a = env.actions().first_ca(); a < env.n_actions(); ++a) if (m[a]) return true;
+  for (int a = env.actions().first_ca(); a < env.n_actions(); ++a)
+    if (m[a]) return true;
   return false;
 }
 
 int first_valid(const Env& env) {
   const auto& m = env.action_mask();
-  for (int a = 0; a < env.n_actions(); ++a) if (m[a]) return a;
+  for (int a = 0; a < env.n_actions(); ++a)
+    if (m[a]) return a;
   return 0;
 }
 
@@ -27,7 +29,11 @@ int GreedySequence::choose(const Env& env) {
   for (int j = 0; j < n; ++j) {
     if (!m[j]) continue;
     const TransferCost c = env.transfer_cost(j);
-    if (c.dv < best_dv) { best_dv = c.dv; best_dur = c.duration; best = j; }
+    if (c.dv < best_dv) {
+      best_dv = c.dv;
+      best_dur = c.duration;
+      best = j;
+    }
   }
   const int refuel_action = env.actions().refuel();
   if (m[refuel_action]) {
@@ -48,7 +54,10 @@ int GreedyCA::choose(const Env& env) {
   for (int a = env.actions().first_ca(); a < env.n_actions(); ++a) {
     if (!m[a]) continue;
     const double dur = env.action_cost(a).duration;
-    if (dur < best_dur) { best_dur = dur; best = a; }
+    if (dur < best_dur) {
+      best_dur = dur;
+      best = a;
+    }
   }
   return best >= 0 ? best : first_valid(env);
 }

@@ -12,7 +12,6 @@
 #include <limits>
 #include <sstream>
 
-
 namespace kessler {
 
 static_assert(std::endian::native == std::endian::little, "policy files are little-endian float32");
@@ -51,14 +50,16 @@ std::string first_difference(const std::string& a, const std::string& b) {
 
 MlpPolicy::MlpPolicy(const PolicyInfo& info) : m_info(info) {
   if (info.obs_size < 1 || info.n_actions < 1 || info.hidden < 1 || info.layers < 1)
-    throw PolicyError(fmt::format("policy shape must be positive (obs {}, actions {}, hidden {}, layers {})", info.obs_size,
-                                  info.n_actions, info.hidden, info.layers));
+    throw PolicyError(fmt::format("policy shape must be positive (obs {}, actions {}, hidden {}, layers {})",
+                                  info.obs_size, info.n_actions, info.hidden, info.layers));
   if (info.network == "mlp") {
     m_pi = make_net(info.obs_size, info.hidden, info.layers, info.n_actions);
   } else if (info.network == "set") {
     const int n = (info.n_actions - 1) / 3, G = info.global_size, F = info.per_debris, H = info.set_hidden;
     if (G < 1 || F < 1 || H < 1 || G + n * F != info.obs_size || ActionSpace{n}.size() != info.n_actions)
-      throw PolicyError(fmt::format("set network: global {} + {} debris x {} does not make the observation size {}", G, n, F, info.obs_size));
+      throw PolicyError(
+          fmt::format("set network: global {} + {} debris x {} does not make the observation size {}", G, n,
+                      F, info.obs_size));
     m_pi = make_net(G + F, H, 2, 3);
     m_pi.push_back({Eigen::MatrixXf::Zero(H, G + 2 * H), Eigen::VectorXf::Zero(H)});
     m_pi.push_back({Eigen::MatrixXf::Zero(1, H), Eigen::VectorXf::Zero(1)});
@@ -75,7 +76,10 @@ MlpPolicy::MlpPolicy(const PolicyInfo& info) : m_info(info) {
 void MlpPolicy::normalise(const float* obs, Eigen::VectorXf& x) const {
   x = Eigen::Map<const Eigen::VectorXf>(obs, m_info.obs_size);
   if (m_info.norm_obs)
-    x = ((x - m_mean).array() / (m_var.array() + OBS_EPS).sqrt()).cwiseMax(-OBS_CLIP).cwiseMin(OBS_CLIP).matrix();
+    x = ((x - m_mean).array() / (m_var.array() + OBS_EPS).sqrt())
+            .cwiseMax(-OBS_CLIP)
+            .cwiseMin(OBS_CLIP)
+            .matrix();
 }
 
 float MlpPolicy::run(const std::vector<Layer>& net, Eigen::VectorXf& x, float* out) {
@@ -122,26 +126,35 @@ float MlpPolicy::value(const float* obs) const {
 
 std::string RlPlanner::name() const {
   switch (m_role) {
-    case RlRole::all: return "rl";
-    case RlRole::sequence: return "rl-sequence";
-    case RlRole::ca: return "rl-ca";
+    case RlRole::all:
+      return "rl";
+    case RlRole::sequence:
+      return "rl-sequence";
+    case RlRole::ca:
+      return "rl-ca";
   }
   return "rl";
 }
 
 void MlpPolicy::check_compatible(const Config& config, const std::string& source) const {
   const Env probe(config);
-  auto fail = [&](const std::string& why) { throw PolicyError(fmt::format("{}: policy does not fit this configuration: {}", source, why)); };
+  auto fail = [&](const std::string& why) {
+    throw PolicyError(fmt::format("{}: policy does not fit this configuration: {}", source, why));
+  };
   if (m_info.observation_version != OBSERVATION_VERSION)
-    fail(fmt::format("observation version {} (this build: {})", m_info.observation_version, OBSERVATION_VERSION));
-  if (m_info.obs_size != probe.obs_size()) fail(fmt::format("observation size {} (this configuration: {})", m_info.obs_size, probe.obs_size()));
-  if (m_info.n_actions != probe.n_actions()) fail(fmt::format("{} actions (this configuration: {})", m_info.n_actions, probe.n_actions()));
+    fail(fmt::format("observation version {} (this build: {})", m_info.observation_version,
+                     OBSERVATION_VERSION));
+  if (m_info.obs_size != probe.obs_size())
+    fail(fmt::format("observation size {} (this configuration: {})", m_info.obs_size, probe.obs_size()));
+  if (m_info.n_actions != probe.n_actions())
+    fail(fmt::format("{} actions (this configuration: {})", m_info.n_actions, probe.n_actions()));
   const std::string here = config_to_toml(config, true);
   // The recorded configuration resolved by this build: a key added since the policy was written
   // takes its default, which is the model the policy was trained on.
   std::string recorded = m_info.config_toml;
   try {
-    recorded = config_to_toml(config_from_toml(m_info.config_toml, source + " (recorded configuration)"), true);
+    recorded =
+        config_to_toml(config_from_toml(m_info.config_toml, source + " (recorded configuration)"), true);
   } catch (const ConfigError&) {
     // a key this build no longer knows: compare the text as recorded
   }
@@ -150,7 +163,9 @@ void MlpPolicy::check_compatible(const Config& config, const std::string& source
 
 void MlpPolicy::save(const std::string& path) const {
   std::string payload;
-  auto put = [&](const float* p, std::size_t n) { payload.append(reinterpret_cast<const char*>(p), n * sizeof(float)); };
+  auto put = [&](const float* p, std::size_t n) {
+    payload.append(reinterpret_cast<const char*>(p), n * sizeof(float));
+  };
   for (const auto* net : {&m_pi, &m_vf})
     for (const auto& l : *net) {
       const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> w = l.w;
@@ -182,7 +197,9 @@ void MlpPolicy::save(const std::string& path) const {
 
 MlpPolicy MlpPolicy::load(const std::string& path) {
   auto [h, payload] = read_framed<PolicyError>(path, MAGIC, "policy file");
-  auto bad = [&](const std::string& why) { return PolicyError(fmt::format("{}: not a valid policy file: {}", path, why)); };
+  auto bad = [&](const std::string& why) {
+    return PolicyError(fmt::format("{}: not a valid policy file: {}", path, why));
+  };
   PolicyInfo info;
   try {
     info.observation_version = h.at("observation_version").get<int>();
@@ -199,24 +216,22 @@ MlpPolicy MlpPolicy::load(const std::string& path) {
     info.trained_steps = h.at("trained_steps").get<std::int64_t>();
     info.seed = h.at("seed").get<std::uint64_t>();
     info.trained_with = h.value("trained_with", "");
-    if (h.value("activation", "tanh") != "tanh") throw bad("unsupported activation " + h.value("activation", ""));
-  } catch (const nlohmann::json::exception& e) {
-    throw bad(std::string("header: ") + e.what());
-  }
+    if (h.value("activation", "tanh") != "tanh")
+      throw bad("unsupported activation " + h.value("activation", ""));
+  } catch (const nlohmann::json::exception& e) { throw bad(std::string("header: ") + e.what()); }
   const std::size_t payload_bytes = payload.size();
   MlpPolicy p = [&] {
     try {
       return MlpPolicy(info);
-    } catch (const PolicyError& e) {
-      throw bad(e.what());
-    }
+    } catch (const PolicyError& e) { throw bad(e.what()); }
   }();
   std::size_t expect = 0;
   for (const auto* net : {&p.m_pi, &p.m_vf})
     for (const auto& l : *net) expect += l.w.size() + l.b.size();
   if (info.norm_obs) expect += 2 * static_cast<std::size_t>(info.obs_size);
   if (expect * sizeof(float) != payload_bytes)
-    throw bad(fmt::format("payload of {} bytes does not match the network shape ({} floats)", payload_bytes, expect));
+    throw bad(fmt::format("payload of {} bytes does not match the network shape ({} floats)", payload_bytes,
+                          expect));
   const char* cur = payload.data();
   auto take = [&](float* dst, std::size_t n) {
     std::memcpy(dst, cur, n * sizeof(float));
@@ -247,22 +262,28 @@ RlPlanner::RlPlanner(std::shared_ptr<const MlpPolicy> policy, RlRole role, bool 
 int RlPlanner::choose(const Env& env) {
   if (env.obs_size() != m_policy->info().obs_size || env.n_actions() != m_policy->info().n_actions)
     throw PolicyError(fmt::format("policy expects {} observations / {} actions, the environment has {} / {}",
-                                  m_policy->info().obs_size, m_policy->info().n_actions, env.obs_size(), env.n_actions()));
+                                  m_policy->info().obs_size, m_policy->info().n_actions, env.obs_size(),
+                                  env.n_actions()));
   env.observe(m_obs.data());
   m_policy->logits(m_obs.data(), m_logits.data());
   const int n = env.n_debris();
   const auto& mask = env.action_mask();
   auto in_role = [&](int a) {
     switch (m_role) {
-      case RlRole::all: return true;
-      case RlRole::sequence: return a <= n;
-      case RlRole::ca: return a > n;
+      case RlRole::all:
+        return true;
+      case RlRole::sequence:
+        return a <= n;
+      case RlRole::ca:
+        return a > n;
     }
     return true;
   };
   bool any = false;
   for (int a = 0; a < env.n_actions(); ++a) any = any || (mask[a] && in_role(a));
-  auto allowed = [&](int a) { return mask[a] && (!any || in_role(a)); };  // no action of the role: any valid one
+  auto allowed = [&](int a) {
+    return mask[a] && (!any || in_role(a));
+  };  // no action of the role: any valid one
   int best = -1;
   for (int a = 0; a < env.n_actions(); ++a)
     if (allowed(a) && (best < 0 || m_logits[a] > m_logits[best])) best = a;

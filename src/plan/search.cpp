@@ -17,8 +17,8 @@ struct Mcts::Edge {
   int action = -1;
   double prior = 0.0;
   int visits = 0;
-  double value = 0.0;                     // sum of the rewards to come through this edge
-  int executed = -1, hazard = -1;         // child nodes per chance outcome (-1: not yet)
+  double value = 0.0;              // sum of the rewards to come through this edge
+  int executed = -1, hazard = -1;  // child nodes per chance outcome (-1: not yet)
 };
 
 struct Mcts::Node {
@@ -28,7 +28,8 @@ struct Mcts::Node {
 };
 
 Mcts::Mcts(MctsParams p) : Mcts(p, make_evaluator(p)) {}
-Mcts::Mcts(MctsParams p, std::unique_ptr<Evaluator> evaluator) : m_p(std::move(p)), m_eval(std::move(evaluator)) {}
+Mcts::Mcts(MctsParams p, std::unique_ptr<Evaluator> evaluator)
+    : m_p(std::move(p)), m_eval(std::move(evaluator)) {}
 Mcts::~Mcts() = default;
 
 void Mcts::begin_episode(std::uint64_t seed) {
@@ -74,16 +75,20 @@ int Mcts::select(const Env& env, int node) {
   // the same at the root and deep in the tree, whatever the rewards still to come there)
   double lo = std::numeric_limits<double>::infinity(), hi = -lo;
   for (const Edge& e : nd.edges)
-    if (e.visits > 0) { lo = std::min(lo, e.value / e.visits); hi = std::max(hi, e.value / e.visits); }
+    if (e.visits > 0) {
+      lo = std::min(lo, e.value / e.visits);
+      hi = std::max(hi, e.value / e.visits);
+    }
   const double range = hi - lo;
   const double sqrt_n = std::sqrt(static_cast<double>(std::max(1, nd.visits)));
   const double log_n = std::log(static_cast<double>(std::max(1, nd.visits)));
   int best = -1;
   double best_u = -std::numeric_limits<double>::infinity();
   int untried = 0;
-  const int width = m_p.widening > 0.0
-                        ? m_p.widening_base + static_cast<int>(std::pow(static_cast<double>(nd.visits), m_p.widening))
-                        : static_cast<int>(nd.edges.size());
+  const int width =
+      m_p.widening > 0.0
+          ? m_p.widening_base + static_cast<int>(std::pow(static_cast<double>(nd.visits), m_p.widening))
+          : static_cast<int>(nd.edges.size());
   int considered = 0;
   for (int q = 0; q < static_cast<int>(nd.edges.size()) && considered < width; ++q) {
     const Edge& e = nd.edges[q];
@@ -104,7 +109,10 @@ int Mcts::select(const Env& env, int node) {
       u = nd.has_prior ? q_norm + m_p.c_uct * e.prior * sqrt_n / (1.0 + e.visits)
                        : q_norm + m_p.c_uct * std::sqrt(log_n / e.visits);
     }
-    if (untried == 0 && u > best_u) { best_u = u; best = q; }
+    if (untried == 0 && u > best_u) {
+      best_u = u;
+      best = q;
+    }
   }
   return best;
 }
@@ -155,7 +163,11 @@ int Mcts::find_root(const Env& env) {
         m_nodes.pop_back();
         for (Edge& ne : fresh.edges)
           for (const Edge& oe : m_nodes[child].edges)
-            if (oe.action == ne.action) { const double p = ne.prior; ne = oe; ne.prior = p; }
+            if (oe.action == ne.action) {
+              const double p = ne.prior;
+              ne = oe;
+              ne.prior = p;
+            }
         fresh.visits = 0;
         for (const Edge& ne : fresh.edges) fresh.visits += ne.visits;
         m_reused = fresh.visits;
@@ -188,7 +200,9 @@ int Mcts::choose(const Env& real) {
   for (int q = 1; q < static_cast<int>(nd.edges.size()); ++q) {
     const Edge& a = nd.edges[q];
     const Edge& b = nd.edges[best];
-    if (a.visits > b.visits || (a.visits == b.visits && a.visits > 0 && a.value / a.visits > b.value / b.visits)) best = q;
+    if (a.visits > b.visits ||
+        (a.visits == b.visits && a.visits > 0 && a.value / a.visits > b.value / b.visits))
+      best = q;
   }
   m_last_node = root;
   m_last_edge = best;
@@ -202,8 +216,8 @@ double BeamSearch::score(const Env& env) const {
   const double depot_dv = env.nearest_depot().cost.dv;
   const double stranded = depot_dv > env.fuel() ? m_p.stranded_penalty : 0.0;
   const double t_left = 1.0 - env.time() / env.config().t_max();
-  return m_p.visit_weight * env.visited_count() + m_p.fuel_weight * env.fuel_fraction() + m_p.time_weight * t_left -
-         stranded;
+  return m_p.visit_weight * env.visited_count() + m_p.fuel_weight * env.fuel_fraction() +
+         m_p.time_weight * t_left - stranded;
 }
 
 namespace {
@@ -298,7 +312,8 @@ int BeamSearch::choose(const Env& root) {
       }
       b.score = x.visited_count() + 1e-3 * std::tanh(b.score);
     }
-    std::stable_sort(beam.begin(), beam.end(), [](const BeamState& a, const BeamState& b) { return a.score > b.score; });
+    std::stable_sort(beam.begin(), beam.end(),
+                     [](const BeamState& a, const BeamState& b) { return a.score > b.score; });
   }
   const BeamState& best = beam.front();
   if (best.first >= 0 && root.valid(best.first)) return best.first;

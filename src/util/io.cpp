@@ -15,7 +15,8 @@ void write_atomic(const std::string& path, const std::string& text) {
   static std::atomic<unsigned> counter{0};
   const fs::path p(path);
   if (p.has_parent_path()) fs::create_directories(p.parent_path());
-  const fs::path tmp = p.string() + "." + std::to_string(::getpid()) + "." + std::to_string(counter.fetch_add(1)) + ".tmp";
+  const fs::path tmp =
+      p.string() + "." + std::to_string(::getpid()) + "." + std::to_string(counter.fetch_add(1)) + ".tmp";
   auto fail = [&](const std::string& why) {
     std::error_code ec;
     fs::remove(tmp, ec);

@@ -13,7 +13,8 @@ template <class Ready>
 bool spin_until(Ready ready) {
   const auto until = std::chrono::steady_clock::now() + SPIN;
   do {
-    for (int k = 0; k < 64; ++k) if (ready()) return true;
+    for (int k = 0; k < 64; ++k)
+      if (ready()) return true;
   } while (std::chrono::steady_clock::now() < until);
   return ready();
 }
@@ -43,7 +44,9 @@ void ThreadPool::stop_workers() {
 void ThreadPool::worker(int) {
   std::uint64_t seen = 0;
   while (true) {
-    auto ready = [&] { return m_stop.load(std::memory_order_acquire) || m_generation.load(std::memory_order_acquire) != seen; };
+    auto ready = [&] {
+      return m_stop.load(std::memory_order_acquire) || m_generation.load(std::memory_order_acquire) != seen;
+    };
     if (!spin_until(ready)) {
       std::unique_lock<std::mutex> lk(m_mutex);
       m_cv.wait(lk, ready);
@@ -73,7 +76,10 @@ void ThreadPool::run_items(const std::function<void(int, int)>& fn, int n) {
 }
 
 void ThreadPool::parallel_for(int n, const std::function<void(int, int)>& fn) {
-  if (m_threads == 1) { fn(0, n); return; }
+  if (m_threads == 1) {
+    fn(0, n);
+    return;
+  }
   m_error = nullptr;
   {
     std::lock_guard<std::mutex> lk(m_mutex);

@@ -61,7 +61,8 @@ std::string read(const std::string& p) {
 // ---- masked categorical ----
 TEST(MaskedCategorical, UniformLogitsGiveLogOfValidCount) {
   const auto logits = torch::zeros({3, 6});
-  const auto mask = torch::tensor({1, 1, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 0, 0, 0, 1, 0, 0}, torch::kBool).reshape({3, 6});
+  const auto mask =
+      torch::tensor({1, 1, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 0, 0, 0, 1, 0, 0}, torch::kBool).reshape({3, 6});
   const auto lp = masked_log_softmax(logits, mask);
   const auto h = masked_entropy(lp, mask);
   EXPECT_NEAR(h[0].item<double>(), std::log(2.0), 1e-6);
@@ -73,7 +74,8 @@ TEST(MaskedCategorical, UniformLogitsGiveLogOfValidCount) {
 
 TEST(MaskedCategorical, GradientsStayFiniteWithMaskedEntries) {
   auto logits = torch::randn({4, 5}, torch::requires_grad());
-  const auto mask = torch::tensor({1, 0, 1, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 0, 1, 0, 1, 0}, torch::kBool).reshape({4, 5});
+  const auto mask = torch::tensor({1, 0, 1, 0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1, 0, 1, 0, 1, 0}, torch::kBool)
+                        .reshape({4, 5});
   const auto lp = masked_log_softmax(logits, mask);
   const auto h = masked_entropy(lp, mask).sum();
   const auto chosen = lp.gather(1, torch::tensor({0, 4, 2, 3}, torch::kInt64).unsqueeze(1)).sum();
@@ -117,13 +119,18 @@ TEST(Gae, HandComputedCaseWithTruncationAndTermination) {
   //   t1: delta = 0 + 0.9*2.0 - 1.0 = 0.8 (truncated)    A1 = 0.8
   //   t0: delta = 1 + 0.9*1.0 - 0.5 = 1.4                A0 = 1.4 + 0.72*0.8 = 1.976
   const int T = 5, N = 2;
-  const float r1[T] = {1, 0, 2, 1, 0.5f}, v1[T] = {0.5f, 1.0f, 1.5f, 0.2f, 0.3f}, nv1[T] = {1.0f, 2.0f, 0.2f, 99.0f, 0.7f};
+  const float r1[T] = {1, 0, 2, 1, 0.5f}, v1[T] = {0.5f, 1.0f, 1.5f, 0.2f, 0.3f},
+              nv1[T] = {1.0f, 2.0f, 0.2f, 99.0f, 0.7f};
   const std::uint8_t te1[T] = {0, 0, 0, 1, 0}, tr1[T] = {0, 1, 0, 0, 0};
   float r[T * N], v[T * N], nv[T * N], adv[T * N], ret[T * N];
   std::uint8_t te[T * N], tr[T * N];
   for (int t = 0; t < T; ++t)
     for (int i = 0; i < N; ++i) {
-      r[t * N + i] = r1[t]; v[t * N + i] = v1[t]; nv[t * N + i] = nv1[t]; te[t * N + i] = te1[t]; tr[t * N + i] = tr1[t];
+      r[t * N + i] = r1[t];
+      v[t * N + i] = v1[t];
+      nv[t * N + i] = nv1[t];
+      te[t * N + i] = te1[t];
+      tr[t * N + i] = tr1[t];
     }
   compute_gae(T, N, r, v, nv, te, tr, 0.9, 0.8, adv, ret);
   const double want[T] = {1.976, 0.8, 1.256, 0.8, 0.83};
@@ -140,12 +147,18 @@ TEST(Gae, LambdaOneIsTheDiscountedReturnMinusValue) {
   float r[T], v[T], nv[T], adv[T], ret[T];
   std::uint8_t z[T] = {};
   Rng g(3);
-  for (int t = 0; t < T; ++t) { r[t] = static_cast<float>(g.uniform(-1, 1)); v[t] = static_cast<float>(g.uniform(-1, 1)); }
+  for (int t = 0; t < T; ++t) {
+    r[t] = static_cast<float>(g.uniform(-1, 1));
+    v[t] = static_cast<float>(g.uniform(-1, 1));
+  }
   for (int t = 0; t < T; ++t) nv[t] = t + 1 < T ? v[t + 1] : 0.4f;
   compute_gae(T, 1, r, v, nv, z, z, 0.95, 1.0, adv, ret);
   for (int t = 0; t < T; ++t) {
     double G = 0, d = 1;
-    for (int k = t; k < T; ++k) { G += d * r[k]; d *= 0.95; }
+    for (int k = t; k < T; ++k) {
+      G += d * r[k];
+      d *= 0.95;
+    }
     G += d * 0.4;
     EXPECT_NEAR(ret[t], G, 1e-5);
   }
@@ -158,7 +171,8 @@ TEST(PpoLoss, MatchesAHandComputationOnAFixedBatch) {
   c.vf_coef = 0.5;
   c.ent_coef = 0.01;
   c.norm_adv = false;
-  const std::vector<double> nl = {-1.0, -0.5, -2.0, -0.1}, ol = {-1.1, -0.9, -1.5, -0.1}, ad = {1.0, -2.0, 0.5, 3.0};
+  const std::vector<double> nl = {-1.0, -0.5, -2.0, -0.1}, ol = {-1.1, -0.9, -1.5, -0.1},
+                            ad = {1.0, -2.0, 0.5, 3.0};
   const std::vector<double> nv = {0.2, 0.4, -0.3, 1.0}, rt = {0.5, 0.0, 0.0, 1.5}, en = {1.2, 0.8, 1.0, 0.3};
   auto T = [](const std::vector<double>& x) { return torch::tensor(std::vector<float>(x.begin(), x.end())); };
   const auto L = ppo_loss(T(nl), T(ol), T(ad), T(nv), T(rt), T(en), c);
@@ -179,7 +193,8 @@ TEST(PpoLoss, MatchesAHandComputationOnAFixedBatch) {
   EXPECT_NEAR(L.total.item<double>(), pg + 0.5 * vl - 0.01 * ent, 1e-6);
   EXPECT_NEAR(L.approx_kl, kl, 1e-6);
   EXPECT_NEAR(L.clipfrac, cf, 1e-12);
-  EXPECT_NEAR(cf, 0.5, 1e-12);  // samples 1 (ratio 1.49) and 2 (0.61) are clipped: the case exercises both sides
+  EXPECT_NEAR(cf, 0.5,
+              1e-12);  // samples 1 (ratio 1.49) and 2 (0.61) are clipped: the case exercises both sides
   // with advantage normalisation the advantages are standardised (unbiased std) first
   c.norm_adv = true;
   const auto L2 = ppo_loss(T(nl), T(ol), T(ad), T(nv), T(rt), T(en), c);
@@ -201,7 +216,10 @@ TEST(RunningStat, MatchesTheBatchMeanAndVariance) {
   rs.count = 0.0;  // exact statistics for the check
   std::vector<float> x;
   Rng g(5);
-  for (int k = 0; k < 300; ++k) { x.push_back(static_cast<float>(g.normal() * 2 + 1)); x.push_back(static_cast<float>(g.uniform())); }
+  for (int k = 0; k < 300; ++k) {
+    x.push_back(static_cast<float>(g.normal() * 2 + 1));
+    x.push_back(static_cast<float>(g.uniform()));
+  }
   rs.update(x.data(), 100, 2);
   rs.update(x.data() + 200, 150, 2);
   rs.update(x.data() + 500, 50, 2);
@@ -237,7 +255,8 @@ TEST(Export, EigenInferenceMatchesTheTorchNetwork) {
       const auto row = x[b].contiguous();
       std::vector<float> out(shape.n_actions);
       pol.logits(row.data_ptr<float>(), out.data());
-      for (int a = 0; a < shape.n_actions; ++a) EXPECT_NEAR(out[a], logits[b][a].item<float>(), 2e-5) << net_name << " " << a;
+      for (int a = 0; a < shape.n_actions; ++a)
+        EXPECT_NEAR(out[a], logits[b][a].item<float>(), 2e-5) << net_name << " " << a;
       EXPECT_NEAR(pol.value(row.data_ptr<float>()), v[b].item<float>(), 2e-5) << net_name;
     }
   }
@@ -269,7 +288,10 @@ TEST(Trainer, OneThreadRunsAreBitIdentical) {
   auto run = [](const std::string& dir) {
     Trainer t(tiny(), options(dir, 256));
     std::vector<double> losses;
-    t.on_update = [&](const UpdateStats& s) { losses.push_back(s.policy_loss); losses.push_back(s.value_loss); };
+    t.on_update = [&](const UpdateStats& s) {
+      losses.push_back(s.policy_loss);
+      losses.push_back(s.value_loss);
+    };
     (void)t.run();
     return std::make_pair(losses, read(dir + "/policy.kpol"));
   };
@@ -288,8 +310,9 @@ TEST(Trainer, WritesProgressWithTheStableMetricNames) {
   EXPECT_EQ(s.steps, 256);
   EXPECT_EQ(s.updates, 4);
   const std::string csv = read(dir + "/progress.csv");
-  for (const char* k : {"global_step", "charts/episodic_return", "charts/debris_visited", "losses/policy_loss", "losses/value_loss",
-                        "losses/entropy", "losses/approx_kl", "losses/clipfrac", "charts/SPS"})
+  for (const char* k :
+       {"global_step", "charts/episodic_return", "charts/debris_visited", "losses/policy_loss",
+        "losses/value_loss", "losses/entropy", "losses/approx_kl", "losses/clipfrac", "charts/SPS"})
     EXPECT_NE(csv.find(k), std::string::npos) << k;
   EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 5);  // header + 4 updates
   const std::string val = read(dir + "/validation.csv");
@@ -313,7 +336,8 @@ TEST(Checkpoint, RoundTripResumeAndRefusals) {
   EXPECT_EQ(b.updates(), 2);
   const MlpPolicy pb = b.export_policy();
   Env env(tiny());
-  RlPlanner ra(std::make_shared<const MlpPolicy>(pa), RlRole::all), rb(std::make_shared<const MlpPolicy>(pb), RlRole::all);
+  RlPlanner ra(std::make_shared<const MlpPolicy>(pa), RlRole::all),
+      rb(std::make_shared<const MlpPolicy>(pb), RlRole::all);
   for (std::uint64_t s = 0; s < 10; ++s) {
     env.reset(s, s);
     while (!env.done()) {
@@ -439,7 +463,8 @@ TEST(Cloning, TheClonedPolicyActsLikeGreedyOnNewScenarios) {
   const auto cs = t.clone_teacher();
   EXPECT_GT(cs.samples, 1000);
   const double after = agreement();
-  std::printf("greedy agreement before cloning %.2f, after %.2f (training accuracy %.2f)\n", before, after, cs.accuracy);
+  std::printf("greedy agreement before cloning %.2f, after %.2f (training accuracy %.2f)\n", before, after,
+              cs.accuracy);
   EXPECT_LT(before, 0.6);
   EXPECT_GT(after, 0.8);
 }

@@ -37,11 +37,11 @@ struct State {
 [[nodiscard]] Elements rv_to_coe(const Vec3& r, const Vec3& v, double mu = MU_EARTH);
 
 // Anomaly conversions (elliptic: E; hyperbolic: H).
-[[nodiscard]] double mean_to_eccentric(double M, double e);     // solves Kepler's equation, e < 1
+[[nodiscard]] double mean_to_eccentric(double M, double e);  // solves Kepler's equation, e < 1
 [[nodiscard]] double eccentric_to_true(double E, double e);
 [[nodiscard]] double true_to_eccentric(double nu, double e);
-[[nodiscard]] double mean_to_true(double M, double e);          // e < 1
-[[nodiscard]] double true_to_mean(double nu, double e);         // e < 1
+[[nodiscard]] double mean_to_true(double M, double e);   // e < 1
+[[nodiscard]] double true_to_mean(double nu, double e);  // e < 1
 
 // Wraps an angle into [0, 2 pi).
 [[nodiscard]] double wrap_two_pi(double x);

@@ -12,10 +12,10 @@ namespace kessler::astro {
 [[nodiscard]] double orbital_period(double a, double mu = MU_EARTH);
 
 struct HohmannResult {
-  double dv1 = 0.0;       // first burn [km/s]
-  double dv2 = 0.0;       // second burn [km/s]
-  double dv_total = 0.0;  // [km/s]
-  double tof = 0.0;       // half the transfer-orbit period [s]
+  double dv1 = 0.0;         // first burn [km/s]
+  double dv2 = 0.0;         // second burn [km/s]
+  double dv_total = 0.0;    // [km/s]
+  double tof = 0.0;         // half the transfer-orbit period [s]
   double a_transfer = 0.0;  // transfer semi-major axis [km]
 };
 
@@ -44,10 +44,10 @@ struct HohmannPlaneChangeResult {
                                                             double mu = MU_EARTH);
 
 struct PhasingResult {
-  double a = 0.0;         // phasing-orbit semi-major axis [km]
-  double period = 0.0;    // phasing-orbit period [s]
-  double dv_total = 0.0;  // both burns [km/s]
-  double tof = 0.0;       // k phasing periods [s]
+  double a = 0.0;            // phasing-orbit semi-major axis [km]
+  double period = 0.0;       // phasing-orbit period [s]
+  double dv_total = 0.0;     // both burns [km/s]
+  double tof = 0.0;          // k phasing periods [s]
   double other_apsis = 0.0;  // radius of the phasing orbit's apsis opposite the burn point [km]
 };
 

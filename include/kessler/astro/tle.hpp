@@ -15,7 +15,7 @@
 namespace kessler::astro {
 
 struct MeanElements {
-  double a = 0.0;             // from the mean motion, a = (mu / n^2)^(1/3) [km]
+  double a = 0.0;  // from the mean motion, a = (mu / n^2)^(1/3) [km]
   double e = 0.0;
   double i = 0.0;             // [rad]
   double raan = 0.0;          // [rad]
@@ -25,14 +25,14 @@ struct MeanElements {
 };
 
 struct Tle {
-  std::string name;       // name line (trimmed), or "NORAD <id>" for 2-line files
+  std::string name;  // name line (trimmed), or "NORAD <id>" for 2-line files
   int norad_id = 0;
   std::string intl_designator;
   double epoch_jd = 0.0;  // Julian date (UTC) of the epoch
   std::string epoch_iso;  // e.g. 2021-10-02T05:15:46.610Z
   double bstar = 0.0;
   MeanElements elements;
-  int line_number = 0;    // 1-based line of line 1 in the source
+  int line_number = 0;  // 1-based line of line 1 in the source
 };
 
 // A bad record: the message names the source, the line and the reason.
@@ -41,6 +41,7 @@ class TleError : public std::runtime_error {
   TleError(const std::string& source, int line, const std::string& reason);
   [[nodiscard]] int line() const { return m_line; }
   [[nodiscard]] const std::string& source() const { return m_source; }
+
  private:
   std::string m_source;
   int m_line;
@@ -56,7 +57,8 @@ struct TleLoadResult {
 [[nodiscard]] TleLoadResult parse_tle(const std::string& text, const std::string& source = "<string>",
                                       bool skip_invalid = false, double mu = MU_EARTH);
 // Reads a file; a missing file throws std::runtime_error naming the path.
-[[nodiscard]] TleLoadResult load_tle(const std::string& path, bool skip_invalid = false, double mu = MU_EARTH);
+[[nodiscard]] TleLoadResult load_tle(const std::string& path, bool skip_invalid = false,
+                                     double mu = MU_EARTH);
 
 // TLE line checksum: sum of digits plus one per '-' over columns 1-68, modulo 10.
 [[nodiscard]] int tle_checksum(const std::string& line);

@@ -15,7 +15,14 @@ namespace kessler {
 
 // Termination reasons; their names (reason_name) are part of the API.
 enum class Reason : unsigned char {
-  none, fuel_exhausted, time_exhausted, collision, invalid_action, no_feasible_action, all_visited, step_limit
+  none,
+  fuel_exhausted,
+  time_exhausted,
+  collision,
+  invalid_action,
+  no_feasible_action,
+  all_visited,
+  step_limit
 };
 [[nodiscard]] const char* reason_name(Reason r);
 
@@ -39,7 +46,9 @@ struct ActionSpace {
   [[nodiscard]] constexpr bool is_refuel(int a) const { return a == n; }
   [[nodiscard]] constexpr bool is_ca(int a) const { return a > n && a < size(); }
   // The debris an action concerns (-1 for Refuel).
-  [[nodiscard]] constexpr int debris(int a) const { return a < n ? a : a == n ? -1 : a <= 2 * n ? a - n - 1 : a - 2 * n - 1; }
+  [[nodiscard]] constexpr int debris(int a) const {
+    return a < n ? a : a == n ? -1 : a <= 2 * n ? a - n - 1 : a - 2 * n - 1;
+  }
 };
 
 // The nearest depot (least dv to reach it) and the transfer there.
@@ -62,7 +71,7 @@ struct StepResult {
 
 struct TraceEntry {
   int action = 0;
-  std::string label;      // DEBRIS_15, REFUEL, CA_BELOW_DEBRIS_37
+  std::string label;  // DEBRIS_15, REFUEL, CA_BELOW_DEBRIS_37
   bool executed = false;
   double dv = 0.0, duration = 0.0;
   double fuel_after = 0.0;  // fraction of the tank
@@ -144,7 +153,7 @@ class Env {
   [[nodiscard]] bool done() const { return m_done; }
   [[nodiscard]] Reason reason() const { return m_reason; }
   [[nodiscard]] double time() const { return m_time; }
-  [[nodiscard]] double fuel() const { return m_fuel; }              // km/s left
+  [[nodiscard]] double fuel() const { return m_fuel; }  // km/s left
   [[nodiscard]] double fuel_fraction() const { return m_fuel / m_config.dv_max(); }
   [[nodiscard]] bool refuel_eligible() const { return m_eligible; }
   // Refuel mode "tanker" (MODEL.md section 6): a refuel flies no transfer.
@@ -195,8 +204,8 @@ class Env {
   void finish(StepResult& r, Reason why, double reward);
   bool collides_with_pending(const TransferPlan& p, int skip) const;
   // target_depot: the depot index when the target orbit is a depot, else -1.
-  void execute(int action, const TransferPlan& plan, double duration, const CircularOrbit& target, int target_depot,
-               StepResult& r);
+  void execute(int action, const TransferPlan& plan, double duration, const CircularOrbit& target,
+               int target_depot, StepResult& r);
   void record(int action, const StepResult& r, bool executed);
 
   Config m_config;
@@ -206,7 +215,7 @@ class Env {
   // hazard seed gives every strategy the same draws (common random numbers).
   std::uint64_t m_hazard_seed = 0;
   std::vector<std::uint16_t> m_attempts;
-  CircularOrbit m_orbit;  // servicer's planning orbit
+  CircularOrbit m_orbit;    // servicer's planning orbit
   int m_orbit_object = -1;  // its catalogue object (-1: a depot, or a synthetic scenario)
   int m_orbit_depot = -1;   // or its depot
   int m_orbit_debris = -1;  // the debris whose orbit it is (-1: a depot)

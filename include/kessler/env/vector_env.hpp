@@ -26,8 +26,8 @@ class VectorEnv {
   [[nodiscard]] int num_envs() const { return static_cast<int>(m_envs.size()); }
   [[nodiscard]] int obs_size() const { return m_obs_size; }
   [[nodiscard]] int n_actions() const { return m_n_actions; }
-  [[nodiscard]] const float* observations() const { return m_obs.data(); }        // num_envs x obs_size
-  [[nodiscard]] const std::uint8_t* masks() const { return m_masks.data(); }      // num_envs x n_actions
+  [[nodiscard]] const float* observations() const { return m_obs.data(); }    // num_envs x obs_size
+  [[nodiscard]] const std::uint8_t* masks() const { return m_masks.data(); }  // num_envs x n_actions
   [[nodiscard]] const float* rewards() const { return m_rewards.data(); }
   [[nodiscard]] const std::uint8_t* terminated() const { return m_terminated.data(); }
   [[nodiscard]] const std::uint8_t* truncated() const { return m_truncated.data(); }
@@ -42,7 +42,9 @@ class VectorEnv {
   // seeds; the hazard seed still follows the unwrapped seed, so repeated scenarios see new draws.
   // Takes effect at the next reset of each environment.
   void set_seed_modulus(std::uint64_t m) { m_modulus = m; }
-  [[nodiscard]] std::uint64_t scenario_seed_of(int i) const { return m_modulus ? seed_of(i) % m_modulus : seed_of(i); }
+  [[nodiscard]] std::uint64_t scenario_seed_of(int i) const {
+    return m_modulus ? seed_of(i) % m_modulus : seed_of(i);
+  }
 
  private:
   void step_range(int begin, int end, const int* actions);

@@ -75,7 +75,10 @@ struct StrategySummary {
   double avg = 0, min = 0, max = 0;  // debris visited over all episodes
   double mean_time_h = 0, mean_dv = 0, mean_collisions = 0, mean_refuels = 0, mean_ca = 0, mean_hazards = 0,
          mean_decision_ms = 0;
-  struct Case { int test_case; double avg, min, max; };
+  struct Case {
+    int test_case;
+    double avg, min, max;
+  };
   std::vector<Case> per_case;
 };
 [[nodiscard]] std::vector<StrategySummary> summarize(const std::vector<EpisodeResult>& results);

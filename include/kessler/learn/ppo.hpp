@@ -29,7 +29,8 @@ struct ActorCriticImpl : torch::nn::Module {
 TORCH_MODULE(ActorCritic);
 
 // The network shape for a configuration (observation layout from a probe environment).
-[[nodiscard]] PolicyInfo network_shape(const Config& config, std::shared_ptr<const Catalogue> catalogue = nullptr);
+[[nodiscard]] PolicyInfo network_shape(const Config& config,
+                                       std::shared_ptr<const Catalogue> catalogue = nullptr);
 // Copies the network's weights into an inference policy of the same shape.
 void export_weights(ActorCritic& net, MlpPolicy& out);
 
@@ -51,20 +52,25 @@ void compute_gae(int T, int N, const float* rewards, const float* values, const 
 
 struct PpoLoss {
   torch::Tensor total, policy, value, entropy;  // scalars; total = policy + vf_coef value - ent_coef entropy
-  double approx_kl = 0.0, clipfrac = 0.0;        // diagnostics (no gradient)
+  double approx_kl = 0.0, clipfrac = 0.0;       // diagnostics (no gradient)
 };
 // The clipped surrogate on a minibatch: new/old log-probabilities of the taken actions, advantages
 // (normalised here when norm_adv), new values, returns and per-sample entropies. The value loss
 // is the mean squared error to the returns.
-[[nodiscard]] PpoLoss ppo_loss(const torch::Tensor& new_logp, const torch::Tensor& old_logp, torch::Tensor adv,
-                               const torch::Tensor& new_values, const torch::Tensor& returns, const torch::Tensor& entropy,
+[[nodiscard]] PpoLoss ppo_loss(const torch::Tensor& new_logp, const torch::Tensor& old_logp,
+                               torch::Tensor adv, const torch::Tensor& new_values,
+                               const torch::Tensor& returns, const torch::Tensor& entropy,
                                const PpoConfig& c);
 
 // Running mean and variance of observations (parallel Welford / Chan et al. update).
 struct RunningStat {
   std::vector<double> mean, var;
   double count = 1e-4;
-  void init(int n) { mean.assign(n, 0.0); var.assign(n, 1.0); count = 1e-4; }
+  void init(int n) {
+    mean.assign(n, 0.0);
+    var.assign(n, 1.0);
+    count = 1e-4;
+  }
   void update(const float* x, int rows, int cols);
   // (x - mean) / sqrt(var + eps), clipped like MlpPolicy.
   void normalise(const float* x, float* out, int rows, int cols) const;

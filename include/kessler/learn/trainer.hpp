@@ -31,14 +31,15 @@ struct TrainOptions {
   std::uint64_t seed = 0;
   int threads = 2;
   bool resume = false;
-  bool progress = true;            // progress bar on stderr
-  std::string command_line;        // recorded in the policy file
+  bool progress = true;      // progress bar on stderr
+  std::string command_line;  // recorded in the policy file
 };
 
 struct UpdateStats {
   std::int64_t global_step = 0;
   int update = 0;
-  double episodic_return = 0.0, debris_visited = 0.0;  // mean over episodes finished in this update (NaN if none)
+  double episodic_return = 0.0,
+         debris_visited = 0.0;  // mean over episodes finished in this update (NaN if none)
   int episodes = 0;
   double policy_loss = 0.0, value_loss = 0.0, entropy = 0.0, approx_kl = 0.0, clipfrac = 0.0;
   double sps = 0.0, learning_rate = 0.0;
@@ -67,7 +68,7 @@ class Trainer {
   struct CloneStats {
     int episodes = 0;
     std::int64_t samples = 0;
-    double demo_debris = 0.0;        // mean debris visited by the demonstrations
+    double demo_debris = 0.0;           // mean debris visited by the demonstrations
     double loss = 0.0, accuracy = 0.0;  // last epoch: cross-entropy, share of the teacher's actions matched
   };
   // Behaviour cloning of the bc_teacher planner's demonstrations (policy cross-entropy with the

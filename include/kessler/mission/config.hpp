@@ -10,12 +10,12 @@
 namespace kessler {
 
 struct ScenarioConfig {
-  std::string source = "iridium33";      // "iridium33" (bundled), "synthetic", or a TLE file path
-  int n_debris = 50;                     // debris sampled per episode
-  double min_altitude_km = 700.0;        // catalogue filter on mean altitude a - R
+  std::string source = "iridium33";  // "iridium33" (bundled), "synthetic", or a TLE file path
+  int n_debris = 50;                 // debris sampled per episode
+  double min_altitude_km = 700.0;    // catalogue filter on mean altitude a - R
   double max_altitude_km = 800.0;
   std::vector<int> exclude_norad = {24946};  // never targets (the parent satellite)
-  double epoch_offset_max_days = 1.0;    // t0 = latest TLE epoch + U[0, this)
+  double epoch_offset_max_days = 1.0;        // t0 = latest TLE epoch + U[0, this)
 };
 
 struct SyntheticConfig {
@@ -23,14 +23,14 @@ struct SyntheticConfig {
   double max_altitude_km = 800.0;
   double max_eccentricity = 0.005;
   double inclination_deg = 86.4;
-  double inclination_spread_deg = 0.3;   // standard deviation
+  double inclination_spread_deg = 0.3;  // standard deviation
   double raan_deg = 320.0;
-  double raan_spread_deg = 30.0;         // standard deviation
+  double raan_spread_deg = 30.0;  // standard deviation
 };
 
 struct DepotConfig {
-  std::string plane = "fixed";           // "fixed" (inclination_deg) or "debris-mean" (the cloud's mean plane)
-  std::vector<double> altitude_km = {700.0};    // one entry per depot
+  std::string plane = "fixed";  // "fixed" (inclination_deg) or "debris-mean" (the cloud's mean plane)
+  std::vector<double> altitude_km = {700.0};  // one entry per depot
   std::vector<double> inclination_deg = {96.0};
   std::vector<double> raan_offset_deg = {0.0};  // from the catalogue's circular mean RAAN
   std::vector<double> u_deg = {0.0};            // argument of latitude at t0
@@ -50,22 +50,22 @@ struct TransferConfig {
   double time_weight = 1.0;                // lambda = time_weight * dv_max / T_max
   double phasing_min_altitude_km = 300.0;  // the phasing orbit's other apsis stays in this band
   double phasing_max_altitude_km = 2000.0;
-  double phasing_gap_km = 1.0;             // no phasing below this arrival gap
-  double plane_tolerance_rad = 1e-8;       // planes closer than this are coplanar
+  double phasing_gap_km = 1.0;        // no phasing below this arrival gap
+  double plane_tolerance_rad = 1e-8;  // planes closer than this are coplanar
 };
 
 struct HazardConfig {
   double probability = 0.33;
-  double zone_size_km = 5.0;               // cube edge
-  double nu_min_deg = 120.0;               // zone position past departure on the Hohmann arc
+  double zone_size_km = 5.0;  // cube edge
+  double nu_min_deg = 120.0;  // zone position past departure on the Hohmann arc
   double nu_max_deg = 175.0;
-  double offset_max_km = 2.5;              // radial offset of the zone centre, U[-this, this]
-  double keepout_r_km = 5.0;               // keep-out ellipsoid semi-axes
+  double offset_max_km = 2.5;  // radial offset of the zone centre, U[-this, this]
+  double keepout_r_km = 5.0;   // keep-out ellipsoid semi-axes
   double keepout_t_km = 5.0;
   double keepout_n_km = 5.0;
   double sample_step_s = 60.0;
-  double max_detour_km = 50.0;             // no clearing offset up to this: the detour is invalid
-  double detour_step_km = 0.25;            // growth of the offset while verifying
+  double max_detour_km = 50.0;   // no clearing offset up to this: the detour is invalid
+  double detour_step_km = 0.25;  // growth of the offset while verifying
 };
 
 struct EnvConfig {
@@ -85,47 +85,47 @@ struct RewardConfig {
 // Masked PPO (MODEL.md section 9). The paper's values are the defaults; the unstated ones are
 // documented choices (docs/learning.md).
 struct PpoConfig {
-  double learning_rate = 5e-6;    // Adam step size (paper)
-  int num_envs = 16;              // environments stepped together
-  int n_steps = 2048;             // samples per rollout, all environments together (paper)
-  int epochs = 10;                // passes over each rollout
-  int minibatch = 512;            // samples per gradient step
-  double gamma = 0.99;            // discount (paper)
-  double gae_lambda = 0.95;       // GAE lambda
-  double clip = 0.2;              // surrogate clip range (paper)
-  double ent_coef = 0.01;         // entropy bonus
-  double vf_coef = 0.5;           // value loss weight
-  double max_grad_norm = 0.5;     // global gradient-norm clip
+  double learning_rate = 5e-6;  // Adam step size (paper)
+  int num_envs = 16;            // environments stepped together
+  int n_steps = 2048;           // samples per rollout, all environments together (paper)
+  int epochs = 10;              // passes over each rollout
+  int minibatch = 512;          // samples per gradient step
+  double gamma = 0.99;          // discount (paper)
+  double gae_lambda = 0.95;     // GAE lambda
+  double clip = 0.2;            // surrogate clip range (paper)
+  double ent_coef = 0.01;       // entropy bonus
+  double vf_coef = 0.5;         // value loss weight
+  double max_grad_norm = 0.5;   // global gradient-norm clip
   double adam_eps = 1e-5;
-  std::string network = "mlp";    // policy network: "mlp" (paper) or "set" (shared per-debris scorer)
-  int set_hidden = 64;            // units of the "set" network's per-debris layers
-  int hidden = 256;               // units per hidden layer (paper: 2 x 256 tanh)
+  std::string network = "mlp";  // policy network: "mlp" (paper) or "set" (shared per-debris scorer)
+  int set_hidden = 64;          // units of the "set" network's per-debris layers
+  int hidden = 256;             // units per hidden layer (paper: 2 x 256 tanh)
   int layers = 2;
-  bool ortho_init = true;         // orthogonal initialisation (gain sqrt 2; heads 0.01 and 1)
-  bool norm_adv = true;           // normalise advantages per minibatch
-  bool norm_obs = false;          // running mean / variance normalisation of observations
-  bool anneal_lr = false;         // linear learning-rate decay to 0
-  double target_kl = 0.0;         // stop an update's epochs early above this KL (0: off)
-  int train_seeds = 1000000;      // distinct training scenarios (seeds wrap modulo this)
-  int bc_episodes = 0;            // demonstration episodes cloned before PPO (0: off)
+  bool ortho_init = true;                    // orthogonal initialisation (gain sqrt 2; heads 0.01 and 1)
+  bool norm_adv = true;                      // normalise advantages per minibatch
+  bool norm_obs = false;                     // running mean / variance normalisation of observations
+  bool anneal_lr = false;                    // linear learning-rate decay to 0
+  double target_kl = 0.0;                    // stop an update's epochs early above this KL (0: off)
+  int train_seeds = 1000000;                 // distinct training scenarios (seeds wrap modulo this)
+  int bc_episodes = 0;                       // demonstration episodes cloned before PPO (0: off)
   std::string bc_teacher = "greedy-greedy";  // the planner cloned: "greedy-greedy" or "beam"
-  int bc_epochs = 10;             // passes over the demonstrations
-  double bc_learning_rate = 1e-3; // Adam step size of the cloning phase
-  int checkpoint_every = 50;      // updates between checkpoints
-  int eval_every = 50;            // updates between validation evaluations (0: off)
-  int eval_cases = 20;            // validation scenarios (seeds 2,000,000 + case)
+  int bc_epochs = 10;                        // passes over the demonstrations
+  double bc_learning_rate = 1e-3;            // Adam step size of the cloning phase
+  int checkpoint_every = 50;                 // updates between checkpoints
+  int eval_every = 50;                       // updates between validation evaluations (0: off)
+  int eval_cases = 20;                       // validation scenarios (seeds 2,000,000 + case)
 };
 
 // Monte Carlo tree search (MODEL.md section 8). The paper's numbers are the defaults.
 struct MctsConfig {
-  int simulations = 200;                 // per decision (paper)
-  int rollout_depth = 15;                // steps of the rollout policy below a new leaf (paper)
-  double c_uct = 1.5;                    // exploration constant on normalised returns (paper)
-  std::string evaluator = "rollout";     // leaf value: "rollout" (rollout, then the heuristic) or "heuristic"
-  std::string rollout_policy = "greedy"; // "greedy" (least dv, refuel rule) or "random" (affordable actions)
-  std::string prior = "none";            // "none" (UCT) or "cost" (PUCT with a prior from the transfer costs)
-  double prior_scale_kms = 0.25;         // cost prior: weight exp(-(dv + lambda * time) / this)
-  bool reuse_tree = true;                // keep the subtree of the action played and the outcome seen
+  int simulations = 200;              // per decision (paper)
+  int rollout_depth = 15;             // steps of the rollout policy below a new leaf (paper)
+  double c_uct = 1.5;                 // exploration constant on normalised returns (paper)
+  std::string evaluator = "rollout";  // leaf value: "rollout" (rollout, then the heuristic) or "heuristic"
+  std::string rollout_policy = "greedy";  // "greedy" (least dv, refuel rule) or "random" (affordable actions)
+  std::string prior = "none";     // "none" (UCT) or "cost" (PUCT with a prior from the transfer costs)
+  double prior_scale_kms = 0.25;  // cost prior: weight exp(-(dv + lambda * time) / this)
+  bool reuse_tree = true;         // keep the subtree of the action played and the outcome seen
   // Progressive widening: a node with N visits considers its first widening_base + N^widening
   // edges, ordered greedy's choice first, Refuel next, then by transfer cost (0: every edge).
   double widening = 0.3;

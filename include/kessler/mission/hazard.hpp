@@ -50,8 +50,9 @@ enum class Refine : unsigned char { none, exact };
 // Over the arcs of a plan that make the pass: the Hohmann leg and its correction, plus the
 // phasing arc when include_phasing is set. The minimum is exact; with a cutoff, a minimum above
 // it may be returned as any value above it (enough to decide "metric <= cutoff").
-[[nodiscard]] ClosestApproach closest_approach(const TransferPlan& plan, const Zone& z, const Keepout& k, double step,
-                                               bool include_phasing = false, double cutoff = INFINITY);
+[[nodiscard]] ClosestApproach closest_approach(const TransferPlan& plan, const Zone& z, const Keepout& k,
+                                               double step, bool include_phasing = false,
+                                               double cutoff = INFINITY);
 
 struct Detour {
   bool valid = false;

@@ -37,7 +37,10 @@ struct CircularOrbit {
 [[nodiscard]] inline CircularOrbit make_circular_orbit(double a, double i, double raan, double u0,
                                                        double mu = astro::MU_EARTH) {
   CircularOrbit o;
-  o.a = a; o.i = i; o.raan = raan; o.u0 = u0;
+  o.a = a;
+  o.i = i;
+  o.raan = raan;
+  o.u0 = u0;
   o.n = std::sqrt(mu / (a * a * a));
   const double ci = std::cos(i), si = std::sin(i), cO = std::cos(raan), sO = std::sin(raan);
   o.p = Vec3(cO, sO, 0.0);

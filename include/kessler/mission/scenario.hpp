@@ -17,20 +17,20 @@ struct CatalogueObject {
   int norad_id = 0;
   std::string name;
   double a = 0, e = 0, i = 0, raan = 0, argp = 0, mean_anomaly = 0;  // km, rad
-  double n = 0;         // mean motion [rad/s]
-  double epoch_jd = 0;  // element epoch
+  double n = 0;                                                      // mean motion [rad/s]
+  double epoch_jd = 0;                                               // element epoch
   CircularOrbit plane;  // the circular planning orbit with u0 = 0 (load_catalogue fills it)
 };
 
 // The filtered catalogue a scenario samples from (immutable; shared by environments and clones).
 struct Catalogue {
-  std::string source;          // path, or "synthetic"
+  std::string source;  // path, or "synthetic"
   std::vector<CatalogueObject> objects;
   double latest_epoch_jd = 0;  // scenario epochs are this plus a random offset
   double mean_raan = 0;        // circular mean RAAN of the eligible objects [rad]
   double mean_plane_i = 0;     // the cloud's mean plane: mean inclination, circular mean RAAN
   double mean_plane_raan = 0;
-  int records_read = 0;        // before filtering
+  int records_read = 0;  // before filtering
   // The Hohmann leg between every ordered pair of objects, hohmann_plane_change(a_i, a_j, angle
   // between the planes), row-major [from * size + to]: planes and radii never change, so the
   // environment's transfer costs between debris reuse it. Empty for catalogues larger than
@@ -51,16 +51,16 @@ struct Catalogue {
 };
 
 struct Debris {
-  int index = 0;     // position in the scenario (action index)
+  int index = 0;             // position in the scenario (action index)
   int catalogue_index = -1;  // position in Catalogue::objects (-1: synthetic)
   int norad_id = 0;
-  double e = 0.0;    // catalogue eccentricity (the planning orbit is circular)
+  double e = 0.0;  // catalogue eccentricity (the planning orbit is circular)
   CircularOrbit orbit;
 };
 
 struct Scenario {
   std::uint64_t seed = 0;
-  double epoch_jd = 0.0;      // t = 0
+  double epoch_jd = 0.0;  // t = 0
   std::vector<Debris> debris;
   std::vector<CircularOrbit> depots;
 };

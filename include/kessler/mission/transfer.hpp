@@ -39,20 +39,20 @@ struct LegPoint {
 };
 
 struct TransferPlan {
-  bool feasible = false;      // false when no phasing orbit satisfies the altitude limits
+  bool feasible = false;  // false when no phasing orbit satisfies the altitude limits
   double dv = std::numeric_limits<double>::infinity();  // total [km/s]
-  double duration = 0.0;      // t_wait + t_hohmann + t_correction + t_phasing [s]
-  double t_start = 0.0;       // when the plan was made [s]
+  double duration = 0.0;                                // t_wait + t_hohmann + t_correction + t_phasing [s]
+  double t_start = 0.0;                                 // when the plan was made [s]
   double t_wait = 0.0, t_hohmann = 0.0, t_correction = 0.0, t_phasing = 0.0;
   double dv_hohmann = 0.0, dv_correction = 0.0, dv_phasing = 0.0;
-  double theta = 0.0;         // angle between the planes [rad]
-  double dtheta1 = 0.0;       // plane change at the first burn [rad]
-  double detour = 0.0;        // radial offset of the Hohmann leg [km] (0: direct)
-  int k = 0;                  // phasing revolutions (0: none needed)
+  double theta = 0.0;    // angle between the planes [rad]
+  double dtheta1 = 0.0;  // plane change at the first burn [rad]
+  double detour = 0.0;   // radial offset of the Hohmann leg [km] (0: direct)
+  int k = 0;             // phasing revolutions (0: none needed)
   bool catch_up = true;
-  double lead = 0.0;          // target's lead on arrival [rad]
-  Vec3 d_depart{1, 0, 0};     // unit departure direction (a node)
-  Vec3 h_transfer{0, 0, 1};   // unit normal of the Hohmann leg
+  double lead = 0.0;                   // target's lead on arrival [rad]
+  Vec3 d_depart{1, 0, 0};              // unit departure direction (a node)
+  Vec3 h_transfer{0, 0, 1};            // unit normal of the Hohmann leg
   double r_depart = 0.0, r_leg = 0.0;  // departure radius, Hohmann-leg arrival radius
   std::array<Burn, 6> burns{};
   int n_burns = 0;
@@ -79,7 +79,8 @@ struct TransferPlan {
                                          const Config& config);
 // The direct transfer's Hohmann leg, which depends on the two orbits' radii and planes only (not
 // on the time): hohmann_plane_change(from.a, to.a, angle between the planes).
-[[nodiscard]] astro::HohmannPlaneChangeResult transfer_leg(const CircularOrbit& from, const CircularOrbit& to);
+[[nodiscard]] astro::HohmannPlaneChangeResult transfer_leg(const CircularOrbit& from,
+                                                           const CircularOrbit& to);
 // plan_transfer and transfer_cost without a detour, given transfer_leg(from, to) (a cached value,
 // Catalogue::leg): bit-identical results.
 [[nodiscard]] TransferPlan plan_transfer(const CircularOrbit& from, const CircularOrbit& to, double t,

@@ -23,6 +23,7 @@ struct EpisodeRun {
 
 // Calls planner.begin_episode(planner_seed), then steps env with the planner's choices until it
 // is done (the env ends every episode: a terminal reason or the step limit).
-EpisodeRun play_episode(Env& env, Planner& planner, std::uint64_t planner_seed, const EpisodeHooks& hooks = {});
+EpisodeRun play_episode(Env& env, Planner& planner, std::uint64_t planner_seed,
+                        const EpisodeHooks& hooks = {});
 
 }  // namespace kessler

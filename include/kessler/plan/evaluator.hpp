@@ -41,6 +41,7 @@ class CostPrior {
  public:
   explicit CostPrior(double scale_kms) : m_scale(scale_kms) {}
   void operator()(const Env& env, std::span<const int> actions, std::span<double> out) const;
+
  private:
   double m_scale;
 };
@@ -53,6 +54,7 @@ class RolloutEvaluator : public Evaluator {
   explicit RolloutEvaluator(const MctsConfig& c);
   [[nodiscard]] double value(const Env& env, Rng& rng) override;
   bool prior(const Env& env, std::span<const int> actions, std::span<double> out) override;
+
  private:
   int m_depth;
   bool m_greedy;

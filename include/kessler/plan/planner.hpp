@@ -39,6 +39,7 @@ class RandomPlanner : public Planner {
   [[nodiscard]] std::string name() const override { return "random"; }
   void begin_episode(std::uint64_t seed) override { m_rng.reseed(seed); }
   [[nodiscard]] int choose(const Env& env) override;
+
  private:
   Rng m_rng{0};
 };
@@ -96,6 +97,7 @@ class BeamSearch : public Planner {
   [[nodiscard]] int choose(const Env& env) override;
   // The score a state gets (the named weights of BeamConfig).
   [[nodiscard]] double score(const Env& env) const;
+
  private:
   BeamParams m_p;
 };
@@ -110,6 +112,7 @@ class Mode : public Planner {
   [[nodiscard]] std::string name() const override { return m_name; }
   void begin_episode(std::uint64_t seed) override;
   [[nodiscard]] int choose(const Env& env) override;
+
  private:
   std::string m_name;
   std::unique_ptr<Planner> m_seq, m_ca;

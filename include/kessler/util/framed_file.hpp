@@ -17,7 +17,8 @@
 
 namespace kessler {
 
-inline void write_framed(const std::string& path, const std::string& magic, nlohmann::json header, const std::string& payload) {
+inline void write_framed(const std::string& path, const std::string& magic, nlohmann::json header,
+                         const std::string& payload) {
   header["payload_bytes"] = payload.size();
   header["payload_fnv1a64"] = fmt::format("{:016x}", fnv1a64(payload.data(), payload.size()));
   const std::string h = header.dump();
@@ -27,23 +28,25 @@ inline void write_framed(const std::string& path, const std::string& magic, nloh
 // Returns (header, payload). Error is the exception type thrown; `what` names the format in
 // messages ("policy file", "checkpoint").
 template <class Error>
-std::pair<nlohmann::json, std::string> read_framed(const std::string& path, const std::string& magic, const std::string& what) {
+std::pair<nlohmann::json, std::string> read_framed(const std::string& path, const std::string& magic,
+                                                   const std::string& what) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw Error(fmt::format("cannot open {} '{}'", what, path));
   std::ostringstream ss;
   ss << in.rdbuf();
   const std::string data = ss.str();
-  auto bad = [&](const std::string& why) { return Error(fmt::format("{}: not a valid {}: {}", path, what, why)); };
+  auto bad = [&](const std::string& why) {
+    return Error(fmt::format("{}: not a valid {}: {}", path, what, why));
+  };
   const auto l1 = data.find('\n');
-  if (l1 == std::string::npos || data.compare(0, l1, magic) != 0) throw bad(fmt::format("missing the '{}' first line", magic));
+  if (l1 == std::string::npos || data.compare(0, l1, magic) != 0)
+    throw bad(fmt::format("missing the '{}' first line", magic));
   const auto l2 = data.find('\n', l1 + 1);
   if (l2 == std::string::npos) throw bad("truncated header");
   std::size_t header_len = 0;
   try {
     header_len = std::stoull(data.substr(l1 + 1, l2 - l1 - 1));
-  } catch (const std::exception&) {
-    throw bad("line 2 must hold the header length");
-  }
+  } catch (const std::exception&) { throw bad("line 2 must hold the header length"); }
   if (data.size() < l2 + 1 + header_len) throw bad("truncated header");
   nlohmann::json h;
   std::size_t payload_bytes = 0;
@@ -52,12 +55,11 @@ std::pair<nlohmann::json, std::string> read_framed(const std::string& path, cons
     h = nlohmann::json::parse(data.substr(l2 + 1, header_len));
     payload_bytes = h.at("payload_bytes").get<std::size_t>();
     checksum = h.at("payload_fnv1a64").get<std::string>();
-  } catch (const nlohmann::json::exception& e) {
-    throw bad(std::string("header: ") + e.what());
-  }
+  } catch (const nlohmann::json::exception& e) { throw bad(std::string("header: ") + e.what()); }
   const std::size_t start = l2 + 1 + header_len;
   if (data.size() - start != payload_bytes)
-    throw bad(fmt::format("payload is {} bytes, the header says {} (truncated or padded file)", data.size() - start, payload_bytes));
+    throw bad(fmt::format("payload is {} bytes, the header says {} (truncated or padded file)",
+                          data.size() - start, payload_bytes));
   if (fmt::format("{:016x}", fnv1a64(data.data() + start, payload_bytes)) != checksum)
     throw bad("payload checksum mismatch (corrupt file)");
   return {std::move(h), data.substr(start)};

@@ -25,16 +25,16 @@ inline std::uint64_t derive_seed(std::uint64_t seed, std::uint64_t tag) {
 // The tag of every derived random stream, in one list so that no two uses share one. A stream
 // with an index (a trial, an attempt, a generation) uses tag + index.
 enum class Stream : std::uint64_t {
-  scenario = 0x5CE7A210,        // a scenario's debris sample and epoch (scenario seed)
-  default_hazard = 0x4A2A4D,    // the hazard seed reset(seed) uses when none is given
-  hazard_draw = 0x20E,          // + attempt: draw number `attempt` of one Visit (env hazard streams)
-  test_hazard = 0x7E57,         // + trial: the test set's hazard seeds (scenario seed of the case)
-  planner = 0x91A7,             // a planner's own randomness in an episode (hazard seed)
-  ca_planner = 0xCA,            // a mode's CA planner, from the mode's seed
-  trainer_sampler = 0x9907,     // the trainer's action sampler (run seed)
-  trainer_envs = 0xE11,         // + generation: the trainer's environment seeds (run seed)
-  cloning = 0xBC,               // behaviour-cloning demonstrations (run seed)
-  search = 0x5EA5C4,            // a search planner's simulations (planner seed)
+  scenario = 0x5CE7A210,      // a scenario's debris sample and epoch (scenario seed)
+  default_hazard = 0x4A2A4D,  // the hazard seed reset(seed) uses when none is given
+  hazard_draw = 0x20E,        // + attempt: draw number `attempt` of one Visit (env hazard streams)
+  test_hazard = 0x7E57,       // + trial: the test set's hazard seeds (scenario seed of the case)
+  planner = 0x91A7,           // a planner's own randomness in an episode (hazard seed)
+  ca_planner = 0xCA,          // a mode's CA planner, from the mode's seed
+  trainer_sampler = 0x9907,   // the trainer's action sampler (run seed)
+  trainer_envs = 0xE11,       // + generation: the trainer's environment seeds (run seed)
+  cloning = 0xBC,             // behaviour-cloning demonstrations (run seed)
+  search = 0x5EA5C4,          // a search planner's simulations (planner seed)
 };
 
 inline std::uint64_t derive_seed(std::uint64_t seed, Stream stream, std::uint64_t index = 0) {
@@ -72,10 +72,15 @@ class Rng {
     return std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);
   }
   // The raw generator state (checkpoints save and restore it).
-  void get_state(std::uint64_t out[4]) const { for (int k = 0; k < 4; ++k) out[k] = m_s[k]; }
-  void set_state(const std::uint64_t in[4]) { for (int k = 0; k < 4; ++k) m_s[k] = in[k]; }
+  void get_state(std::uint64_t out[4]) const {
+    for (int k = 0; k < 4; ++k) out[k] = m_s[k];
+  }
+  void set_state(const std::uint64_t in[4]) {
+    for (int k = 0; k < 4; ++k) m_s[k] = in[k];
+  }
   bool operator==(const Rng& o) const {
-    for (int k = 0; k < 4; ++k) if (m_s[k] != o.m_s[k]) return false;
+    for (int k = 0; k < 4; ++k)
+      if (m_s[k] != o.m_s[k]) return false;
     return true;
   }
 
