@@ -54,14 +54,23 @@ TEST(Config, ErrorsNameFileLineAndKey) {
   EXPECT_NE(m.find("one entry per depot"), std::string::npos) << m;
   m = config_error("[budget\n");
   EXPECT_NE(m.find("test.toml:1"), std::string::npos) << m;
+  // [ppo] belongs to the learning layer: refused here unless named as another layer's table
   m = config_error("[ppo]\nminibatch = 4096\n");
-  EXPECT_NE(m.find("test.toml: [ppo] minibatch (4096) must not exceed n_steps (2048)"), std::string::npos)
-      << m;
-  m = config_error("[ppo]\nnum_envs = 3\n");
-  EXPECT_NE(m.find("multiple of num_envs"), std::string::npos) << m;
-  m = config_error("[ppo]\nnetwork = \"cnn\"\n");
-  EXPECT_NE(m.find("[ppo] network"), std::string::npos) << m;
+  EXPECT_NE(m.find("unknown section [ppo]"), std::string::npos) << m;
+  EXPECT_NO_THROW((void)config_from_toml("[ppo]\nminibatch = 4096\n", "test.toml", Config{}, {"ppo"}));
   EXPECT_THROW((void)load_config("/nonexistent/k.toml"), ConfigError);
+  // a folder where a file is expected is refused, not read as an empty file
+  try {
+    (void)load_config("/tmp");
+    ADD_FAILURE() << "a folder was accepted as a config file";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("is a folder"), std::string::npos) << e.what();
+  }
+  // control characters in a string value are escaped, so the output loads back
+  Config odd;
+  odd.scenario.source = "line1\nline2\t\x01\"q\"";
+  const Config back = config_from_toml(config_to_toml(odd), "odd.toml", Config{});
+  EXPECT_EQ(back.scenario.source, odd.scenario.source);
 }
 
 TEST(Scenario, CatalogueFilterAndSampling) {

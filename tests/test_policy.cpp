@@ -154,10 +154,11 @@ TEST(Policy, MismatchingConfigurationIsAClearError) {
   } catch (const PolicyError& e) {
     EXPECT_NE(std::string(e.what()).find("observation size"), std::string::npos) << e.what();
   }
-  // the [ppo] section is not part of the mission model
-  Config lr = c;
-  lr.ppo.learning_rate = 1e-3;
-  EXPECT_NO_THROW(p.check_compatible(lr, "p.kpol"));
+  // planner settings are not part of the mission model
+  Config planners = c;
+  planners.mcts.simulations = 1234;
+  planners.beam.width = 3;
+  EXPECT_NO_THROW(p.check_compatible(planners, "p.kpol"));
 }
 
 TEST(RlPlanner, GreedyActionIsTheBestValidLogitAndRolesAreRespected) {

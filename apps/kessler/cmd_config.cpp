@@ -14,7 +14,11 @@ void add_config(CLI::App& app) {
   static ConfigOptions opt;
   opt.add(sub);
   registry().push_back({sub, [] {
+#ifdef KESSLER_WITH_TORCH
+                          fmt::print("{}", train_config_to_toml(opt.resolve_training()));
+#else
                           fmt::print("{}", config_to_toml(opt.resolve()));
+#endif
                           return 0;
                         }});
 }

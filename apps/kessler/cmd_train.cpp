@@ -21,10 +21,10 @@ struct RegisterBench {
       // Short real training runs on 2 threads: the paper's network (2 x 256 tanh MLP, 10 epochs)
       // and the configuration the bundled policy was trained with (models/train.toml).
       namespace fs = std::filesystem;
-      auto measure = [&](const Config& c, const std::string& prefix) {
+      auto measure = [&](const TrainConfig& c, const std::string& prefix) {
         const fs::path dir = fs::temp_directory_path() / fmt::format("kessler-bench-train-{}", ::getpid());
         fs::remove_all(dir);
-        Config cc = c;
+        TrainConfig cc = c;
         cc.ppo.eval_every = 0;
         cc.ppo.checkpoint_every = 1000000;
         learn::TrainOptions o;
@@ -42,9 +42,9 @@ struct RegisterBench {
         j[prefix + "update_fraction"] = s.update_s / total;
         fs::remove_all(dir);
       };
-      measure(Config{}, "ppo_");
+      measure(TrainConfig{}, "ppo_");
       const std::string bundled = data_path("../models/train.toml");
-      if (fs::exists(bundled)) measure(load_config(bundled), "ppo_bundled_");
+      if (fs::exists(bundled)) measure(load_train_config(bundled), "ppo_bundled_");
       j["ppo_peak_rss_mib"] = learn::peak_rss_kib() / 1024.0;
     });
   }
@@ -81,7 +81,7 @@ void add_train(CLI::App& app) {
          opt.progress = !quiet;
          opt.command_line = command_line();
          const auto t0 = std::chrono::steady_clock::now();
-         learn::Trainer t(opt.resume ? Config{} : copt.resolve(), opt);
+         learn::Trainer t(opt.resume ? TrainConfig{} : copt.resolve_training(), opt);
          const auto s = t.run();
          const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
          const double total = std::max(1e-9, s.env_s + s.inference_s + s.update_s);

@@ -115,7 +115,15 @@ kessler::Config PlannerOptions::apply(kessler::Config cfg) const {
 kessler::Config ConfigOptions::resolve() const {
   kessler::Config base = kessler::preset(preset);
   if (file.empty()) return base;
-  return kessler::load_config(file, base);
+  return kessler::load_config(file, base, {"ppo"});
 }
+
+#ifdef KESSLER_WITH_TORCH
+kessler::TrainConfig ConfigOptions::resolve_training() const {
+  kessler::TrainConfig base(kessler::preset(preset));
+  if (file.empty()) return base;
+  return kessler::load_train_config(file, base);
+}
+#endif
 
 }  // namespace kessler::cli

@@ -7,6 +7,9 @@
 
 #include "kessler/eval/evaluate.hpp"
 #include "kessler/mission/config.hpp"
+#ifdef KESSLER_WITH_TORCH
+#include "kessler/learn/config.hpp"
+#endif
 
 namespace kessler::cli {
 
@@ -57,7 +60,12 @@ struct ConfigOptions {
   std::string preset = "paper";
   std::string file;
   void add(CLI::App* sub);
+  // The mission configuration; a file's [ppo] table is left to the learning layer.
   [[nodiscard]] kessler::Config resolve() const;
+#ifdef KESSLER_WITH_TORCH
+  // The mission configuration and the [ppo] table (kessler train, kessler config).
+  [[nodiscard]] kessler::TrainConfig resolve_training() const;
+#endif
 };
 
 }  // namespace kessler::cli

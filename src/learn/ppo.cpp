@@ -37,7 +37,7 @@ std::vector<torch::nn::Linear> linears(torch::nn::Sequential& seq) {
 }
 }  // namespace
 
-PolicyInfo network_shape(const Config& c, std::shared_ptr<const Catalogue> catalogue) {
+PolicyInfo network_shape(const TrainConfig& c, std::shared_ptr<const Catalogue> catalogue) {
   const Env probe = catalogue ? Env(c, std::move(catalogue)) : Env(c);
   PolicyInfo s;
   s.obs_size = probe.obs_size();

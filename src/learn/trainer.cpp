@@ -55,14 +55,14 @@ long peak_rss_kib() {
   return 0;
 }
 
-Trainer::Trainer(const Config& config, TrainOptions opt) : m_config(config), m_opt(std::move(opt)) {
+Trainer::Trainer(const TrainConfig& config, TrainOptions opt) : m_config(config), m_opt(std::move(opt)) {
   const fs::path dir(m_opt.out_dir);
   if (m_opt.resume) {
     const fs::path cfg = dir / "config.toml";
     if (!fs::exists(dir / "checkpoint.kckpt"))
       throw CheckpointError(
           fmt::format("--resume: no checkpoint at '{}'", (dir / "checkpoint.kckpt").string()));
-    m_config = load_config(cfg.string());
+    m_config = load_train_config(cfg.string());
   }
   kessler::validate(m_config, "training configuration");
   torch::manual_seed(m_opt.seed);
@@ -82,7 +82,7 @@ Trainer::Trainer(const Config& config, TrainOptions opt) : m_config(config), m_o
       throw CheckpointError(fmt::format(
           "'{}' already holds a run (checkpoint.kckpt); use --resume or another --out", dir.string()));
     fs::create_directories(dir);
-    write_atomic((dir / "config.toml").string(), config_to_toml(m_config));
+    write_atomic((dir / "config.toml").string(), train_config_to_toml(m_config));
   }
   make_envs();
 }
@@ -503,7 +503,7 @@ void Trainer::save_checkpoint(const std::string& path) const {
   h["env_generation"] = m_env_generation;
   h["seed"] = m_opt.seed;
   h["rng_state"] = {rs[0], rs[1], rs[2], rs[3]};
-  h["config"] = config_to_toml(m_config);
+  h["config"] = train_config_to_toml(m_config);
   h["obs_count"] = m_obs_stat.count;
   h["obs_mean"] = m_obs_stat.mean;
   h["obs_var"] = m_obs_stat.var;
@@ -519,7 +519,7 @@ void Trainer::load_checkpoint(const std::string& path) {
   };
   try {
     const std::string cfg = h.at("config").get<std::string>();
-    if (cfg != config_to_toml(m_config))
+    if (cfg != train_config_to_toml(m_config))
       throw bad("it was written with another configuration than this run's config.toml");
     const auto mean = h.at("obs_mean").get<std::vector<double>>();
     const auto var = h.at("obs_var").get<std::vector<double>>();

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <toml++/toml.h>
@@ -21,7 +22,6 @@ std::vector<ConfigField> config_fields(Config& c) {
   auto& h = c.hazard;
   auto& e = c.env;
   auto& r = c.reward;
-  auto& p = c.ppo;
   auto& m = c.mcts;
   auto& bm = c.beam;
   return {
@@ -205,89 +205,6 @@ std::vector<ConfigField> config_fields(Config& c) {
       {"reward", "visit", &r.visit, -INF, INF, "reward per rendezvous", {}},
       {"reward", "collision", &r.collision, -INF, INF, "cost of a collision", {}},
       {"reward", "penalty", &r.penalty, -INF, INF, "cost of an infeasible or masked action", {}},
-      {"ppo", "learning_rate", &p.learning_rate, 0, 1, "Adam step size (paper 5e-6)", {}},
-      {"ppo", "num_envs", &p.num_envs, 1, 4096, "environments stepped together", {}},
-      {"ppo",
-       "n_steps",
-       &p.n_steps,
-       1,
-       1 << 24,
-       "samples per rollout, all environments together (paper 2048); a multiple of num_envs",
-       {}},
-      {"ppo", "epochs", &p.epochs, 1, 1000, "passes over each rollout", {}},
-      {"ppo", "minibatch", &p.minibatch, 1, 1 << 24, "samples per gradient step", {}},
-      {"ppo", "gamma", &p.gamma, 0, 1, "discount factor", {}},
-      {"ppo", "gae_lambda", &p.gae_lambda, 0, 1, "GAE lambda", {}},
-      {"ppo", "clip", &p.clip, 0, 10, "clip range of the probability ratio", {}},
-      {"ppo", "ent_coef", &p.ent_coef, 0, 10, "entropy bonus weight (masked actions excluded)", {}},
-      {"ppo", "vf_coef", &p.vf_coef, 0, 100, "value loss weight", {}},
-      {"ppo", "max_grad_norm", &p.max_grad_norm, 0, 1e6, "global gradient-norm clip (0: off)", {}},
-      {"ppo", "adam_eps", &p.adam_eps, 0, 1, "Adam epsilon", {}},
-      {"ppo",
-       "network",
-       &p.network,
-       0,
-       0,
-       "policy network: \"mlp\" (the paper's) or \"set\" (one scorer shared by all debris, docs/learning.md)",
-       {"mlp", "set"}},
-      {"ppo",
-       "set_hidden",
-       &p.set_hidden,
-       1,
-       4096,
-       "units of each of the two per-debris layers of the \"set\" network",
-       {}},
-      {"ppo",
-       "hidden",
-       &p.hidden,
-       1,
-       65536,
-       "units per hidden layer (tanh), policy and value networks alike",
-       {}},
-      {"ppo", "layers", &p.layers, 1, 16, "hidden layers per network", {}},
-      {"ppo",
-       "ortho_init",
-       &p.ortho_init,
-       0,
-       0,
-       "orthogonal initialisation (hidden gain sqrt 2, policy head 0.01, value head 1)",
-       {}},
-      {"ppo", "norm_adv", &p.norm_adv, 0, 0, "normalise advantages per minibatch", {}},
-      {"ppo", "norm_obs", &p.norm_obs, 0, 0, "running mean / variance normalisation of observations", {}},
-      {"ppo", "anneal_lr", &p.anneal_lr, 0, 0, "decay the learning rate linearly to 0 over the run", {}},
-      {"ppo",
-       "target_kl",
-       &p.target_kl,
-       0,
-       100,
-       "stop an update's epochs early when approx KL exceeds this (0: off)",
-       {}},
-      {"ppo",
-       "train_seeds",
-       &p.train_seeds,
-       1,
-       1000000,
-       "distinct training scenarios; seeds wrap modulo this (below the test seeds)",
-       {}},
-      {"ppo",
-       "bc_episodes",
-       &p.bc_episodes,
-       0,
-       10000000,
-       "demonstration episodes cloned (policy and value) before PPO; 0: pure PPO",
-       {}},
-      {"ppo",
-       "bc_teacher",
-       &p.bc_teacher,
-       0,
-       0,
-       "planner whose decisions are cloned",
-       {"greedy-greedy", "beam"}},
-      {"ppo", "bc_epochs", &p.bc_epochs, 1, 1000, "passes over the demonstrations", {}},
-      {"ppo", "bc_learning_rate", &p.bc_learning_rate, 0, 1, "Adam step size of the cloning phase", {}},
-      {"ppo", "checkpoint_every", &p.checkpoint_every, 1, 1000000, "updates between checkpoints", {}},
-      {"ppo", "eval_every", &p.eval_every, 0, 1000000, "updates between validation evaluations (0: off)", {}},
-      {"ppo", "eval_cases", &p.eval_cases, 1, 100000, "validation scenarios (seeds 2,000,000 + case)", {}},
       {"mcts", "simulations", &m.simulations, 1, 10000000, "simulations per decision (paper 200)", {}},
       {"mcts",
        "rollout_depth",
@@ -494,24 +411,19 @@ void validate(const Config& c, const std::string& source) {
   if (c.hazard.nu_min_deg > c.hazard.nu_max_deg) fail("[hazard] nu_min_deg must not exceed nu_max_deg");
   if (c.transfer.phasing_min_altitude_km >= c.transfer.phasing_max_altitude_km)
     fail("[transfer] phasing_min_altitude_km must be below phasing_max_altitude_km");
-  if (c.ppo.minibatch > c.ppo.n_steps)
-    fail(fmt::format("[ppo] minibatch ({}) must not exceed n_steps ({})", c.ppo.minibatch, c.ppo.n_steps));
-  if (c.ppo.n_steps % c.ppo.num_envs != 0)
-    fail(
-        fmt::format("[ppo] n_steps ({}) must be a multiple of num_envs ({})", c.ppo.n_steps, c.ppo.num_envs));
 }
 
-Config config_from_toml(const std::string& text, const std::string& source, Config base) {
+void read_fields(const std::string& text, const std::string& source, const std::vector<ConfigField>& fields,
+                 const std::vector<std::string>& other_tables) {
   toml::table tbl;
   try {
     tbl = toml::parse(text, source);
   } catch (const toml::parse_error& e) {
     throw ConfigError(fmt::format("{}:{}: {}", source, e.source().begin.line, e.description()));
   }
-  Config c = std::move(base);
-  auto fields = config_fields(c);
   for (const auto& [sec_key, sec_node] : tbl) {
     const std::string sec(sec_key.str());
+    if (std::find(other_tables.begin(), other_tables.end(), sec) != other_tables.end()) continue;
     const bool known_section =
         std::any_of(fields.begin(), fields.end(), [&](const ConfigField& f) { return f.section == sec; });
     if (!known_section)
@@ -530,24 +442,62 @@ Config config_from_toml(const std::string& text, const std::string& source, Conf
       assign(*it, node, at);
     }
   }
+}
+
+std::vector<std::string> config_tables() {
+  Config c;
+  std::vector<std::string> out;
+  for (const auto& f : config_fields(c))
+    if (std::find(out.begin(), out.end(), f.section) == out.end()) out.push_back(f.section);
+  return out;
+}
+
+Config config_from_toml(const std::string& text, const std::string& source, Config base,
+                        const std::vector<std::string>& other_tables) {
+  Config c = std::move(base);
+  read_fields(text, source, config_fields(c), other_tables);
   validate(c, source);
   return c;
 }
 
-Config load_config(const std::string& path, Config base) {
+std::string read_config_file(const std::string& path) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (fs::is_directory(path, ec)) throw ConfigError("config file '" + path + "' is a folder, not a file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw ConfigError("cannot open config file '" + path + "'");
   std::ostringstream ss;
   ss << in.rdbuf();
-  return config_from_toml(ss.str(), path, std::move(base));
+  return ss.str();
 }
 
-std::string config_to_toml(const Config& cc, bool without_learning) {
-  Config c = cc;
-  std::string out = "# Kessler mission configuration (units in the key names; see docs/model.md)\n";
-  std::string section;
-  for (const auto& f : config_fields(c)) {
-    if (without_learning && (f.section == "ppo" || f.section == "mcts" || f.section == "beam")) continue;
+Config load_config(const std::string& path, Config base, const std::vector<std::string>& other_tables) {
+  return config_from_toml(read_config_file(path), path, std::move(base), other_tables);
+}
+
+namespace {
+// A TOML basic string: quotes, backslashes and control characters escaped, so it loads back.
+std::string toml_string(const std::string& v) {
+  std::string s = "\"";
+  for (char ch : v) {
+    const auto u = static_cast<unsigned char>(ch);
+    if (ch == '"' || ch == '\\') {
+      s += '\\';
+      s += ch;
+    } else if (u < 0x20 || u == 0x7f) {
+      s += fmt::format("\\u{:04x}", u);
+    } else {
+      s += ch;
+    }
+  }
+  return s + "\"";
+}
+}  // namespace
+
+std::string fields_to_toml(const std::vector<ConfigField>& fields, const std::vector<std::string>& skip) {
+  std::string out, section;
+  for (const auto& f : fields) {
+    if (std::find(skip.begin(), skip.end(), f.section) != skip.end()) continue;
     if (f.section != section) {
       section = f.section;
       out += "\n[" + section + "]\n";
@@ -558,14 +508,8 @@ std::string config_to_toml(const Config& cc, bool without_learning) {
           if constexpr (std::is_same_v<T, bool>) return *p ? "true" : "false";
           else if constexpr (std::is_same_v<T, int>) return std::to_string(*p);
           else if constexpr (std::is_same_v<T, double>) return fmt_double(*p);
-          else if constexpr (std::is_same_v<T, std::string>) {
-            std::string s = "\"";
-            for (char ch : *p) {
-              if (ch == '"' || ch == '\\') s += '\\';
-              s += ch;
-            }
-            return s + "\"";
-          } else {
+          else if constexpr (std::is_same_v<T, std::string>) return toml_string(*p);
+          else {
             std::vector<std::string> parts;
             for (auto x : *p) {
               if constexpr (std::is_same_v<typename T::value_type, int>) parts.push_back(std::to_string(x));
@@ -580,6 +524,13 @@ std::string config_to_toml(const Config& cc, bool without_learning) {
     out += "\n";
   }
   return out;
+}
+
+std::string config_to_toml(const Config& cc, bool mission_only) {
+  Config c = cc;
+  const std::vector<std::string> planners = {"mcts", "beam"};
+  return "# Kessler mission configuration (units in the key names; see docs/model.md)\n" +
+         fields_to_toml(config_fields(c), mission_only ? planners : std::vector<std::string>{});
 }
 
 }  // namespace kessler

@@ -24,8 +24,8 @@ std::string fresh_dir(const std::string& name) {
 }
 
 // A small, fast configuration: 3 synthetic debris, no hazards, a small network.
-Config tiny() {
-  Config c;
+TrainConfig tiny() {
+  TrainConfig c;
   c.scenario.source = "synthetic";
   c.scenario.n_debris = 3;
   c.hazard.probability = 0.0;
@@ -236,7 +236,7 @@ TEST(RunningStat, MatchesTheBatchMeanAndVariance) {
 TEST(Export, EigenInferenceMatchesTheTorchNetwork) {
   // Two implementations of the same forward pass (LibTorch and Eigen) must agree, for both
   // networks; the set network on a real observation layout (3 debris).
-  Config c = tiny();
+  TrainConfig c = tiny();
   for (const std::string net_name : {"mlp", "set"}) {
     c.ppo.network = net_name;
     const PolicyInfo shape = network_shape(c);
@@ -265,7 +265,7 @@ TEST(Export, EigenInferenceMatchesTheTorchNetwork) {
 TEST(Export, SetNetworkIsEquivariantToDebrisOrder) {
   // Swapping two debris blocks of the observation swaps their Visit and CA logits and leaves the
   // Refuel logit unchanged.
-  Config c = tiny();
+  TrainConfig c = tiny();
   c.ppo.network = "set";
   const PolicyInfo shape = network_shape(c);
   ActorCritic net(shape, false);
@@ -302,7 +302,7 @@ TEST(Trainer, OneThreadRunsAreBitIdentical) {
 
 TEST(Trainer, WritesProgressWithTheStableMetricNames) {
   const std::string dir = fresh_dir("progress");
-  Config c = tiny();
+  TrainConfig c = tiny();
   c.ppo.eval_every = 2;
   c.ppo.eval_cases = 3;
   Trainer t(c, options(dir, 256));
@@ -331,7 +331,7 @@ TEST(Checkpoint, RoundTripResumeAndRefusals) {
   // resume: the step count and the network come back; identical actions after reload
   TrainOptions o = options(dir, 192);
   o.resume = true;
-  Trainer b(Config{}, o);  // the run's config.toml is used
+  Trainer b(TrainConfig{}, o);  // the run's config.toml is used
   EXPECT_EQ(b.global_step(), 128);
   EXPECT_EQ(b.updates(), 2);
   const MlpPolicy pb = b.export_policy();
@@ -363,7 +363,7 @@ TEST(Checkpoint, RoundTripResumeAndRefusals) {
   auto expect_refused = [&](const std::string& data, const std::string& what) {
     std::ofstream(dir + "/checkpoint.kckpt", std::ios::binary | std::ios::trunc) << data;
     try {
-      Trainer t(Config{}, o);
+      Trainer t(TrainConfig{}, o);
       ADD_FAILURE() << "accepted a " << what << " checkpoint";
     } catch (const CheckpointError& e) {
       const std::string m = e.what();
@@ -381,7 +381,7 @@ TEST(Checkpoint, RoundTripResumeAndRefusals) {
 TEST(Learning, ReachesTheKnownOptimumOfASmallDeterministicScenario) {
   // One fixed scenario (train_seeds = 1, no hazards) of 4 debris; its optimal return is found by
   // exhaustive search over action sequences. PPO must reach it with the greedy policy.
-  Config c = tiny();
+  TrainConfig c = tiny();
   c.scenario.n_debris = 4;
   c.synthetic.raan_spread_deg = 2.0;  // a tight cloud: several debris are reachable, and the order matters
   c.ppo.train_seeds = 1;
@@ -433,7 +433,7 @@ TEST(Learning, ReachesTheKnownOptimumOfASmallDeterministicScenario) {
 TEST(Cloning, TheClonedPolicyActsLikeGreedyOnNewScenarios) {
   // Behaviour cloning of greedy-greedy: on scenarios it was not trained on, the cloned policy's
   // most likely action is the greedy action in most states (before cloning it is at chance level).
-  Config c = tiny();
+  TrainConfig c = tiny();
   c.scenario.n_debris = 6;
   c.synthetic.raan_spread_deg = 2.0;
   c.hazard.probability = 0.3;
@@ -467,4 +467,38 @@ TEST(Cloning, TheClonedPolicyActsLikeGreedyOnNewScenarios) {
               cs.accuracy);
   EXPECT_LT(before, 0.6);
   EXPECT_GT(after, 0.8);
+}
+
+TEST(TrainConfig, PpoTableRoundTripsAndItsErrorsNameTheKey) {
+  TrainConfig c;
+  c.ppo.hidden = 77;
+  c.ppo.bc_teacher = "beam";
+  c.hazard.probability = 0.5;
+  const std::string text = train_config_to_toml(c);
+  const TrainConfig back = train_config_from_toml(text, "run.toml");
+  EXPECT_EQ(train_config_to_toml(back), text);
+  EXPECT_EQ(back.ppo.hidden, 77);
+  EXPECT_EQ(back.hazard.probability, 0.5);
+  // the mission part alone does not hold the learning keys
+  EXPECT_EQ(config_to_toml(back).find("[ppo]"), std::string::npos);
+  auto error = [](const std::string& t) -> std::string {
+    try {
+      (void)train_config_from_toml(t, "test.toml");
+    } catch (const ConfigError& e) { return e.what(); }
+    ADD_FAILURE() << "no error for " << t;
+    return "";
+  };
+  std::string m = error("[ppo]\nminibatch = 4096\n");
+  EXPECT_NE(m.find("test.toml: [ppo] minibatch (4096) must not exceed n_steps (2048)"), std::string::npos)
+      << m;
+  m = error("[ppo]\nnum_envs = 3\n");
+  EXPECT_NE(m.find("multiple of num_envs"), std::string::npos) << m;
+  m = error("[ppo]\nnetwork = \"cnn\"\n");
+  EXPECT_NE(m.find("[ppo] network"), std::string::npos) << m;
+  m = error("[ppo]\nlearnin_rate = 1.0\n");
+  EXPECT_NE(m.find("test.toml:2: [ppo] learnin_rate: unknown key"), std::string::npos) << m;
+  m = error("[hazard]\nprobability = 2.0\n");
+  EXPECT_NE(m.find("[hazard] probability"), std::string::npos) << m;
+  m = error("[learning]\nx = 1\n");
+  EXPECT_NE(m.find("unknown section [learning]"), std::string::npos) << m;
 }

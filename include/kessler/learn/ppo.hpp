@@ -8,7 +8,7 @@
 #include <cstdint>
 #include <memory>
 
-#include "kessler/mission/config.hpp"
+#include "kessler/learn/config.hpp"
 #include "kessler/plan/policy.hpp"
 
 namespace kessler::learn {
@@ -29,7 +29,7 @@ struct ActorCriticImpl : torch::nn::Module {
 TORCH_MODULE(ActorCritic);
 
 // The network shape for a configuration (observation layout from a probe environment).
-[[nodiscard]] PolicyInfo network_shape(const Config& config,
+[[nodiscard]] PolicyInfo network_shape(const TrainConfig& config,
                                        std::shared_ptr<const Catalogue> catalogue = nullptr);
 // Copies the network's weights into an inference policy of the same shape.
 void export_weights(ActorCritic& net, MlpPolicy& out);

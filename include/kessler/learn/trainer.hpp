@@ -59,7 +59,7 @@ struct TrainSummary {
 class Trainer {
  public:
   // With opt.resume, the run folder's checkpoint and config.toml are loaded (config is ignored).
-  Trainer(const Config& config, TrainOptions opt);
+  Trainer(const TrainConfig& config, TrainOptions opt);
   ~Trainer();
   // Trains until opt.total_steps environment steps (counted over all environments).
   TrainSummary run();
@@ -86,7 +86,7 @@ class Trainer {
 
   [[nodiscard]] std::int64_t global_step() const { return m_step; }
   [[nodiscard]] int updates() const { return m_update; }
-  [[nodiscard]] const Config& config() const { return m_config; }
+  [[nodiscard]] const TrainConfig& config() const { return m_config; }
   [[nodiscard]] ActorCritic& net() { return m_net; }
   // Called after each update (tests, custom logging).
   std::function<void(const UpdateStats&)> on_update;
@@ -104,7 +104,7 @@ class Trainer {
   void log_update(const UpdateStats& st);
   void make_envs();
   void write_progress() const;
-  Config m_config;
+  TrainConfig m_config;
   TrainOptions m_opt;
   std::shared_ptr<const Catalogue> m_catalogue;  // loaded once: environments, cloning, validation
   ActorCritic m_net{nullptr};

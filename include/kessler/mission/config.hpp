@@ -82,40 +82,6 @@ struct RewardConfig {
   double penalty = 1.0;  // infeasible or masked action
 };
 
-// Masked PPO (MODEL.md section 9). The paper's values are the defaults; the unstated ones are
-// documented choices (docs/learning.md).
-struct PpoConfig {
-  double learning_rate = 5e-6;  // Adam step size (paper)
-  int num_envs = 16;            // environments stepped together
-  int n_steps = 2048;           // samples per rollout, all environments together (paper)
-  int epochs = 10;              // passes over each rollout
-  int minibatch = 512;          // samples per gradient step
-  double gamma = 0.99;          // discount (paper)
-  double gae_lambda = 0.95;     // GAE lambda
-  double clip = 0.2;            // surrogate clip range (paper)
-  double ent_coef = 0.01;       // entropy bonus
-  double vf_coef = 0.5;         // value loss weight
-  double max_grad_norm = 0.5;   // global gradient-norm clip
-  double adam_eps = 1e-5;
-  std::string network = "mlp";  // policy network: "mlp" (paper) or "set" (shared per-debris scorer)
-  int set_hidden = 64;          // units of the "set" network's per-debris layers
-  int hidden = 256;             // units per hidden layer (paper: 2 x 256 tanh)
-  int layers = 2;
-  bool ortho_init = true;                    // orthogonal initialisation (gain sqrt 2; heads 0.01 and 1)
-  bool norm_adv = true;                      // normalise advantages per minibatch
-  bool norm_obs = false;                     // running mean / variance normalisation of observations
-  bool anneal_lr = false;                    // linear learning-rate decay to 0
-  double target_kl = 0.0;                    // stop an update's epochs early above this KL (0: off)
-  int train_seeds = 1000000;                 // distinct training scenarios (seeds wrap modulo this)
-  int bc_episodes = 0;                       // demonstration episodes cloned before PPO (0: off)
-  std::string bc_teacher = "greedy-greedy";  // the planner cloned: "greedy-greedy" or "beam"
-  int bc_epochs = 10;                        // passes over the demonstrations
-  double bc_learning_rate = 1e-3;            // Adam step size of the cloning phase
-  int checkpoint_every = 50;                 // updates between checkpoints
-  int eval_every = 50;                       // updates between validation evaluations (0: off)
-  int eval_cases = 20;                       // validation scenarios (seeds 2,000,000 + case)
-};
-
 // Monte Carlo tree search (MODEL.md section 8). The paper's numbers are the defaults.
 struct MctsConfig {
   int simulations = 200;              // per decision (paper)
@@ -156,7 +122,6 @@ struct Config {
   HazardConfig hazard;
   EnvConfig env;
   RewardConfig reward;
-  PpoConfig ppo;
   MctsConfig mcts;
   BeamConfig beam;
 
@@ -184,11 +149,27 @@ std::vector<ConfigField> config_fields(Config& c);
 [[nodiscard]] std::vector<std::string> preset_names();
 [[nodiscard]] Config preset(const std::string& name);  // throws ConfigError for an unknown name
 // Parses TOML text over `base`; errors name `source`, the line, the section and the key.
-[[nodiscard]] Config config_from_toml(const std::string& text, const std::string& source, Config base = {});
-[[nodiscard]] Config load_config(const std::string& path, Config base = {});
-// The whole configuration as TOML; without_learning leaves out [ppo], [mcts] and [beam] (the
-// mission model alone, which a policy file records: planner settings do not change the mission).
-[[nodiscard]] std::string config_to_toml(const Config& c, bool without_learning = false);
+// `other_tables` names tables that another layer reads (the learning layer's [ppo]): they are
+// skipped here, not refused.
+[[nodiscard]] Config config_from_toml(const std::string& text, const std::string& source, Config base = {},
+                                      const std::vector<std::string>& other_tables = {});
+[[nodiscard]] Config load_config(const std::string& path, Config base = {},
+                                 const std::vector<std::string>& other_tables = {});
+// The text of a TOML file; throws ConfigError naming it when it cannot be read or is not a file.
+[[nodiscard]] std::string read_config_file(const std::string& path);
+// Applies the keys of TOML text to `fields` (range and allowed values checked; errors name the
+// source, line, table and key). A table no field belongs to is refused unless it is one of
+// `other_tables`.
+void read_fields(const std::string& text, const std::string& source, const std::vector<ConfigField>& fields,
+                 const std::vector<std::string>& other_tables);
+// The fields as TOML tables with their help as comments, leaving out the tables in `skip`.
+[[nodiscard]] std::string fields_to_toml(const std::vector<ConfigField>& fields,
+                                         const std::vector<std::string>& skip = {});
+// The tables of the mission configuration ([scenario] ... [beam]).
+[[nodiscard]] std::vector<std::string> config_tables();
+// The whole configuration as TOML; mission_only leaves out [mcts] and [beam] (the mission model
+// alone, which a policy file records: planner settings do not change the mission).
+[[nodiscard]] std::string config_to_toml(const Config& c, bool mission_only = false);
 // Cross-field checks (list lengths, min < max); throws ConfigError.
 void validate(const Config& c, const std::string& source = "<config>");
 

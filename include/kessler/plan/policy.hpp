@@ -36,7 +36,7 @@ struct PolicyInfo {
   int global_size = 0, per_debris = 0, set_hidden = 64;  // "set" only
   int hidden = 256, layers = 2;
   bool norm_obs = false;
-  std::string config_toml;  // mission configuration without [ppo] (config_to_toml(c, true))
+  std::string config_toml;  // the mission configuration (config_to_toml(c, true): no planner or [ppo] tables)
   std::int64_t trained_steps = 0;
   std::uint64_t seed = 0;
   std::string trained_with;  // command line and version

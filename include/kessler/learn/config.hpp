@@ -1,0 +1,63 @@
+#pragma once
+// The learning layer's configuration: the [ppo] table of a Kessler TOML file (docs/learning.md).
+// The mission layer reads every other table and skips this one.
+
+#include <string>
+#include <vector>
+
+#include "kessler/mission/config.hpp"
+
+namespace kessler {
+
+// Masked PPO (MODEL.md section 9). The paper's values are the defaults; the unstated ones are
+// documented choices (docs/learning.md).
+struct PpoConfig {
+  double learning_rate = 5e-6;  // Adam step size (paper)
+  int num_envs = 16;            // environments stepped together
+  int n_steps = 2048;           // samples per rollout, all environments together (paper)
+  int epochs = 10;              // passes over each rollout
+  int minibatch = 512;          // samples per gradient step
+  double gamma = 0.99;          // discount (paper)
+  double gae_lambda = 0.95;     // GAE lambda
+  double clip = 0.2;            // surrogate clip range (paper)
+  double ent_coef = 0.01;       // entropy bonus
+  double vf_coef = 0.5;         // value loss weight
+  double max_grad_norm = 0.5;   // global gradient-norm clip
+  double adam_eps = 1e-5;
+  std::string network = "mlp";  // policy network: "mlp" (paper) or "set" (shared per-debris scorer)
+  int set_hidden = 64;          // units of the "set" network's per-debris layers
+  int hidden = 256;             // units per hidden layer (paper: 2 x 256 tanh)
+  int layers = 2;
+  bool ortho_init = true;                    // orthogonal initialisation (gain sqrt 2; heads 0.01 and 1)
+  bool norm_adv = true;                      // normalise advantages per minibatch
+  bool norm_obs = false;                     // running mean / variance normalisation of observations
+  bool anneal_lr = false;                    // linear learning-rate decay to 0
+  double target_kl = 0.0;                    // stop an update's epochs early above this KL (0: off)
+  int train_seeds = 1000000;                 // distinct training scenarios (seeds wrap modulo this)
+  int bc_episodes = 0;                       // demonstration episodes cloned before PPO (0: off)
+  std::string bc_teacher = "greedy-greedy";  // the planner cloned: "greedy-greedy" or "beam"
+  int bc_epochs = 10;                        // passes over the demonstrations
+  double bc_learning_rate = 1e-3;            // Adam step size of the cloning phase
+  int checkpoint_every = 50;                 // updates between checkpoints
+  int eval_every = 50;                       // updates between validation evaluations (0: off)
+  int eval_cases = 20;                       // validation scenarios (seeds 2,000,000 + case)
+};
+
+// A mission configuration plus the learning keys: what a training run reads from its TOML file.
+struct TrainConfig : Config {
+  PpoConfig ppo;
+  TrainConfig() = default;
+  explicit TrainConfig(const Config& mission) : Config(mission) {}
+};
+
+std::vector<ConfigField> ppo_fields(PpoConfig& p);
+// Cross-field checks of [ppo]; throws ConfigError naming the source.
+void validate(const PpoConfig& p, const std::string& source = "<config>");
+// Both layers' tables from TOML text (errors name the source, line, table and key).
+[[nodiscard]] TrainConfig train_config_from_toml(const std::string& text, const std::string& source,
+                                                 TrainConfig base = {});
+[[nodiscard]] TrainConfig load_train_config(const std::string& path, TrainConfig base = {});
+// The mission tables, then [ppo]; loads back unchanged.
+[[nodiscard]] std::string train_config_to_toml(const TrainConfig& c);
+
+}  // namespace kessler

@@ -1,0 +1,120 @@
+#include "kessler/learn/config.hpp"
+
+#include <fmt/core.h>
+
+namespace kessler {
+
+std::vector<ConfigField> ppo_fields(PpoConfig& p) {
+  return {
+      {"ppo", "learning_rate", &p.learning_rate, 0, 1, "Adam step size (paper 5e-6)", {}},
+      {"ppo", "num_envs", &p.num_envs, 1, 4096, "environments stepped together", {}},
+      {"ppo",
+       "n_steps",
+       &p.n_steps,
+       1,
+       1 << 24,
+       "samples per rollout, all environments together (paper 2048); a multiple of num_envs",
+       {}},
+      {"ppo", "epochs", &p.epochs, 1, 1000, "passes over each rollout", {}},
+      {"ppo", "minibatch", &p.minibatch, 1, 1 << 24, "samples per gradient step", {}},
+      {"ppo", "gamma", &p.gamma, 0, 1, "discount factor", {}},
+      {"ppo", "gae_lambda", &p.gae_lambda, 0, 1, "GAE lambda", {}},
+      {"ppo", "clip", &p.clip, 0, 10, "clip range of the probability ratio", {}},
+      {"ppo", "ent_coef", &p.ent_coef, 0, 10, "entropy bonus weight (masked actions excluded)", {}},
+      {"ppo", "vf_coef", &p.vf_coef, 0, 100, "value loss weight", {}},
+      {"ppo", "max_grad_norm", &p.max_grad_norm, 0, 1e6, "global gradient-norm clip (0: off)", {}},
+      {"ppo", "adam_eps", &p.adam_eps, 0, 1, "Adam epsilon", {}},
+      {"ppo",
+       "network",
+       &p.network,
+       0,
+       0,
+       "policy network: \"mlp\" (the paper's) or \"set\" (one scorer shared by all debris, docs/learning.md)",
+       {"mlp", "set"}},
+      {"ppo",
+       "set_hidden",
+       &p.set_hidden,
+       1,
+       4096,
+       "units of each of the two per-debris layers of the \"set\" network",
+       {}},
+      {"ppo",
+       "hidden",
+       &p.hidden,
+       1,
+       65536,
+       "units per hidden layer (tanh), policy and value networks alike",
+       {}},
+      {"ppo", "layers", &p.layers, 1, 16, "hidden layers per network", {}},
+      {"ppo",
+       "ortho_init",
+       &p.ortho_init,
+       0,
+       0,
+       "orthogonal initialisation (hidden gain sqrt 2, policy head 0.01, value head 1)",
+       {}},
+      {"ppo", "norm_adv", &p.norm_adv, 0, 0, "normalise advantages per minibatch", {}},
+      {"ppo", "norm_obs", &p.norm_obs, 0, 0, "running mean / variance normalisation of observations", {}},
+      {"ppo", "anneal_lr", &p.anneal_lr, 0, 0, "decay the learning rate linearly to 0 over the run", {}},
+      {"ppo",
+       "target_kl",
+       &p.target_kl,
+       0,
+       100,
+       "stop an update's epochs early when approx KL exceeds this (0: off)",
+       {}},
+      {"ppo",
+       "train_seeds",
+       &p.train_seeds,
+       1,
+       1000000,
+       "distinct training scenarios; seeds wrap modulo this (below the test seeds)",
+       {}},
+      {"ppo",
+       "bc_episodes",
+       &p.bc_episodes,
+       0,
+       10000000,
+       "demonstration episodes cloned (policy and value) before PPO; 0: pure PPO",
+       {}},
+      {"ppo",
+       "bc_teacher",
+       &p.bc_teacher,
+       0,
+       0,
+       "planner whose decisions are cloned",
+       {"greedy-greedy", "beam"}},
+      {"ppo", "bc_epochs", &p.bc_epochs, 1, 1000, "passes over the demonstrations", {}},
+      {"ppo", "bc_learning_rate", &p.bc_learning_rate, 0, 1, "Adam step size of the cloning phase", {}},
+      {"ppo", "checkpoint_every", &p.checkpoint_every, 1, 1000000, "updates between checkpoints", {}},
+      {"ppo", "eval_every", &p.eval_every, 0, 1000000, "updates between validation evaluations (0: off)", {}},
+      {"ppo", "eval_cases", &p.eval_cases, 1, 100000, "validation scenarios (seeds 2,000,000 + case)", {}},
+  };
+}
+
+void validate(const PpoConfig& p, const std::string& source) {
+  auto fail = [&](const std::string& m) { throw ConfigError(source + ": " + m); };
+  if (p.minibatch > p.n_steps)
+    fail(fmt::format("[ppo] minibatch ({}) must not exceed n_steps ({})", p.minibatch, p.n_steps));
+  if (p.n_steps % p.num_envs != 0)
+    fail(fmt::format("[ppo] n_steps ({}) must be a multiple of num_envs ({})", p.n_steps, p.num_envs));
+}
+
+TrainConfig train_config_from_toml(const std::string& text, const std::string& source, TrainConfig base) {
+  TrainConfig c(config_from_toml(text, source, static_cast<const Config&>(base), {"ppo"}));
+  c.ppo = base.ppo;
+  read_fields(text, source, ppo_fields(c.ppo), config_tables());
+  validate(c.ppo, source);
+  return c;
+}
+
+TrainConfig load_train_config(const std::string& path, TrainConfig base) {
+  return train_config_from_toml(read_config_file(path), path, std::move(base));
+}
+
+std::string train_config_to_toml(const TrainConfig& cc) {
+  PpoConfig p = cc.ppo;
+  return config_to_toml(cc) + fields_to_toml(ppo_fields(p));
+}
+
+}  // namespace kessler
