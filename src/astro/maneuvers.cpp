@@ -54,12 +54,18 @@ double combined_burn_dv(double v1, double v2, double dtheta) {
   return std::sqrt(std::max(0.0, d * d + 4.0 * v1 * v2 * s * s));
 }
 
-HohmannPlaneChangeResult hohmann_plane_change(double r1, double r2, double dtheta, double mu) {
+namespace {
+void check_hohmann_plane_change(double r1, double r2, double dtheta, double mu) {
   require_positive("hohmann_plane_change", "r1", r1);
   require_positive("hohmann_plane_change", "r2", r2);
   require_positive("hohmann_plane_change", "mu", mu);
   if (!(dtheta >= 0.0 && dtheta <= PI))
     throw std::domain_error("hohmann_plane_change: dtheta must be in [0, pi], got " + std::to_string(dtheta));
+}
+}  // namespace
+
+HohmannPlaneChangeResult hohmann_plane_change(double r1, double r2, double dtheta, double mu) {
+  check_hohmann_plane_change(r1, r2, dtheta, mu);
   HohmannPlaneChangeResult out;
   out.a_transfer = 0.5 * (r1 + r2);
   const double a = out.a_transfer;
