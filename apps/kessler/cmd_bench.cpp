@@ -60,14 +60,16 @@ static nlohmann::ordered_json astro_figures() {
 void add_bench(CLI::App& app) {
   auto* sub =
       app.add_subcommand("bench", "Measure Kessler's speed figures on this machine (one core unless stated)");
-  static bool json = false;
-  static bool quick = false;
-  sub->add_flag("--json", json, "Print one JSON object of named figures");
-  sub->add_flag("--quick", quick, "Fewer repetitions (noisier figures)");
-  registry().push_back({sub, [] {
+  struct Args {
+    bool json = false, quick = false;
+  };
+  auto a = std::make_shared<Args>();
+  sub->add_flag("--json", a->json, "Print one JSON object of named figures");
+  sub->add_flag("--quick", a->quick, "Fewer repetitions (noisier figures)");
+  registry().push_back({sub, [a] {
                           nlohmann::ordered_json j = astro_figures();
-                          for (auto& f : bench_sections()) f(j, quick);
-                          if (json) {
+                          for (auto& f : bench_sections()) f(j, a->quick);
+                          if (a->json) {
                             fmt::print("{}\n", j.dump(2));
                           } else {
                             for (auto& [k, v] : j.items()) fmt::print("{:<28} {}\n", k, v.dump());

@@ -11,13 +11,13 @@ namespace kessler::cli {
 void add_config(CLI::App& app) {
   auto* sub =
       app.add_subcommand("config", "Print the whole resolved configuration as TOML (loads back unchanged)");
-  static ConfigOptions opt;
-  opt.add(sub);
-  registry().push_back({sub, [] {
+  auto opt = std::make_shared<ConfigOptions>();
+  opt->add(sub);
+  registry().push_back({sub, [opt] {
 #ifdef KESSLER_WITH_TORCH
-                          fmt::print("{}", train_config_to_toml(opt.resolve_training()));
+                          fmt::print("{}", train_config_to_toml(opt->resolve_training()));
 #else
-                          fmt::print("{}", config_to_toml(opt.resolve()));
+                          fmt::print("{}", config_to_toml(opt->resolve()));
 #endif
                           return 0;
                         }});
@@ -25,14 +25,18 @@ void add_config(CLI::App& app) {
 
 void add_scenario(CLI::App& app) {
   auto* sub = app.add_subcommand("scenario", "Print the debris sampled for a scenario seed");
-  static ConfigOptions opt;
-  static std::uint64_t seed = 0;
-  opt.add(sub);
-  sub->add_option("--seed", seed, "Scenario seed")->capture_default_str();
+  struct Args {
+    ConfigOptions config;
+    std::uint64_t seed = 0;
+  };
+  auto a = std::make_shared<Args>();
+  a->config.add(sub);
+  sub->add_option("--seed", a->seed, "Scenario seed")->capture_default_str();
   registry().push_back(
-      {sub, [] {
+      {sub, [a] {
          using namespace kessler::astro;
-         const Config c = opt.resolve();
+         const std::uint64_t seed = a->seed;
+         const Config c = a->config.resolve();
          const auto cat = load_catalogue(c);
          const Scenario s = make_scenario(c, *cat, seed);
          fmt::print("# source {} ({} eligible objects), scenario seed {}, epoch JD {:.6f} ({})\n",

@@ -54,9 +54,14 @@ struct RegisterBench {
 void add_train(CLI::App& app) {
   auto* sub = app.add_subcommand(
       "train", "Train the masked PPO policy (MODEL.md section 9) on the vector environment");
-  static ConfigOptions copt;
-  static learn::TrainOptions opt;
-  static bool quiet = false;
+  struct Args {
+    ConfigOptions config;
+    learn::TrainOptions train;
+    bool quiet = false;
+  };
+  auto a = std::make_shared<Args>();
+  auto& copt = a->config;
+  auto& opt = a->train;
   copt.add(sub);
   sub->add_option("--steps", opt.total_steps, "Environment steps in total (over all environments)")
       ->capture_default_str()
@@ -71,9 +76,12 @@ void add_train(CLI::App& app) {
       ->check(CLI::Range(1, 256));
   sub->add_flag("--resume", opt.resume,
                 "Continue the run in --out from its checkpoint (with its config.toml) up to --steps");
-  sub->add_flag("--quiet", quiet, "No progress bar");
+  sub->add_flag("--quiet", a->quiet, "No progress bar");
   registry().push_back(
-      {sub, [] {
+      {sub, [a] {
+         const auto& copt = a->config;
+         auto& opt = a->train;
+         const bool quiet = a->quiet;
          if (opt.resume && !copt.file.empty())
            fmt::print(stderr,
                       "kessler train: --resume uses the run's own config.toml; --config {} is ignored\n",

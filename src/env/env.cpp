@@ -13,25 +13,17 @@ namespace kessler {
 using namespace astro;
 
 const char* reason_name(Reason r) {
-  switch (r) {
-    case Reason::none:
-      return "";
-    case Reason::fuel_exhausted:
-      return "fuel_exhausted";
-    case Reason::time_exhausted:
-      return "time_exhausted";
-    case Reason::collision:
-      return "collision";
-    case Reason::invalid_action:
-      return "invalid_action";
-    case Reason::no_feasible_action:
-      return "no_feasible_action";
-    case Reason::all_visited:
-      return "all_visited";
-    case Reason::step_limit:
-      return "step_limit";
-  }
-  return "?";
+  // in the order of the enum
+  static constexpr const char* NAMES[] = {"",
+                                          "fuel_exhausted",
+                                          "time_exhausted",
+                                          "collision",
+                                          "invalid_action",
+                                          "no_feasible_action",
+                                          "all_visited",
+                                          "step_limit"};
+  const auto k = static_cast<std::size_t>(r);
+  return k < std::size(NAMES) ? NAMES[k] : "?";
 }
 
 Env::Env(const Config& config, std::shared_ptr<const Catalogue> catalogue)
@@ -116,14 +108,10 @@ Action Env::decode(int action) const {
 int Env::encode(const Action& a) const {
   const ActionSpace s = actions();
   switch (a.kind) {
-    case ActionKind::visit:
-      return s.visit(a.debris);
-    case ActionKind::refuel:
-      return s.refuel();
-    case ActionKind::ca_above:
-      return s.ca_above(a.debris);
-    case ActionKind::ca_below:
-      return s.ca_below(a.debris);
+    case ActionKind::visit: return s.visit(a.debris);
+    case ActionKind::refuel: return s.refuel();
+    case ActionKind::ca_above: return s.ca_above(a.debris);
+    case ActionKind::ca_below: return s.ca_below(a.debris);
   }
   return -1;
 }
@@ -131,14 +119,10 @@ int Env::encode(const Action& a) const {
 std::string Env::action_label(int action) const {
   const Action a = decode(action);
   switch (a.kind) {
-    case ActionKind::visit:
-      return fmt::format("DEBRIS_{}", a.debris);
-    case ActionKind::refuel:
-      return "REFUEL";
-    case ActionKind::ca_above:
-      return fmt::format("CA_ABOVE_DEBRIS_{}", a.debris);
-    case ActionKind::ca_below:
-      return fmt::format("CA_BELOW_DEBRIS_{}", a.debris);
+    case ActionKind::visit: return fmt::format("DEBRIS_{}", a.debris);
+    case ActionKind::refuel: return "REFUEL";
+    case ActionKind::ca_above: return fmt::format("CA_ABOVE_DEBRIS_{}", a.debris);
+    case ActionKind::ca_below: return fmt::format("CA_BELOW_DEBRIS_{}", a.debris);
   }
   return "?";
 }
@@ -239,8 +223,7 @@ DepotChoice Env::nearest_depot() const {
 std::optional<TransferPlan> Env::action_plan(int action) const {
   const Action a = decode(action);
   switch (a.kind) {
-    case ActionKind::visit:
-      return transfer(a.debris);
+    case ActionKind::visit: return transfer(a.debris);
     case ActionKind::refuel: {
       return depot_plan(nearest_depot().depot);
     }
@@ -259,8 +242,7 @@ std::optional<TransferPlan> Env::action_plan(int action) const {
 TransferCost Env::action_cost(int action) const {
   const Action a = decode(action);
   switch (a.kind) {
-    case ActionKind::visit:
-      return transfer_cost(a.debris);
+    case ActionKind::visit: return transfer_cost(a.debris);
     case ActionKind::refuel: {
       const TransferCost c = nearest_depot().cost;
       // no depot reachable: the service time alone (the action is unaffordable anyway)

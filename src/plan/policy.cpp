@@ -125,14 +125,8 @@ float MlpPolicy::value(const float* obs) const {
 }
 
 std::string RlPlanner::name() const {
-  switch (m_role) {
-    case RlRole::all:
-      return "rl";
-    case RlRole::sequence:
-      return "rl-sequence";
-    case RlRole::ca:
-      return "rl-ca";
-  }
+  if (m_role == RlRole::sequence) return "rl-sequence";
+  if (m_role == RlRole::ca) return "rl-ca";
   return "rl";
 }
 
@@ -270,12 +264,9 @@ int RlPlanner::choose(const Env& env) {
   const auto& mask = env.action_mask();
   auto in_role = [&](int a) {
     switch (m_role) {
-      case RlRole::all:
-        return true;
-      case RlRole::sequence:
-        return a <= n;
-      case RlRole::ca:
-        return a > n;
+      case RlRole::all: return true;
+      case RlRole::sequence: return a <= n;
+      case RlRole::ca: return a > n;
     }
     return true;
   };
