@@ -61,7 +61,7 @@ double vector_steps_per_s(const Config& c, std::shared_ptr<const Catalogue> cat,
 }
 
 // The stronger MCTS budget the README reports beside the paper's 200 simulations.
-constexpr int MCTS_STRONG_SIMULATIONS = 600;
+constexpr int MCTS_STRONG_SIMULATIONS = 500;
 
 double decision_ms(Planner& p, const Config& c, std::shared_ptr<const Catalogue> cat, int decisions) {
   Env e(c, cat);
