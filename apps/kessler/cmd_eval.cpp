@@ -6,6 +6,7 @@
 #include <spawn.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cstring>
@@ -71,8 +72,21 @@ nlohmann::json mission_json(const Env& env, const EpisodeResult& r) {
   return j;
 }
 
+// Fails before any work when the output folder cannot be created or written.
+void check_writable(const std::string& out_dir) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  fs::create_directories(out_dir, ec);
+  if (ec || !fs::is_directory(out_dir))
+    throw std::runtime_error(
+        fmt::format("--out: cannot create the folder '{}'{}", out_dir, ec ? ": " + ec.message() : ""));
+  write_atomic((fs::path(out_dir) / ".write-test").string(), "");
+  fs::remove(fs::path(out_dir) / ".write-test", ec);
+}
+
 int run_eval(const Config& cfg, std::vector<EvalJob> jobs, const EvalOptions& opt, const std::string& out_dir,
              bool print_table) {
+  check_writable(out_dir);
   const auto t0 = std::chrono::steady_clock::now();
   auto results = evaluate(cfg, jobs, opt);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -129,7 +143,17 @@ int eval_command(const EvalArgs& a) {
   }
   std::vector<EvalJob> js;
   bool rl = false;
-  for (const auto& s : split(list)) {
+  const auto names = split(list);
+  if (names.empty())
+    throw std::invalid_argument(
+        fmt::format("--strategies: no strategy given (known: {})", fmt::join(strategy_names(), ", ")));
+  for (const auto& s : names) {
+    const auto known = strategy_names();
+    if (std::find(known.begin(), known.end(), s) == known.end())
+      throw std::invalid_argument(
+          fmt::format("--strategies: unknown strategy '{}' (known: {})", s, fmt::join(known, ", ")));
+    if (std::count(names.begin(), names.end(), s) > 1)
+      throw std::invalid_argument(fmt::format("--strategies: '{}' is named more than once", s));
     js.push_back({s, a.cases, a.trials, a.first_case});
     rl = rl || needs_policy(s);
   }

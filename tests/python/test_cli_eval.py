@@ -54,3 +54,18 @@ def test_tanker_preset_runs_the_protocol(kessler_bin, tmp_path):
     rows = list(csv.DictReader(open(out / "episodes.csv")))
     greedy = [int(r["debris_visited"]) for r in rows if r["strategy"] == "greedy-greedy"]
     assert min(greedy) >= 10  # the paper's regime: a refuel costs no transfer
+
+
+def test_strategy_lists_and_unwritable_outputs_are_refused_before_any_work(kessler_bin, tmp_path):
+    for strategies, needle in [(",", "no strategy given"), ("greedy-greedy,greedy-greedy", "named more than once"),
+                               ("greedy-greedy,oracle", "unknown strategy 'oracle'")]:
+        out = tmp_path / "s"
+        p = run([kessler_bin, "eval", "--strategies", strategies, "--cases", "1", "--trials", "1", "--out", str(out)],
+                ok=False)
+        assert p.returncode != 0 and needle in p.stderr, (strategies, p.stderr)
+        assert not out.exists()
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    p = run([kessler_bin, "eval", "--strategies", "greedy-greedy", "--cases", "1", "--trials", "1", "--quiet",
+             "--out", str(blocker / "sub")], ok=False)
+    assert p.returncode != 0 and "--out" in p.stderr and "episodes" not in p.stdout, p.stderr
