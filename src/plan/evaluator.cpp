@@ -20,6 +20,29 @@ std::vector<int> affordable_actions(const Env& env) {
   return out;
 }
 
+bool any_affordable(const Env& env) {
+  if (env.done()) return false;
+  const auto& m = env.action_mask();
+  for (int a = 0; a < env.n_actions(); ++a)
+    if (m[a] && env.affordable(a)) return true;
+  return false;
+}
+
+RolloutResult greedy_rollout(Env& env, int max_steps) {
+  GreedySequence greedy;
+  GreedyCA greedy_ca;
+  RolloutResult r;
+  for (int d = 0; d < max_steps && !env.done(); ++d) {
+    const int a = ca_decision_pending(env) ? greedy_ca.choose(env) : greedy.choose(env);
+    if (!env.affordable(a)) {
+      r.stuck = true;
+      break;
+    }
+    r.reward += env.step(a).reward;
+  }
+  return r;
+}
+
 double heuristic_value(const Env& env) {
   if (env.done()) return 0.0;
   const Config& c = env.config();
@@ -71,7 +94,8 @@ double heuristic_value(const Env& env) {
   return c.reward.visit * std::min(visits, unvisited);
 }
 
-void CostPrior::operator()(const Env& env, std::span<const int> actions, std::span<double> out) const {
+void CostPrior::operator()(const Env& env, std::span<const int> actions, std::span<double> out,
+                           int greedy_choice) const {
   const double lambda = env.config().lambda();
   const ActionSpace s = env.actions();
   double wmax = 0.0, wmin = std::numeric_limits<double>::infinity();
@@ -90,8 +114,8 @@ void CostPrior::operator()(const Env& env, std::span<const int> actions, std::sp
     if (actions.size() == 1) out[refuel_at] = 1.0;
     else {
       // greedy's refuel rule decides whether refuelling looks like the best or the least move
-      GreedySequence g;
-      out[refuel_at] = g.choose(env) == s.refuel() ? wmax : wmin;
+      if (greedy_choice < 0) greedy_choice = GreedySequence().choose(env);
+      out[refuel_at] = greedy_choice == s.refuel() ? wmax : wmin;
     }
   }
   double sum = 0.0;
@@ -110,20 +134,17 @@ double RolloutEvaluator::value(const Env& start, Rng& rng) {
   if (m_depth == 0) return heuristic_value(start);
   Env env = start;
   env.set_recording(false);
-  GreedySequence greedy;
-  GreedyCA greedy_ca;
   double ret = 0.0;
-  for (int d = 0; d < m_depth && !env.done(); ++d) {
-    int a = -1;
-    if (m_greedy) {
-      a = ca_decision_pending(env) ? greedy_ca.choose(env) : greedy.choose(env);
-      if (!env.affordable(a)) a = -1;
-    } else {
+  if (m_greedy) {
+    const RolloutResult r = greedy_rollout(env, m_depth);
+    if (r.stuck) return r.reward;  // nothing affordable to greedy: nothing more gained
+    ret = r.reward;
+  } else {
+    for (int d = 0; d < m_depth && !env.done(); ++d) {
       m_scratch = affordable_actions(env);
-      if (!m_scratch.empty()) a = m_scratch[rng.below(m_scratch.size())];
+      if (m_scratch.empty()) return ret;  // nothing affordable: the episode ends with nothing more gained
+      ret += env.step(m_scratch[rng.below(m_scratch.size())]).reward;
     }
-    if (a < 0) return ret;  // nothing affordable: the episode ends with nothing more gained
-    ret += env.step(a).reward;
   }
   if (env.done()) return ret;
   // Stopped at the depth limit: the rest at the pace the rollout kept (visits per hour, its
@@ -131,7 +152,7 @@ double RolloutEvaluator::value(const Env& start, Rng& rng) {
   const int visits = env.visited_count() - start.visited_count();
   const double spent = env.time() - start.time();
   if (visits <= 0 || spent <= 0.0) return ret + heuristic_value(env);
-  if (affordable_actions(env).empty()) return ret;
+  if (!any_affordable(env)) return ret;
   const double t_left = env.config().t_max() - env.time();
   const double unvisited = env.n_debris() - env.visited_count();
   return ret + env.config().reward.visit * std::min(unvisited, visits * t_left / spent);

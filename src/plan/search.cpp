@@ -45,10 +45,9 @@ int Mcts::new_node(const Env& env) {
   // order: greedy's choice, then Refuel, then the others by the cost prior's weight
   if (m_actions.size() > 1) {
     m_prior.assign(m_actions.size(), 0.0);
-    CostPrior(m_p.prior_scale_kms)(env, m_actions, m_prior);
-    GreedySequence g;
-    GreedyCA gca;
-    const int first = ca_decision_pending(env) ? gca.choose(env) : g.choose(env);
+    const bool ca = ca_decision_pending(env);
+    const int first = ca ? GreedyCA().choose(env) : GreedySequence().choose(env);
+    CostPrior(m_p.prior_scale_kms)(env, m_actions, m_prior, ca ? -1 : first);
     const int refuel = env.actions().refuel();
     std::vector<std::pair<double, int>> key(m_actions.size());
     for (std::size_t q = 0; q < m_actions.size(); ++q) {
@@ -188,9 +187,8 @@ int Mcts::choose(const Env& real) {
     return g.choose(real);
   }
   Env env = real;
-  env.set_recording(false);
   for (int sim = 0; sim < m_p.simulations; ++sim) {
-    env = real;
+    if (sim > 0) env = real;
     env.set_recording(false);
     env.reseed_hazards(m_rng.next());
     (void)simulate(env, root, 0);
@@ -302,14 +300,9 @@ int BeamSearch::choose(const Env& root) {
   }
   if (m_p.completion == "greedy") {
     // rank the deepest level by the visits a greedy completion reaches (ties: the score)
-    GreedySequence g;
     for (BeamState& b : beam) {
       Env x = b.env;
-      while (!x.done()) {
-        const int a = g.choose(x);
-        if (!x.affordable(a)) break;
-        (void)x.step(a);
-      }
+      (void)greedy_rollout(x, std::numeric_limits<int>::max());
       b.score = x.visited_count() + 1e-3 * std::tanh(b.score);
     }
     std::stable_sort(beam.begin(), beam.end(),

@@ -16,6 +16,16 @@ namespace kessler {
 // The actions a search expands: valid, within the fuel left and ending before T_max (any other
 // choice ends the episode with the penalty and nothing gained).
 [[nodiscard]] std::vector<int> affordable_actions(const Env& env);
+// Whether any action is affordable (affordable_actions(env) is not empty), without the list.
+[[nodiscard]] bool any_affordable(const Env& env);
+
+// Steps env with greedy-greedy's choices (greedy CA while a detour is pending) for up to
+// max_steps steps, until the episode ends or until greedy's choice is unaffordable (`stuck`).
+struct RolloutResult {
+  double reward = 0.0;  // the rewards of the steps taken
+  bool stuck = false;   // stopped because greedy's choice was unaffordable
+};
+RolloutResult greedy_rollout(Env& env, int max_steps);
 
 class Evaluator {
  public:
@@ -40,7 +50,9 @@ class Evaluator {
 class CostPrior {
  public:
   explicit CostPrior(double scale_kms) : m_scale(scale_kms) {}
-  void operator()(const Env& env, std::span<const int> actions, std::span<double> out) const;
+  // greedy_choice: greedy's choice in env when the caller has it (-1: computed here).
+  void operator()(const Env& env, std::span<const int> actions, std::span<double> out,
+                  int greedy_choice = -1) const;
 
  private:
   double m_scale;
