@@ -3,7 +3,9 @@
 
 An evaluation folder (episodes.csv, missions.json from `kessler eval`): debris visited per test
 case for each strategy, the distribution per strategy, a mission timeline and a 3-D view of one
-mission. A training run folder (progress.csv, validation.csv from `kessler train`): the training
+mission; with bounds.csv (`kessler eval --bounds`) each strategy per case against the best known
+mission and the upper bound. A bounds folder (bounds.csv from `kessler bound`): the best known
+mission and the bounds per case. A training run folder (progress.csv, validation.csv from `kessler train`): the training
 curve, episodic return and debris visited with exponential smoothing (alpha = 0.99, as in the
 paper), and the validation evaluations.
 
@@ -160,6 +162,35 @@ def fig_training(d):
     save(fig, os.path.join(d, "training_curve.png"))
 
 
+def load_bounds_rows(path):
+    with open(path, newline="") as f:
+        return {int(r["case"]): r for r in csv.DictReader(f)}
+
+
+def fig_bounds(rows, d, pc=None):
+    """Debris per case: each strategy's mean (if any) against the best known mission, the
+    hazard-free bound and the upper bound for every trial (kessler bound)."""
+    ks = sorted(rows)
+    fig, ax = plt.subplots(figsize=(11, 4.5))
+    ax.fill_between(ks, [int(rows[k]["best_known"]) for k in ks], [int(rows[k]["upper_bound"]) for k in ks],
+                    step="mid", color="0.85", label="between best known and upper bound")
+    ax.step(ks, [int(rows[k]["upper_bound"]) for k in ks], where="mid", color="k", lw=1.2,
+            label="upper bound (every trial)")
+    ax.step(ks, [int(rows[k]["hazard_free_bound"]) for k in ks], where="mid", color="k", lw=1, ls="--",
+            label="hazard-free bound")
+    ax.step(ks, [int(rows[k]["best_known"]) for k in ks], where="mid", color="tab:red", lw=1.5,
+            label="best known (hazard-free)")
+    for s, cases in (pc or {}).items():
+        cs = [k for k in ks if k in cases]
+        ax.plot(cs, [np.mean(cases[k]) for k in cs], marker="o", ms=3, lw=0.8, label=s)
+    ax.set_xlabel("test case")
+    ax.set_ylabel("debris visited")
+    ax.set_title("Debris visited per test case against the best known mission and the proven bounds")
+    ax.legend(fontsize=8, ncol=2)
+    ax.grid(alpha=0.3)
+    save(fig, os.path.join(d, "bounds.png"))
+
+
 def main():
     if len(sys.argv) != 2:
         sys.exit(__doc__)
@@ -167,9 +198,16 @@ def main():
     if os.path.exists(os.path.join(d, "progress.csv")) and not os.path.exists(os.path.join(d, "episodes.csv")):
         fig_training(d)
         return
+    bounds_only = os.path.join(d, "bounds.csv")
+    if os.path.exists(bounds_only) and not os.path.exists(os.path.join(d, "episodes.csv")):
+        fig_bounds(load_bounds_rows(bounds_only), d)
+        return
     rows = load_episodes(d)
     pc = per_case(rows)
     fig_cases(pc, d)
+    bp = os.path.join(d, "bounds.csv")
+    if os.path.exists(bp):  # kessler eval --bounds copies the bounds of its cases here
+        fig_bounds(load_bounds_rows(bp), d, pc)
     fig_distribution(pc, d)
     mp = os.path.join(d, "missions.json")
     if os.path.exists(mp):

@@ -11,9 +11,11 @@
 #include <chrono>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <sstream>
 
 #include "commands.hpp"
+#include "kessler/eval/bounds.hpp"
 #include "kessler/eval/evaluate.hpp"
 
 extern char** environ;
@@ -84,9 +86,47 @@ void check_writable(const std::string& out_dir) {
   fs::remove(fs::path(out_dir) / ".write-test", ec);
 }
 
+// The bounds of `dir` (kessler bound) for the evaluation's cases, checked before any work: the same
+// mission configuration and every case present.
+std::vector<BoundResult> load_bounds(const std::string& dir, const Config& cfg,
+                                     const std::vector<EvalJob>& jobs, double& time_limit) {
+  namespace fs = std::filesystem;
+  const fs::path csv = fs::path(dir) / "bounds.csv", conf = fs::path(dir) / "config.toml";
+  if (!fs::is_regular_file(csv))
+    throw std::runtime_error(
+        fmt::format("--bounds: no bounds.csv in '{}' (run kessler bound --out {})", dir, dir));
+  std::ifstream in(conf);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const std::string mine = config_to_toml(cfg, true), theirs = ss.str();
+  if (!in || theirs != mine) {
+    std::stringstream a(mine), b(theirs);
+    std::string la, lb;
+    int line = 0;
+    while (true) {
+      ++line;
+      const bool ga = static_cast<bool>(std::getline(a, la)), gb = static_cast<bool>(std::getline(b, lb));
+      if (!ga && !gb) break;
+      if (!ga || !gb || la != lb)
+        throw std::runtime_error(
+            fmt::format("--bounds: {} was made for another configuration (line {}: '{}' here, '{}' there)",
+                        conf.string(), line, ga ? la : "", gb ? lb : ""));
+    }
+  }
+  auto rows = read_bounds_csv(csv.string(), &time_limit);
+  for (const auto& j : jobs)
+    for (int c = j.first_case; c < j.first_case + j.cases; ++c)
+      if (std::none_of(rows.begin(), rows.end(), [&](const BoundResult& r) { return r.test_case == c; }))
+        throw std::runtime_error(fmt::format("--bounds: {} has no row for test case {}", csv.string(), c));
+  return rows;
+}
+
 int run_eval(const Config& cfg, std::vector<EvalJob> jobs, const EvalOptions& opt, const std::string& out_dir,
-             bool print_table) {
+             bool print_table, const std::string& bounds_dir = "") {
   check_writable(out_dir);
+  double bound_limit = 0.0;
+  const auto bounds =
+      bounds_dir.empty() ? std::vector<BoundResult>{} : load_bounds(bounds_dir, cfg, jobs, bound_limit);
   const auto t0 = std::chrono::steady_clock::now();
   auto results = evaluate(cfg, jobs, opt);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -105,6 +145,28 @@ int run_eval(const Config& cfg, std::vector<EvalJob> jobs, const EvalOptions& op
       m.simulations, m.rollout_depth, m.c_uct, m.evaluator, m.rollout_policy, m.prior,
       m.reuse_tree ? "on" : "off", opt.params.beam.width, opt.params.beam.depth, wall, opt.jobs);
   md += summary_markdown(summary);
+  std::vector<std::string> written = {"episodes.csv", "summary.csv", "summary.md", "missions.json"};
+  if (!bounds_dir.empty()) {
+    const auto gaps = strategy_gaps(summary, bounds);
+    md += fmt::format("\n## Gap to the best known mission and to the upper bound ({})\n\n", bounds_dir);
+    md += gaps_markdown(gaps);
+    write_atomic((fs::path(out_dir) / "gaps.csv").string(), gaps_csv(gaps));
+    std::vector<BoundResult> used;  // the rows of this evaluation's cases, for the report
+    for (const auto& b : bounds)
+      for (const auto& j : jobs)
+        if (b.test_case >= j.first_case && b.test_case < j.first_case + j.cases) {
+          used.push_back(b);
+          break;
+        }
+    write_atomic((fs::path(out_dir) / "bounds.csv").string(), bounds_csv(used, bound_limit));
+    written.push_back("gaps.csv");
+    written.push_back("bounds.csv");
+    for (const auto& g : gaps)
+      if (g.above_bound_cases > 0)
+        throw std::logic_error(
+            fmt::format("{}: {} cases with an episode above the proven upper bound (a bug)", g.strategy,
+                        g.above_bound_cases));
+  }
   write_atomic((fs::path(out_dir) / "summary.md").string(), md);
   // one example mission per strategy (case 0, trial 0) for the report's timeline and 3-D view
   const auto cat = load_catalogue(cfg);
@@ -117,7 +179,7 @@ int run_eval(const Config& cfg, std::vector<EvalJob> jobs, const EvalOptions& op
   }
   write_atomic((fs::path(out_dir) / "missions.json").string(), ex.dump());
   if (print_table) fmt::print("{}", md);
-  fmt::print("wrote {}/episodes.csv, summary.csv, summary.md, missions.json\n", out_dir);
+  fmt::print("wrote {}/{}\n", out_dir, fmt::join(written, ", "));
   return 0;
 }
 
@@ -126,7 +188,7 @@ struct EvalArgs {
   ConfigOptions config;
   PolicyOptions policy;
   PlannerOptions planner;
-  std::string strategies, out = "results/eval";
+  std::string strategies, out = "results/eval", bounds;
   int cases = 100, trials = 10, jobs = 2, first_case = 0;
   bool quiet = false;
 };
@@ -164,7 +226,7 @@ int eval_command(const EvalArgs& a) {
   if (rl) a.policy.load_into(opt.params, cfg);
   opt.jobs = a.jobs;
   opt.progress = !a.quiet;
-  return run_eval(cfg, js, opt, a.out, true);
+  return run_eval(cfg, js, opt, a.out, true, a.bounds);
 }
 
 void add_eval_command(CLI::App& app) {
@@ -190,6 +252,9 @@ void add_eval_command(CLI::App& app) {
   sub->add_option("--jobs", a->jobs, "Parallel workers")->capture_default_str()->check(CLI::Range(1, 256));
   sub->add_option("--out", a->out, "Output folder")->capture_default_str();
   sub->add_flag("--quiet", a->quiet, "No progress bar");
+  sub->add_option("--bounds", a->bounds,
+                  "Folder of kessler bound for the same configuration and cases: adds each strategy's gap to "
+                  "the best known mission and to the upper bound (summary.md, gaps.csv)");
   a->planner.add(sub);
   registry().push_back({sub, [a] { return eval_command(*a); }});
 }

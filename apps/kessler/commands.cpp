@@ -18,6 +18,7 @@ void add_all_commands(CLI::App& app) {
   add_config(app);
   add_scenario(app);
   add_eval(app);
+  add_bound(app);
   add_bench(app);
 #ifdef KESSLER_WITH_TORCH
   add_train(app);
@@ -56,7 +57,7 @@ int run_selected(CLI::App& app) {
 }
 
 void ConfigOptions::add(CLI::App* sub) {
-  sub->add_option("--preset", preset, "Configuration preset (paper, coplanar-depot)")->capture_default_str();
+  sub->add_option("--preset", preset, "Configuration preset (paper, coplanar-depot, tanker)")->capture_default_str();
   sub->add_option("--config", file, "TOML configuration file (applied over the preset)");
 }
 

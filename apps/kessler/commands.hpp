@@ -27,6 +27,7 @@ void add_config(CLI::App& app);
 void add_scenario(CLI::App& app);
 void add_bench(CLI::App& app);
 void add_eval(CLI::App& app);
+void add_bound(CLI::App& app);
 void add_train(CLI::App& app);  // with LibTorch only
 
 // The command line as typed (recorded in trained policies).

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <vector>
 
 #include "kessler/astro/elements.hpp"
 #include "kessler/astro/maneuvers.hpp"
@@ -119,6 +121,60 @@ PhasingChoice best_phasing_brute_force(double r, double lead, const Config& c) {
     }
   }
   return best;
+}
+
+namespace {
+// One phasing option (family, k) at one lead: feasible within the band, dv and time.
+struct OptionAt {
+  bool feasible = false;
+  double dv = 0.0, time = 0.0;
+};
+OptionAt option_at(double r, double lead, int k, bool catch_up, const Config& c) {
+  const auto p = phasing(r, lead, k, catch_up);
+  OptionAt o;
+  o.feasible = p.other_apsis >= R_EARTH + c.transfer.phasing_min_altitude_km - 1e-9 &&
+               p.other_apsis <= R_EARTH + c.transfer.phasing_max_altitude_km + 1e-9;
+  o.dv = p.dv_total;
+  o.time = p.tof;
+  return o;
+}
+}  // namespace
+
+PhasingBound phasing_lower_bound(double r, double lo, double hi, const Config& c) {
+  PhasingBound b;
+  const double no_phasing = 2.0 * std::asin(std::min(1.0, c.transfer.phasing_gap_km / (2.0 * r)));
+  if (lo <= no_phasing || hi >= TWO_PI - no_phasing) return b;  // a lead that needs no phasing
+  const double lambda = c.lambda();
+  const int kmax = c.transfer.k_max;
+  // Least "greatest cost over the interval" among options feasible at both ends (so throughout).
+  // Catch-up: dv grows and time falls with the lead; fall-back: both fall.
+  double u = std::numeric_limits<double>::infinity();
+  struct Ends {
+    OptionAt lo, hi;
+  };
+  std::vector<Ends> ends(2 * static_cast<std::size_t>(kmax));
+  for (int f = 0; f < 2; ++f)
+    for (int k = 1; k <= kmax; ++k) {
+      const bool cu = f == 0;
+      Ends& e = ends[static_cast<std::size_t>(f * kmax + k - 1)];
+      e.lo = option_at(r, lo, k, cu, c);
+      e.hi = option_at(r, hi, k, cu, c);
+      if (e.lo.feasible && e.hi.feasible) u = std::min(u, (cu ? e.hi.dv : e.lo.dv) + lambda * e.lo.time);
+    }
+  b.dv = b.time = std::numeric_limits<double>::infinity();
+  for (int f = 0; f < 2; ++f)
+    for (int k = 1; k <= kmax; ++k) {
+      const bool cu = f == 0;
+      const Ends& e = ends[static_cast<std::size_t>(f * kmax + k - 1)];
+      // feasible somewhere: catch-up's band holds small leads, fall-back's large ones
+      if (!(cu ? e.lo.feasible : e.hi.feasible)) continue;
+      const double dv_min = cu ? e.lo.dv : e.hi.dv, t_min = e.hi.time;
+      if (dv_min + lambda * t_min > u * (1.0 + 1e-12) + 1e-12) continue;  // never the cheapest here
+      b.dv = std::min(b.dv, dv_min);
+      b.time = std::min(b.time, t_min);
+    }
+  if (!std::isfinite(b.time)) b.time = 0.0;
+  return b;
 }
 
 const Arc* TransferPlan::arc(ArcKind kind) const {

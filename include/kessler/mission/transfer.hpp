@@ -105,4 +105,17 @@ struct PhasingChoice {
 // Reference implementation: every k of both families (tests and benchmarks only).
 [[nodiscard]] PhasingChoice best_phasing_brute_force(double r, double lead, const Config& config);
 
+// Lower bounds of the dv and of the time of the phasing that the model chooses (best_phasing, or
+// none when the gap is under phasing_gap_km) for any lead in [lead_lo, lead_hi] (0 <= lo <= hi <
+// 2 pi). For a fixed k and family the phasing dv and time are monotone in the lead, and so is
+// the altitude band's feasibility; an option can be chosen somewhere in the interval only if its
+// least cost there is at most the greatest cost of an option feasible throughout. The bound is
+// the least endpoint value over those options (docs/bounds.md). Both are 0 when the interval
+// holds a lead needing no phasing; dv is infinite when no option is feasible anywhere.
+struct PhasingBound {
+  double dv = 0.0, time = 0.0;
+};
+[[nodiscard]] PhasingBound phasing_lower_bound(double r, double lead_lo, double lead_hi,
+                                               const Config& config);
+
 }  // namespace kessler

@@ -1,0 +1,54 @@
+#pragma once
+// kessler bound's protocol: bounds for a range of test cases (in parallel, rows written as cases
+// finish), bounds.csv, and each strategy's gap to the best known mission and to the bound.
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "kessler/eval/evaluate.hpp"
+#include "kessler/plan/bound.hpp"
+
+namespace kessler {
+
+struct BoundJob {
+  int cases = 100, first_case = 0;
+  int jobs = 1;
+  bool progress = true;
+  BoundOptions options;
+};
+
+// Bounds for cases first_case .. first_case + cases - 1, in case order. `done` is called (under a
+// lock, in completion order) with every finished case; `skip` names cases already known.
+[[nodiscard]] std::vector<BoundResult> bound_cases(const Config& config, const BoundJob& job,
+                                                   const std::function<void(const BoundResult&)>& done = {},
+                                                   const std::vector<BoundResult>& known = {});
+
+[[nodiscard]] std::string bounds_csv(const std::vector<BoundResult>& rows, double time_limit_s);
+// Reads bounds.csv; errors name the file and line.
+[[nodiscard]] std::vector<BoundResult> read_bounds_csv(const std::string& path,
+                                                       double* time_limit_s = nullptr);
+[[nodiscard]] std::string bounds_markdown(const std::vector<BoundResult>& rows);
+
+// Per strategy and case: the strategy's mean debris against the case's best known and bound.
+struct StrategyGap {
+  std::string strategy;
+  int cases = 0;
+  double avg = 0, best_known = 0, upper_bound = 0;  // means over the cases
+  double gap_best = 0, gap_bound = 0;               // means of best - avg, bound - avg
+  int above_best_cases = 0;                         // cases where some trial beat the best known
+  int above_bound_cases = 0;  // cases where some episode is above the bound (a bug if ever > 0)
+  struct Case {
+    int test_case;
+    double avg;
+    int max, best_known, upper_bound;
+  };
+  std::vector<Case> per_case;
+};
+// Throws if a case of the summaries has no bound row.
+[[nodiscard]] std::vector<StrategyGap> strategy_gaps(const std::vector<StrategySummary>& summaries,
+                                                     const std::vector<BoundResult>& bounds);
+[[nodiscard]] std::string gaps_csv(const std::vector<StrategyGap>& gaps);
+[[nodiscard]] std::string gaps_markdown(const std::vector<StrategyGap>& gaps);
+
+}  // namespace kessler

@@ -1,0 +1,114 @@
+#pragma once
+// How good can a mission be (MODEL.md section 8, "Bounds"; docs/bounds.md): an anytime exact
+// search over a test case's hazard-free model, and a proven upper bound on the debris that any
+// mission of that case can visit, hazards included.
+
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "kessler/env/env.hpp"
+
+namespace kessler {
+
+// Lower bounds of every leg's dv and duration, valid for any history: the servicer always sits at
+// the phase of the object whose orbit it is on (after a rendezvous, a depot visit or a tanker's
+// coast), so the cost of a leg depends only on the node it leaves from, the node it goes to and
+// the departure: the next crossing of the two planes' line of nodes. Per ordered pair of nodes
+// (debris 0..n-1, then the depots) and per departure bucket b (times >= b * T_max / buckets), the
+// least dv and the least duration over every crossing in the bucket or later (the leg must end by
+// T_max). With detours (the bound for trials with hazards) a leg into a debris may also be any
+// collision-avoidance detour of the model (offset up to max_detour_km either side): its Hohmann
+// part is bounded over the offset and its phasing over the interval of leads it can arrive with.
+class LegBounds {
+ public:
+  LegBounds(const Scenario& scenario, const Config& config, bool with_detours, int buckets = 28);
+  [[nodiscard]] int nodes() const { return m_nodes; }
+  [[nodiscard]] int n_debris() const { return m_n; }
+  [[nodiscard]] int depot_node(int d) const { return m_n + d; }
+  [[nodiscard]] int bucket(double t) const;
+  // dv [km/s] and duration [s] lower bounds of the leg from -> to departing at time t or later
+  // (infinite when no such leg is feasible).
+  [[nodiscard]] double dv(int from, int to, double t) const { return m_dv[index(from, to, bucket(t))]; }
+  [[nodiscard]] double duration(int from, int to, double t) const {
+    return m_dur[index(from, to, bucket(t))];
+  }
+  [[nodiscard]] double dv_at(int from, int to, int b) const { return m_dv[index(from, to, b)]; }
+  [[nodiscard]] double duration_at(int from, int to, int b) const { return m_dur[index(from, to, b)]; }
+  [[nodiscard]] bool with_detours() const { return m_detours; }
+  [[nodiscard]] std::size_t memory_bytes() const { return (m_dv.size() + m_dur.size()) * sizeof(double); }
+
+ private:
+  [[nodiscard]] std::size_t index(int from, int to, int b) const {
+    return (static_cast<std::size_t>(from) * m_nodes + to) * m_buckets + b;
+  }
+  void fill_pair(int from, int to, const CircularOrbit& a, const CircularOrbit& b, const Config& c);
+  int m_n = 0, m_nodes = 0, m_buckets = 1;
+  double m_t_max = 0.0, m_width = 1.0;
+  bool m_detours = false;
+  std::vector<double> m_dv, m_dur;
+};
+
+// What is left of a mission, for the relaxation: the servicer's node, time, fuel, eligibility and
+// the debris not yet visited.
+struct RelaxedState {
+  int node = 0;
+  double time = 0.0, fuel = 0.0;
+  bool eligible = false;
+  std::vector<int> unvisited;
+};
+
+// An upper bound on the further visits from a state: each visit needs a leg in (at least the
+// least bound over its possible predecessors), each refuel the way to a depot and the service;
+// the m cheapest legs by dv and, separately, by duration must fit the fuel (topped up by at most
+// a tank per refuel) and the time left, with at most one refuel per visit (docs/bounds.md).
+[[nodiscard]] int remaining_visits_bound(const LegBounds& lb, const RelaxedState& s, const Config& config);
+// The least total of k legs between distinct debris of `nodes` that form a forest (paths inside
+// tank segments are one), by dv and by duration, for k = 0, 1, ...: Kruskal's order over the
+// cheaper direction of each pair at the bucket of `time`. Computed for a state, they stay valid for
+// its successors (fewer debris, later times), so a search computes them once per node.
+struct Forests {
+  std::vector<double> dv, duration;
+};
+[[nodiscard]] Forests forests(const LegBounds& lb, const std::vector<int>& nodes, double time);
+[[nodiscard]] int remaining_visits_bound(const LegBounds& lb, const RelaxedState& s, const Config& config,
+                                         const Forests& forests);
+
+struct BoundOptions {
+  double time_limit_s = 60.0;                   // wall time for the whole case
+  std::size_t memory_limit_bytes = 4ULL << 30;  // the dominance table stops growing beyond this
+  int beam_width = 32, beam_depth = 8;          // the first best known mission
+  int buckets = 28;
+};
+
+struct BoundResult {
+  int test_case = 0;
+  std::uint64_t scenario_seed = 0;
+  int best_known = 0;              // debris of the best mission found (hazard-free, replayed)
+  std::string best_source;         // greedy, beam or search
+  std::vector<int> best_actions;   // its actions
+  std::string mission;             // its mission string
+  int hazard_free_bound = 0;       // proven: no hazard-free mission visits more
+  bool proven = false;             // hazard_free_bound == best_known: the best known is optimal
+  int upper_bound = 0;             // proven for every mission of the case, hazards included
+  bool upper_bound_exact = false;  // the relaxation behind upper_bound was solved to the end
+  double seconds = 0.0;
+  std::uint64_t nodes = 0;          // hazard-free search nodes expanded
+  std::uint64_t relaxed_nodes = 0;  // relaxation nodes expanded
+  std::size_t memory_bytes = 0;     // peak of the search's own tables
+};
+
+// Bounds for test case `test_case` (scenario seed scenario_seed) of `config`.
+[[nodiscard]] BoundResult bound_case(const Config& config, std::shared_ptr<const Catalogue> catalogue,
+                                     int test_case, std::uint64_t scenario_seed, const BoundOptions& options);
+
+// Replays a mission's actions in the hazard-free model from the start of the scenario; returns
+// the debris visited (throws std::logic_error if an action is masked or the episode ends on a
+// failure).
+[[nodiscard]] int replay_hazard_free(const Config& config, std::shared_ptr<const Catalogue> catalogue,
+                                     std::uint64_t scenario_seed, const std::vector<int>& actions,
+                                     std::string* mission = nullptr);
+
+}  // namespace kessler

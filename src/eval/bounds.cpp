@@ -1,0 +1,231 @@
+#include "kessler/eval/bounds.hpp"
+
+#include <fmt/core.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <fstream>
+#include <map>
+#include <mutex>
+#include <sstream>
+#include <stdexcept>
+#include <thread>
+
+namespace kessler {
+
+std::vector<BoundResult> bound_cases(const Config& config, const BoundJob& job,
+                                     const std::function<void(const BoundResult&)>& done,
+                                     const std::vector<BoundResult>& known) {
+  if (job.cases < 1) throw std::invalid_argument("bound: --cases must be at least 1");
+  if (job.first_case < 0) throw std::invalid_argument("bound: --first-case must be at least 0");
+  if (!(job.options.time_limit_s > 0.0))
+    throw std::invalid_argument(
+        fmt::format("bound: --time-limit must be positive (got {} s)", job.options.time_limit_s));
+  const auto cat = load_catalogue(config);
+  std::vector<BoundResult> out(job.cases);
+  std::vector<int> todo;
+  for (int k = 0; k < job.cases; ++k) {
+    const int c = job.first_case + k;
+    const auto it = std::find_if(known.begin(), known.end(), [&](const BoundResult& r) {
+      return r.test_case == c && r.scenario_seed == test_scenario_seed(c);
+    });
+    if (it != known.end()) out[k] = *it;
+    else todo.push_back(k);
+  }
+  std::atomic<std::size_t> next{0};
+  std::mutex mutex;
+  std::exception_ptr error;
+  std::size_t finished = 0;
+  int proven = 0;
+  double gap = 0.0;
+  const auto start = std::chrono::steady_clock::now();
+  auto worker = [&] {
+    try {
+      while (true) {
+        const std::size_t i = next.fetch_add(1);
+        if (i >= todo.size()) return;
+        const int k = todo[i], c = job.first_case + k;
+        BoundResult r = bound_case(config, cat, c, test_scenario_seed(c), job.options);
+        std::lock_guard<std::mutex> lk(mutex);
+        out[k] = r;
+        ++finished;
+        proven += r.proven ? 1 : 0;
+        gap += r.upper_bound - r.best_known;
+        if (done) done(r);
+        if (job.progress) {
+          const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+          const int width = 30, filled = static_cast<int>(width * finished / todo.size());
+          fmt::print(stderr,
+                     "\r[{}{}] {}/{} cases  optimal (hazard-free) {}  mean bound - best {:.2f}  {:.0f}s "
+                     "elapsed  ETA {:.0f}s ",
+                     std::string(filled, '#'), std::string(width - filled, '.'), finished, todo.size(),
+                     proven, gap / finished, el, el / finished * (todo.size() - finished));
+          if (finished == todo.size()) fmt::print(stderr, "\n");
+        }
+      }
+    } catch (...) {
+      next.store(todo.size());
+      std::lock_guard<std::mutex> lk(mutex);
+      if (!error) error = std::current_exception();
+    }
+  };
+  const int n = std::max(1, std::min<int>(job.jobs, static_cast<int>(todo.size())));
+  std::vector<std::thread> pool;
+  try {
+    for (int t = 1; t < n; ++t) pool.emplace_back(worker);
+  } catch (...) {  // a thread that cannot be started: the others do the work
+  }
+  worker();
+  for (auto& t : pool) t.join();
+  if (error) std::rethrow_exception(error);
+  return out;
+}
+
+namespace {
+const char* const HEADER =
+    "case,scenario_seed,best_known,best_source,hazard_free_bound,proven,upper_bound,upper_bound_exact,"
+    "gap,seconds,nodes,relaxed_nodes,memory_mb,time_limit_s,mission";
+}
+
+std::string bounds_csv(const std::vector<BoundResult>& rows, double time_limit_s) {
+  std::string s = std::string(HEADER) + "\n";
+  for (const auto& r : rows)
+    s += fmt::format("{},{},{},{},{},{},{},{},{},{:.3f},{},{},{:.1f},{},\"{}\"\n", r.test_case,
+                     r.scenario_seed, r.best_known, r.best_source, r.hazard_free_bound, r.proven ? 1 : 0,
+                     r.upper_bound, r.upper_bound_exact ? 1 : 0, r.upper_bound - r.best_known, r.seconds,
+                     r.nodes, r.relaxed_nodes, r.memory_bytes / 1048576.0, time_limit_s, r.mission);
+  return s;
+}
+
+std::vector<BoundResult> read_bounds_csv(const std::string& path, double* time_limit_s) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(fmt::format("{}: cannot read the bounds file", path));
+  std::string line;
+  if (!std::getline(in, line) || line != HEADER)
+    throw std::runtime_error(fmt::format("{}:1: not a bounds.csv of kessler bound (header differs)", path));
+  std::vector<BoundResult> rows;
+  int line_no = 1;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (line.empty()) continue;
+    const auto q = line.find(",\"");
+    if (q == std::string::npos || line.back() != '"')
+      throw std::runtime_error(fmt::format("{}:{}: malformed row (no quoted mission)", path, line_no));
+    std::vector<std::string> f;
+    std::stringstream ss(line.substr(0, q));
+    std::string x;
+    while (std::getline(ss, x, ',')) f.push_back(x);
+    if (f.size() != 14)
+      throw std::runtime_error(
+          fmt::format("{}:{}: expected 15 fields, found {}", path, line_no, f.size() + 1));
+    try {
+      BoundResult r;
+      std::size_t pos = 0;
+      auto to_int = [&](const std::string& s) {
+        const int v = std::stoi(s, &pos);
+        if (pos != s.size()) throw std::invalid_argument(s);
+        return v;
+      };
+      r.test_case = to_int(f[0]);
+      r.scenario_seed = std::stoull(f[1]);
+      r.best_known = to_int(f[2]);
+      r.best_source = f[3];
+      r.hazard_free_bound = to_int(f[4]);
+      r.proven = to_int(f[5]) != 0;
+      r.upper_bound = to_int(f[6]);
+      r.upper_bound_exact = to_int(f[7]) != 0;
+      r.seconds = std::stod(f[9]);
+      r.nodes = std::stoull(f[10]);
+      r.relaxed_nodes = std::stoull(f[11]);
+      r.memory_bytes = static_cast<std::size_t>(std::stod(f[12]) * 1048576.0);
+      if (time_limit_s) *time_limit_s = std::stod(f[13]);
+      r.mission = line.substr(q + 2, line.size() - q - 3);
+      if (r.upper_bound < r.best_known || r.hazard_free_bound < r.best_known)
+        throw std::invalid_argument("a bound below the best known");
+      rows.push_back(std::move(r));
+    } catch (const std::exception& e) {
+      throw std::runtime_error(fmt::format("{}:{}: malformed row ({})", path, line_no, e.what()));
+    }
+  }
+  return rows;
+}
+
+std::string bounds_markdown(const std::vector<BoundResult>& rows) {
+  double best = 0, hf = 0, ub = 0, secs = 0;
+  int proven = 0, exact = 0;
+  std::size_t mem = 0;
+  for (const auto& r : rows) {
+    best += r.best_known;
+    hf += r.hazard_free_bound;
+    ub += r.upper_bound;
+    secs += r.seconds;
+    proven += r.proven;
+    exact += r.upper_bound_exact;
+    mem = std::max(mem, r.memory_bytes);
+  }
+  const double n = std::max<std::size_t>(1, rows.size());
+  return fmt::format(
+      "| cases | best known | hazard-free bound | optimal (hazard-free) | bound (all trials) | relaxation "
+      "solved | "
+      "bound - best | seconds per case | peak table memory |\n|---|---|---|---|---|---|---|---|---|\n"
+      "| {} | {:.2f} | {:.2f} | {} | {:.2f} | {} | {:.2f} | {:.1f} | {:.1f} MiB |\n",
+      rows.size(), best / n, hf / n, proven, ub / n, exact, (ub - best) / n, secs / n, mem / 1048576.0);
+}
+
+std::vector<StrategyGap> strategy_gaps(const std::vector<StrategySummary>& summaries,
+                                       const std::vector<BoundResult>& bounds) {
+  std::map<int, const BoundResult*> by_case;
+  for (const auto& b : bounds) by_case[b.test_case] = &b;
+  std::vector<StrategyGap> out;
+  for (const auto& s : summaries) {
+    StrategyGap g;
+    g.strategy = s.strategy;
+    for (const auto& c : s.per_case) {
+      const auto it = by_case.find(c.test_case);
+      if (it == by_case.end())
+        throw std::invalid_argument(fmt::format("--bounds: no bound for test case {}", c.test_case));
+      const BoundResult& b = *it->second;
+      g.per_case.push_back({c.test_case, c.avg, static_cast<int>(c.max), b.best_known, b.upper_bound});
+      g.avg += c.avg;
+      g.best_known += b.best_known;
+      g.upper_bound += b.upper_bound;
+      if (c.max > b.best_known) ++g.above_best_cases;
+      if (c.max > b.upper_bound) ++g.above_bound_cases;
+    }
+    g.cases = static_cast<int>(g.per_case.size());
+    const double n = std::max(1, g.cases);
+    g.avg /= n;
+    g.best_known /= n;
+    g.upper_bound /= n;
+    g.gap_best = g.best_known - g.avg;
+    g.gap_bound = g.upper_bound - g.avg;
+    out.push_back(std::move(g));
+  }
+  return out;
+}
+
+std::string gaps_csv(const std::vector<StrategyGap>& gaps) {
+  std::string s = "strategy,case,avg_debris,max_debris,best_known,upper_bound,gap_best,gap_bound\n";
+  for (const auto& g : gaps) {
+    s += fmt::format("{},all,{:.4f},,{:.4f},{:.4f},{:.4f},{:.4f}\n", g.strategy, g.avg, g.best_known,
+                     g.upper_bound, g.gap_best, g.gap_bound);
+    for (const auto& c : g.per_case)
+      s += fmt::format("{},{},{:.4f},{},{},{},{:.4f},{:.4f}\n", g.strategy, c.test_case, c.avg, c.max,
+                       c.best_known, c.upper_bound, c.best_known - c.avg, c.upper_bound - c.avg);
+  }
+  return s;
+}
+
+std::string gaps_markdown(const std::vector<StrategyGap>& gaps) {
+  std::string s =
+      "| strategy | avg debris | best known | gap to best known | bound | gap to bound | cases some trial "
+      "beat "
+      "the best known |\n|---|---|---|---|---|---|---|\n";
+  for (const auto& g : gaps)
+    s += fmt::format("| {} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {} |\n", g.strategy, g.avg,
+                     g.best_known, g.gap_best, g.upper_bound, g.gap_bound, g.above_best_cases);
+  return s;
+}
+
+}  // namespace kessler

@@ -1,0 +1,653 @@
+#include "kessler/plan/bound.hpp"
+
+#include <fmt/core.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <functional>
+#include <limits>
+#include <stdexcept>
+#include <unordered_map>
+
+#include "kessler/astro/elements.hpp"
+#include "kessler/plan/episode.hpp"
+#include "kessler/plan/planner.hpp"
+
+namespace kessler {
+
+namespace {
+constexpr double INF = std::numeric_limits<double>::infinity();
+// Rounding allowances: a bound is lowered by these so that the float arithmetic of the model
+// (a departure evaluated half a second before its crossing) can never put a real leg below it.
+constexpr double DV_SLACK = 1e-9;    // km/s
+constexpr double TIME_SLACK = 1e-3;  // s
+constexpr int LEAD_GROUP = 4;        // crossings whose detour leads share one phasing bound
+constexpr double DETOUR_GRID_KM = 0.25;
+
+double service_s(const Config& c) { return c.depot.service_time_h * 3600.0; }
+bool tanker_mode(const Config& c) { return c.depot.refuel == "tanker"; }
+
+// Least dv of a detour's Hohmann part (leg to r_to + dr, then the coplanar correction back) over
+// dr in [-max, max], on a grid of DETOUR_GRID_KM lowered by twice the largest step between grid
+// neighbours (the function is smooth: it cannot dip further between two grid points).
+double detour_hohmann_dv(double r_from, double r_to, double theta, double max_km) {
+  double best = INF, worst_step = 0.0, prev = NAN;
+  for (double dr = -max_km; dr <= max_km + 1e-9; dr += DETOUR_GRID_KM) {
+    const double h = astro::hohmann_plane_change(r_from, r_to + dr, theta).dv_total +
+                     (dr == 0.0 ? 0.0 : astro::hohmann(r_to + dr, r_to).dv_total);
+    best = std::min(best, h);
+    if (!std::isnan(prev)) worst_step = std::max(worst_step, std::abs(h - prev));
+    prev = h;
+  }
+  return std::max(0.0, best - 2.0 * worst_step);
+}
+}  // namespace
+
+// ---------------------------------------------------------------- leg bounds
+
+LegBounds::LegBounds(const Scenario& sc, const Config& c, bool with_detours, int buckets)
+    : m_n(static_cast<int>(sc.debris.size())),
+      m_nodes(m_n + static_cast<int>(sc.depots.size())),
+      m_buckets(std::max(1, buckets)),
+      m_t_max(c.t_max()),
+      m_width(c.t_max() / std::max(1, buckets)),
+      m_detours(with_detours) {
+  const std::size_t size = static_cast<std::size_t>(m_nodes) * m_nodes * m_buckets;
+  m_dv.assign(size, INF);
+  m_dur.assign(size, INF);
+  auto orbit = [&](int node) -> const CircularOrbit& {
+    return node < m_n ? sc.debris[node].orbit : sc.depots[node - m_n];
+  };
+  for (int a = 0; a < m_nodes; ++a)
+    for (int b = 0; b < m_nodes; ++b)
+      if (a != b && (a < m_n || b < m_n)) fill_pair(a, b, orbit(a), orbit(b), c);
+}
+
+int LegBounds::bucket(double t) const {
+  if (!(t > 0.0)) return 0;
+  return std::min(m_buckets - 1, static_cast<int>(t / m_width));
+}
+
+void LegBounds::fill_pair(int from, int to, const CircularOrbit& A, const CircularOrbit& B, const Config& c) {
+  // Per bucket, the least dv and duration of the legs departing in it; suffix minima below.
+  std::vector<double> dv(m_buckets, INF), dur(m_buckets, INF);
+  auto add = [&](double t_dep, double d, double time) {
+    if (!(d < INF) || t_dep + time > m_t_max + TIME_SLACK) return;
+    const int b = bucket(t_dep);
+    dv[b] = std::min(dv[b], d);
+    dur[b] = std::min(dur[b], time);
+  };
+  const auto leg = transfer_leg(A, B);
+  const bool detour = m_detours && to < m_n;
+  const double max_km = c.hazard.max_detour_km;
+  double detour_dv = 0.0, detour_time = 0.0;
+  if (detour) {
+    const double theta = std::acos(std::clamp(A.h.dot(B.h), -1.0, 1.0));
+    detour_dv = detour_hohmann_dv(A.a, B.a, std::min(theta, astro::PI), max_km);
+    detour_time = astro::hohmann_plane_change(A.a, B.a - max_km, std::min(theta, astro::PI)).tof +
+                  astro::hohmann(B.a - max_km, B.a).tof;
+  }
+  const Vec3 nodes = A.h.cross(B.h);
+  const double theta = std::atan2(nodes.norm(), std::clamp(A.h.dot(B.h), -1.0, 1.0));
+  if (!(theta > c.transfer.plane_tolerance_rad)) {
+    // Coplanar: departure at once, any lead can arrive; only the Hohmann parts are bounded.
+    for (int b = 0; b < m_buckets; ++b) {
+      add(b * m_width, leg.dv_total, leg.tof);
+      if (detour) add(b * m_width, detour_dv, detour_time);
+    }
+  } else {
+    const Vec3 N = nodes / nodes.norm();
+    const double half = astro::PI / A.n;  // between crossings of +N and -N
+    const double t0 = std::fmod(astro::wrap_two_pi(A.angle_of(N) - A.u0), astro::PI) / A.n;
+    // The lead of the detour arrival relative to the direct one: the detour's Hohmann leg and the
+    // correction back take T1(dr) + T2(dr) instead of T1(0), and arrive on the other node.
+    const double d_lo = B.n * (astro::hohmann_plane_change(A.a, B.a - max_km, theta).tof +
+                               astro::hohmann(B.a - max_km, B.a).tof - leg.tof) -
+                        astro::PI;
+    const double d_hi = B.n * (astro::hohmann_plane_change(A.a, B.a + max_km, theta).tof +
+                               astro::hohmann(B.a + max_km, B.a).tof - leg.tof) -
+                        astro::PI;
+    double g_lo = INF, g_hi = -INF, g_t = 0.0;
+    bool g_zero = false;
+    int in_group = 0;
+    auto flush = [&] {
+      if (in_group == 0) return;
+      const PhasingBound ph = g_zero ? PhasingBound{} : phasing_lower_bound(B.a, g_lo, g_hi, c);
+      add(g_t, detour_dv + ph.dv - DV_SLACK, detour_time + ph.time - TIME_SLACK);
+      g_lo = INF;
+      g_hi = -INF;
+      g_zero = false;
+      in_group = 0;
+    };
+    for (double tc = t0; tc <= m_t_max; tc += half) {
+      const double t_eval = std::max(0.0, tc - 0.5);
+      const TransferCost cost = transfer_cost(A, B, t_eval, c, leg);
+      add(tc, cost.dv - DV_SLACK, cost.duration - (tc - t_eval) - TIME_SLACK);
+      if (!detour) continue;
+      // direct arrival lead: the target's angle past the node opposite the departure
+      const Vec3 d_dep = A.direction_at_u(A.u_at(tc));
+      const double lead = astro::wrap_two_pi(B.u_at(tc + leg.tof) - B.angle_of(-1.0 * d_dep));
+      const double lo = lead + d_lo, hi = lead + d_hi;
+      if (lo < 0.0 || hi >= astro::TWO_PI) g_zero = true;  // passes a lead needing no phasing
+      g_lo = std::min(g_lo, lo);
+      g_hi = std::max(g_hi, hi);
+      if (in_group++ == 0) g_t = tc;
+      if (in_group == LEAD_GROUP) flush();
+    }
+    flush();
+  }
+  for (int b = m_buckets - 2; b >= 0; --b) {
+    dv[b] = std::min(dv[b], dv[b + 1]);
+    dur[b] = std::min(dur[b], dur[b + 1]);
+  }
+  for (int b = 0; b < m_buckets; ++b) {
+    m_dv[index(from, to, b)] = std::max(0.0, dv[b]);
+    m_dur[index(from, to, b)] = std::max(0.0, dur[b]);
+  }
+}
+
+// ---------------------------------------------------------------- the relaxation's bound
+
+namespace {
+// The k cheapest edges of a forest over `nodes` (Kruskal's order), as prefix sums: by the greedy
+// property of the graphic matroid, no forest of k edges weighs less, and the legs between the
+// visits of a mission's tank segments form a forest (paths on distinct debris).
+std::vector<double> forest_prefix(const std::vector<int>& nodes, int limit,
+                                  const std::function<double(int, int)>& weight) {
+  struct E {
+    double w;
+    int a, b;
+  };
+  std::vector<E> edges;
+  const int n = static_cast<int>(nodes.size());
+  edges.reserve(static_cast<std::size_t>(n) * (n - 1) / 2);
+  for (int x = 0; x < n; ++x)
+    for (int y = x + 1; y < n; ++y) {
+      const double w = weight(nodes[x], nodes[y]);
+      if (w < INF) edges.push_back({w, x, y});
+    }
+  std::sort(edges.begin(), edges.end(), [](const E& a, const E& b) { return a.w < b.w; });
+  std::vector<int> parent(n);
+  for (int i = 0; i < n; ++i) parent[i] = i;
+  auto find = [&](int x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  };
+  std::vector<double> p(1, 0.0);
+  for (const E& e : edges) {
+    if (static_cast<int>(p.size()) > limit) break;
+    const int ra = find(e.a), rb = find(e.b);
+    if (ra == rb) continue;
+    parent[ra] = rb;
+    p.push_back(p.back() + e.w);
+  }
+  return p;  // p[k] for k < p.size(); a larger forest does not exist
+}
+}  // namespace
+
+Forests forests(const LegBounds& lb, const std::vector<int>& nodes, double time) {
+  const int b = lb.bucket(time);
+  const int limit = static_cast<int>(nodes.size());
+  Forests f;
+  f.dv = forest_prefix(nodes, limit,
+                       [&](int p, int q) { return std::min(lb.dv_at(p, q, b), lb.dv_at(q, p, b)); });
+  f.duration = forest_prefix(
+      nodes, limit, [&](int p, int q) { return std::min(lb.duration_at(p, q, b), lb.duration_at(q, p, b)); });
+  return f;
+}
+
+int remaining_visits_bound(const LegBounds& lb, const RelaxedState& s, const Config& c) {
+  return remaining_visits_bound(lb, s, c, forests(lb, s.unvisited, s.time));
+}
+
+int remaining_visits_bound(const LegBounds& lb, const RelaxedState& s, const Config& c,
+                           const Forests& forests) {
+  const int b = lb.bucket(s.time);
+  const bool tanker = tanker_mode(c);
+  const int n_depots = lb.nodes() - lb.n_debris();
+  const double t_left = c.t_max() - s.time, F = c.dv_max();
+  // Per unvisited debris: its in-leg from another debris or the node the servicer is on now, and
+  // (depot mode) the leg into it out of a depot and the leg from it to a depot.
+  std::vector<double> in_dv, in_dur, entry_dv, entry_dur, exit_dv, exit_dur;
+  auto to_depot = [&](int from, double& dv, double& dur) {
+    dv = dur = INF;
+    for (int k = 0; k < n_depots; ++k) {
+      dv = std::min(dv, lb.dv_at(from, lb.depot_node(k), b));
+      dur = std::min(dur, lb.duration_at(from, lb.depot_node(k), b));
+    }
+  };
+  for (int j : s.unvisited) {
+    double d = lb.dv_at(s.node, j, b), t = lb.duration_at(s.node, j, b);
+    for (int p : s.unvisited)
+      if (p != j) {
+        d = std::min(d, lb.dv_at(p, j, b));
+        t = std::min(t, lb.duration_at(p, j, b));
+      }
+    if (!(d <= F + 1e-9) || !(t <= t_left + TIME_SLACK)) continue;  // no tank or time left reaches it
+    in_dv.push_back(d);
+    in_dur.push_back(t);
+    if (tanker) continue;
+    double ed = INF, et = INF;
+    for (int k = 0; k < n_depots; ++k) {
+      ed = std::min(ed, lb.dv_at(lb.depot_node(k), j, b));
+      et = std::min(et, lb.duration_at(lb.depot_node(k), j, b));
+    }
+    entry_dv.push_back(ed);
+    entry_dur.push_back(et);
+    double xd, xt;
+    to_depot(j, xd, xt);
+    exit_dv.push_back(xd);
+    exit_dur.push_back(xt);
+  }
+  if (!tanker && s.node < lb.n_debris()) {  // the first refuel may leave from where it is now
+    double xd, xt;
+    to_depot(s.node, xd, xt);
+    exit_dv.push_back(xd);
+    exit_dur.push_back(xt);
+  }
+  auto prefix = [](std::vector<double>& v) {
+    std::sort(v.begin(), v.end());
+    std::vector<double> p(v.size() + 1, 0.0);
+    for (std::size_t i = 0; i < v.size(); ++i) p[i + 1] = p[i] + v[i];
+    return p;
+  };
+  const auto sdv = prefix(in_dv), sdur = prefix(in_dur);
+  const auto& fdv = forests.dv;
+  const auto& fdur = forests.duration;
+  // the first leg from where the servicer is now
+  double first_dv = INF, first_dur = INF;
+  for (int j : s.unvisited) {
+    first_dv = std::min(first_dv, lb.dv_at(s.node, j, b));
+    first_dur = std::min(first_dur, lb.duration_at(s.node, j, b));
+  }
+  // legs between visits inside the r + 1 segments: at least m - r - 1, a forest
+  auto forest = [&](const std::vector<double>& f, int k) {
+    return k <= 0 ? 0.0 : k < static_cast<int>(f.size()) ? f[k] : INF;
+  };
+  const auto edv = prefix(entry_dv), edur = prefix(entry_dur), xdv = prefix(exit_dv), xdur = prefix(exit_dur);
+  // With r refuels (depot mode): r distinct visits are entered from a depot and r legs (from
+  // distinct debris) go to one; each is at least the r cheapest of its kind. The other m - r
+  // visits have in-legs. All of it is paid from the fuel left plus at most a tank per refuel.
+  // Tanker: a refuel is the service alone and every visit has its in-leg.
+  const int m_all = static_cast<int>(in_dv.size());
+  const double service = service_s(c);
+  int best = 0;
+  for (int m = 1; m <= m_all; ++m) {
+    const int r_max = s.eligible ? m : m - 1;  // a refuel needs a visit since the last one
+    for (int r = 0; r <= r_max; ++r) {
+      double dv, dur;
+      // the first leg counts unless the mission may refuel before its next visit
+      const bool first = !(s.eligible && r > 0) || tanker;
+      const double f_dv = first ? first_dv : 0.0, f_dur = first ? first_dur : 0.0;
+      if (tanker) {
+        dv = std::max(sdv[m], forest(fdv, m - 1) + f_dv);
+        dur = std::max(sdur[m], forest(fdur, m - 1) + f_dur) + r * service;
+      } else {
+        if (r > static_cast<int>(exit_dv.size()) - 1 + (s.node < lb.n_debris() ? 0 : 1)) break;
+        dv = std::max(sdv[m - r], forest(fdv, m - r - 1) + f_dv) + edv[r] + xdv[r];
+        dur = std::max(sdur[m - r], forest(fdur, m - r - 1) + f_dur) + edur[r] + xdur[r] + r * service;
+        if (r > 0 && !(xdv[1] <= s.fuel + 1e-9)) break;  // the first segment must reach a depot
+      }
+      if (!(dur <= t_left + TIME_SLACK)) continue;
+      if (dv <= s.fuel + r * F + 1e-9) {
+        best = m;
+        break;
+      }
+    }
+  }
+  return best;
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+struct Deadline {
+  Clock::time_point at;
+  mutable unsigned counter = 0;
+  mutable bool hit = false;
+  [[nodiscard]] bool passed() const {
+    if (hit) return true;
+    if ((++counter & 63U) == 0 && Clock::now() >= at) hit = true;
+    return hit;
+  }
+};
+
+// ---------------------------------------------------------------- the relaxation, solved
+
+// Unvisited set of up to 128 debris as two words.
+struct Bits {
+  std::array<std::uint64_t, 2> w{0, 0};
+  void set(int j) { w[j >> 6] |= 1ULL << (j & 63); }
+  void reset(int j) { w[j >> 6] &= ~(1ULL << (j & 63)); }
+  [[nodiscard]] bool test(int j) const { return (w[j >> 6] >> (j & 63)) & 1ULL; }
+  bool operator==(const Bits& o) const { return w == o.w; }
+};
+
+struct Key {
+  Bits unvisited;
+  int node;
+  bool eligible;
+  bool operator==(const Key& o) const {
+    return unvisited == o.unvisited && node == o.node && eligible == o.eligible;
+  }
+};
+struct KeyHash {
+  std::size_t operator()(const Key& k) const {
+    std::uint64_t h = k.unvisited.w[0] * 0x9E3779B97F4A7C15ULL ^ (k.unvisited.w[1] + 0x632BE59BD9B4E019ULL);
+    h ^= (static_cast<std::uint64_t>(k.node) << 1 | static_cast<std::uint64_t>(k.eligible)) *
+         0xBF58476D1CE4E5B9ULL;
+    return static_cast<std::size_t>(h ^ (h >> 31));
+  }
+};
+
+// Depth-first search of the relaxed model (every leg at its lower bound, which only grows with
+// the departure time): is there a mission of `target` visits? States with the same unvisited set,
+// node and eligibility and no more fuel and no less time than one already searched are skipped.
+class RelaxedSearch {
+ public:
+  RelaxedSearch(const LegBounds& lb, const Config& c, const Deadline& dl, std::size_t memory_limit)
+      : m_lb(lb), m_c(c), m_dl(dl), m_memory_limit(memory_limit) {}
+
+  // 1: found, 0: none exists, -1: stopped by the deadline.
+  int search(const RelaxedState& root, int target) {
+    m_target = target;
+    m_seen.clear();
+    m_memory = 0;
+    RelaxedState s = root;
+    Bits u;
+    for (int j : s.unvisited) u.set(j);
+    const int r = dfs(s, u, 0);
+    return r;
+  }
+  [[nodiscard]] std::uint64_t nodes() const { return m_nodes; }
+  [[nodiscard]] std::size_t peak_memory() const { return m_peak; }
+
+ private:
+  struct Child {
+    int bound;
+    double dv;
+    RelaxedState state;
+  };
+  bool dominated(const RelaxedState& s, const Bits& u) {
+    auto& list = m_seen[Key{u, s.node, s.eligible}];
+    for (const auto& [t, f] : list)
+      if (t <= s.time && f >= s.fuel) return true;
+    if (m_memory < m_memory_limit) {
+      list.emplace_back(s.time, s.fuel);
+      m_memory += sizeof(std::pair<double, double>) + (list.size() == 1 ? 96 : 0);
+      m_peak = std::max(m_peak, m_memory);
+    }
+    return false;
+  }
+  int dfs(const RelaxedState& s, const Bits& u, int visits) {
+    if (visits >= m_target) return 1;
+    if (m_dl.passed()) return -1;
+    if (dominated(s, u)) return 0;
+    ++m_nodes;
+    std::vector<Child> kids;
+    const double t_max = m_c.t_max();
+    const Forests fo = forests(m_lb, s.unvisited, s.time);  // valid for every child (a subset, later)
+    auto consider = [&](RelaxedState&& k, int gained, double dv) {
+      const int b = visits + gained + remaining_visits_bound(m_lb, k, m_c, fo);
+      if (b >= m_target) kids.push_back({b, dv, std::move(k)});
+    };
+    for (int j : s.unvisited) {
+      const double dv = m_lb.dv(s.node, j, s.time), dur = m_lb.duration(s.node, j, s.time);
+      if (dv > s.fuel + 1e-9 || s.time + dur > t_max + TIME_SLACK) continue;
+      RelaxedState k{j, s.time + dur, s.fuel - dv, true, {}};
+      k.unvisited.reserve(s.unvisited.size() - 1);
+      for (int x : s.unvisited)
+        if (x != j) k.unvisited.push_back(x);
+      consider(std::move(k), 1, dv);
+    }
+    if (s.eligible) {
+      if (tanker_mode(m_c)) {
+        if (s.time + service_s(m_c) <= t_max)
+          consider({s.node, s.time + service_s(m_c), m_c.dv_max(), false, s.unvisited}, 0, 0.0);
+      } else {
+        for (int d = 0; d < m_lb.nodes() - m_lb.n_debris(); ++d) {
+          const int node = m_lb.depot_node(d);
+          const double dv = m_lb.dv(s.node, node, s.time);
+          const double t = s.time + m_lb.duration(s.node, node, s.time) + service_s(m_c);
+          if (dv <= s.fuel + 1e-9 && t <= t_max + TIME_SLACK)
+            consider({node, t, m_c.dv_max(), false, s.unvisited}, 0, dv);
+        }
+      }
+    }
+    std::sort(kids.begin(), kids.end(), [](const Child& a, const Child& b) {
+      return a.bound != b.bound ? a.bound > b.bound : a.dv < b.dv;
+    });
+    for (const auto& k : kids) {
+      Bits ku = u;
+      if (k.state.node < m_lb.n_debris() && u.test(k.state.node)) ku.reset(k.state.node);
+      const int gained = k.state.unvisited.size() < s.unvisited.size() ? 1 : 0;
+      const int r = dfs(k.state, ku, visits + gained);
+      if (r != 0) return r;
+    }
+    return 0;
+  }
+  const LegBounds& m_lb;
+  const Config& m_c;
+  const Deadline& m_dl;
+  std::size_t m_memory_limit, m_memory = 0, m_peak = 0;
+  int m_target = 0;
+  std::uint64_t m_nodes = 0;
+  std::unordered_map<Key, std::vector<std::pair<double, double>>, KeyHash> m_seen;
+};
+
+// ---------------------------------------------------------------- the hazard-free model, searched
+
+RelaxedState relaxed_state(const Env& env, const LegBounds& lb) {
+  RelaxedState s;
+  const int loc = env.location();
+  s.node = loc >= 0 ? loc : lb.depot_node(-1 - loc);
+  s.time = env.time();
+  s.fuel = env.fuel();
+  s.eligible = env.refuel_eligible();
+  for (int j = 0; j < env.n_debris(); ++j)
+    if (!env.visited(j)) s.unvisited.push_back(j);
+  return s;
+}
+
+// Depth-first search of the real hazard-free environment for a mission of `target` visits;
+// children are the affordable actions whose visits plus the relaxation's bound reach the target.
+class ExactSearch {
+ public:
+  ExactSearch(const LegBounds& lb, const Config& c, const Deadline& dl) : m_lb(lb), m_c(c), m_dl(dl) {}
+  int search(const Env& root, int target, std::vector<int>& actions) {
+    m_target = target;
+    m_path.clear();
+    m_stack.assign(1, root);
+    const int r = dfs(0);
+    if (r == 1) actions = m_path;
+    return r;
+  }
+  [[nodiscard]] std::uint64_t nodes() const { return m_nodes; }
+
+ private:
+  struct Child {
+    int bound;
+    double dv;
+    int action;
+  };
+  int dfs(std::size_t level) {
+    if (m_stack[level].visited_count() >= m_target) return 1;
+    if (m_stack[level].done() || m_dl.passed()) return m_dl.hit ? -1 : 0;
+    ++m_nodes;
+    std::vector<Child> kids;
+    {
+      const Env& env = m_stack[level];
+      const RelaxedState here = relaxed_state(env, m_lb);
+      const ActionSpace as = env.actions();
+      const int v = env.visited_count();
+      const Forests fo = forests(m_lb, here.unvisited, here.time);  // valid for every child
+      for (int j : here.unvisited) {
+        if (!env.affordable(as.visit(j))) continue;
+        const TransferCost tc = env.transfer_cost(j);
+        RelaxedState k{j, env.time() + tc.duration, env.fuel() - tc.dv, true, {}};
+        for (int x : here.unvisited)
+          if (x != j) k.unvisited.push_back(x);
+        const int b = v + 1 + remaining_visits_bound(m_lb, k, m_c, fo);
+        if (b >= m_target) kids.push_back({b, tc.dv, as.visit(j)});
+      }
+      if (env.refuel_eligible() && env.affordable(as.refuel())) {
+        const TransferCost tc = env.action_cost(as.refuel());
+        const int node = env.tanker() ? here.node : m_lb.depot_node(env.nearest_depot().depot);
+        RelaxedState k{node, env.time() + tc.duration, m_c.dv_max(), false, here.unvisited};
+        const int b = v + remaining_visits_bound(m_lb, k, m_c, fo);
+        if (b >= m_target) kids.push_back({b, tc.dv, as.refuel()});
+      }
+    }
+    std::sort(kids.begin(), kids.end(), [](const Child& a, const Child& b) {
+      return a.bound != b.bound ? a.bound > b.bound : a.dv < b.dv;
+    });
+    if (m_stack.size() <= level + 1) m_stack.push_back(m_stack[level]);
+    for (const auto& k : kids) {
+      m_stack[level + 1] = m_stack[level];
+      m_stack[level + 1].step(k.action);
+      m_path.push_back(k.action);
+      const int r = dfs(level + 1);
+      if (r != 0) return r;
+      m_path.pop_back();
+    }
+    return 0;
+  }
+  const LegBounds& m_lb;
+  const Config& m_c;
+  const Deadline& m_dl;
+  int m_target = 0;
+  std::uint64_t m_nodes = 0;
+  std::vector<Env> m_stack;
+  std::vector<int> m_path;
+};
+
+Env hazard_free_start(const Config& config, std::shared_ptr<const Catalogue> catalogue, std::uint64_t seed) {
+  Env env(config, std::move(catalogue));
+  env.reset(seed, Env::default_hazard_seed(seed));
+  env.disable_hazards();
+  return env;
+}
+
+// Flies a planner on the hazard-free model; the executed actions and the debris visited.
+std::pair<int, std::vector<int>> fly(const Env& start, Planner& planner) {
+  Env env = start;
+  env.set_recording(true);
+  play_episode(env, planner, 0);
+  std::vector<int> actions;
+  for (const auto& e : env.log().trace)
+    if (e.executed && e.reward >= 0.0) actions.push_back(e.action);
+  return {env.visited_count(), actions};
+}
+
+}  // namespace
+
+int replay_hazard_free(const Config& config, std::shared_ptr<const Catalogue> catalogue, std::uint64_t seed,
+                       const std::vector<int>& actions, std::string* mission) {
+  Env env = hazard_free_start(config, std::move(catalogue), seed);
+  for (int a : actions) {
+    if (env.done() || !env.valid(a))
+      throw std::logic_error(fmt::format("replay: action {} is not valid at step {}", a, env.steps()));
+    const StepResult r = env.step(a);
+    if (r.reward < 0.0)
+      throw std::logic_error(
+          fmt::format("replay: action {} ended the mission ({})", a, reason_name(r.reason)));
+  }
+  if (mission) *mission = env.log().mission_string();
+  return env.visited_count();
+}
+
+BoundResult bound_case(const Config& config, std::shared_ptr<const Catalogue> catalogue, int test_case,
+                       std::uint64_t seed, const BoundOptions& o) {
+  if (!(o.time_limit_s > 0.0))
+    throw std::invalid_argument(
+        fmt::format("bound: the time limit must be positive (got {})", o.time_limit_s));
+  const auto t0 = Clock::now();
+  BoundResult res;
+  res.test_case = test_case;
+  res.scenario_seed = seed;
+  const Env start = hazard_free_start(config, catalogue, seed);
+  if (start.n_debris() > 128)
+    throw std::invalid_argument(
+        fmt::format("bound: at most 128 debris per scenario (scenario.n_debris = {})", start.n_debris()));
+  const LegBounds direct(start.scenario(), config, false, o.buckets);
+  const LegBounds any(start.scenario(), config, true, o.buckets);
+  // 1. best known: greedy, then beam search with a wider beam
+  {
+    GreedySequence greedy;
+    auto [v, acts] = fly(start, greedy);
+    res.best_known = v;
+    res.best_actions = acts;
+    res.best_source = "greedy";
+    BeamParams bp = config.beam;
+    bp.width = o.beam_width;
+    bp.depth = o.beam_depth;
+    BeamSearch beam(bp);
+    auto [vb, ab] = fly(start, beam);
+    if (vb > res.best_known) {
+      res.best_known = vb;
+      res.best_actions = ab;
+      res.best_source = "beam";
+    }
+  }
+  const double limit = o.time_limit_s;
+  auto seconds = [&] { return std::chrono::duration<double>(Clock::now() - t0).count(); };
+  // 2. the hazard-free model: refute targets from the relaxation's bound down to best known + 1
+  Env root = start;
+  root.set_recording(false);
+  const RelaxedState rs = relaxed_state(root, direct);
+  int hf = remaining_visits_bound(direct, rs, config);
+  {
+    Deadline dl{t0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(0.6 * limit))};
+    ExactSearch ex(direct, config, dl);
+    while (hf > res.best_known) {
+      std::vector<int> acts;
+      const int r = ex.search(root, hf, acts);
+      if (r < 0) break;
+      if (r == 1) {
+        res.best_known = hf;
+        res.best_actions = acts;
+        res.best_source = "search";
+        break;
+      }
+      --hf;  // no mission of hf visits
+    }
+    res.nodes = ex.nodes();
+  }
+  // 3. every trial: the relaxation with detours, solved from its bound down
+  const RelaxedState ra = relaxed_state(root, any);
+  int ub = std::max(res.best_known, remaining_visits_bound(any, ra, config));
+  {
+    Deadline dl{t0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(limit))};
+    RelaxedSearch rx(any, config, dl, o.memory_limit_bytes);
+    res.upper_bound_exact = false;
+    while (true) {
+      if (ub <= res.best_known) {
+        res.upper_bound_exact = true;
+        break;
+      }
+      const int r = rx.search(ra, ub);
+      if (r < 0) break;
+      if (r == 1) {
+        res.upper_bound_exact = true;
+        break;
+      }
+      --ub;
+    }
+    res.relaxed_nodes = rx.nodes();
+    res.memory_bytes = direct.memory_bytes() + any.memory_bytes() + rx.peak_memory();
+  }
+  res.upper_bound = ub;
+  res.hazard_free_bound = std::min(hf, ub);
+  res.proven = res.hazard_free_bound == res.best_known;
+  // 4. the best known mission, replayed
+  const int replayed = replay_hazard_free(config, catalogue, seed, res.best_actions, &res.mission);
+  if (replayed != res.best_known)
+    throw std::logic_error(
+        fmt::format("bound: the best mission replays to {} visits, not {}", replayed, res.best_known));
+  res.seconds = seconds();
+  return res;
+}
+
+}  // namespace kessler

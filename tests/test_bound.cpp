@@ -1,0 +1,243 @@
+// Bounds (MODEL.md section 8, docs/bounds.md): the phasing and leg lower bounds against the model
+// itself, the exact search against an exhaustive enumeration written here, and the upper bound
+// against every episode of a test evaluation with hazards.
+#include <fmt/core.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include "kessler/astro/elements.hpp"
+#include "kessler/eval/bounds.hpp"
+#include "kessler/util/rng.hpp"
+
+using namespace kessler;
+
+namespace {
+
+std::shared_ptr<const Catalogue> catalogue() {
+  static auto c = load_catalogue(Config{});
+  return c;
+}
+
+Config small(const std::string& name, int n) {
+  Config c = preset(name);
+  c.scenario.n_debris = n;
+  return c;
+}
+
+// The most debris any hazard-free mission visits, by trying every affordable action in every
+// state (no bound, no ordering): an independent reference for the exact search.
+int exhaustive(const Env& env) {
+  int best = env.visited_count();
+  if (env.done()) return best;
+  for (int a = 0; a < env.n_actions(); ++a) {
+    if (!env.affordable(a)) continue;
+    Env next = env;
+    next.step(a);
+    best = std::max(best, exhaustive(next));
+  }
+  return best;
+}
+
+Env hazard_free(const Config& c, std::uint64_t seed) {
+  Env env(c, catalogue());
+  env.reset(seed, 1);
+  env.disable_hazards();
+  env.set_recording(false);
+  return env;
+}
+
+}  // namespace
+
+// Reference: best_phasing (the model's own choice, itself checked against the brute force over
+// every k in test_mission) sampled densely inside each interval.
+TEST(Bounds, PhasingLowerBoundHoldsInsideItsIntervalAndIsTightAtAPoint) {
+  const Config c = preset("paper");
+  Rng rng(7);
+  for (int trial = 0; trial < 200; ++trial) {
+    const double r = 6378.137 + 650.0 + 200.0 * rng.uniform();
+    const double lo = 0.01 + 6.2 * rng.uniform();
+    const double hi = std::min(astro::TWO_PI - 1e-3, lo + 0.3 * rng.uniform());
+    const PhasingBound b = phasing_lower_bound(r, lo, hi, c);
+    for (int k = 0; k <= 200; ++k) {
+      const double lead = lo + (hi - lo) * k / 200.0;
+      const double gap = 2.0 * r * std::sin(0.5 * lead);
+      if (std::abs(gap) < c.transfer.phasing_gap_km) {
+        EXPECT_EQ(b.dv, 0.0);
+        continue;
+      }
+      const PhasingChoice p = best_phasing(r, lead, c);
+      if (!p.feasible) continue;
+      ASSERT_GE(p.dv, b.dv - 1e-12) << "r " << r << " lead " << lead << " in [" << lo << ", " << hi << "]";
+      ASSERT_GE(p.time, b.time - 1e-6) << "r " << r << " lead " << lead;
+    }
+    // a single lead: the bound is the choice itself
+    const PhasingChoice p = best_phasing(r, lo, c);
+    const PhasingBound one = phasing_lower_bound(r, lo, lo, c);
+    if (p.feasible && 2.0 * r * std::sin(0.5 * lo) >= c.transfer.phasing_gap_km) {
+      EXPECT_NEAR(one.dv, p.dv, 1e-12);
+      EXPECT_NEAR(one.time, p.time, 1e-6);
+    }
+  }
+}
+
+// Reference: the model's transfer (plan_transfer, direct and with every detour offset) from random
+// states of a real scenario; the servicer sits at the phase of the debris it is on.
+TEST(Bounds, LegBoundsAreBelowEveryDirectAndDetourLegTheModelFlies) {
+  const Config c = preset("paper");
+  Env env(c, catalogue());
+  env.reset(test_scenario_seed(3), 1);
+  const Scenario& sc = env.scenario();
+  const LegBounds direct(sc, c, false), any(sc, c, true);
+  const int n = env.n_debris();
+  Rng rng(11);
+  int checked = 0, detours = 0;
+  for (int trial = 0; trial < 400; ++trial) {
+    const int from = static_cast<int>(rng.uniform() * (n + 1)), to = static_cast<int>(rng.uniform() * n);
+    if (from == to) continue;
+    const CircularOrbit& A = from < n ? sc.debris[from].orbit : sc.depots[0];
+    const CircularOrbit& B = sc.debris[to].orbit;
+    const double t = rng.uniform() * c.t_max();
+    const TransferPlan p = plan_transfer(A, B, t, c);
+    if (p.feasible && t + p.duration <= c.t_max()) {
+      ASSERT_GE(p.dv, direct.dv(from, to, t)) << from << " -> " << to << " at " << t;
+      ASSERT_GE(p.duration, direct.duration(from, to, t)) << from << " -> " << to << " at " << t;
+      ASSERT_GE(p.dv, any.dv(from, to, t));
+      ++checked;
+    }
+    for (double dr : {-50.0, -31.5, -7.25, -0.25, 0.25, 3.0, 18.75, 50.0}) {
+      const TransferPlan d = plan_transfer(A, B, t, c, dr);
+      if (!d.feasible || t + d.duration > c.t_max()) continue;
+      ASSERT_GE(d.dv, any.dv(from, to, t)) << from << " -> " << to << " at " << t << " detour " << dr;
+      ASSERT_GE(d.duration, any.duration(from, to, t)) << from << " -> " << to << " detour " << dr;
+      ++detours;
+    }
+  }
+  EXPECT_GT(checked, 100);
+  EXPECT_GT(detours, 500);
+  // the depot legs too
+  for (int j = 0; j < n; ++j) {
+    const double t = rng.uniform() * c.t_max();
+    const TransferPlan p = plan_transfer(sc.debris[j].orbit, sc.depots[0], t, c);
+    if (p.feasible && t + p.duration <= c.t_max()) { EXPECT_GE(p.dv, direct.dv(j, direct.depot_node(0), t)); }
+  }
+}
+
+// The exact search proves the optimum of small hazard-free cases; the exhaustive enumeration above
+// must agree, in the depot and in the tanker regime.
+TEST(Bounds, ExactSearchEqualsExhaustiveEnumerationOnSmallCases) {
+  BoundOptions o;
+  o.time_limit_s = 20.0;
+  o.beam_width = 2;
+  o.beam_depth = 1;  // a weak first mission, so the search has to find the best one itself
+  int short_of_all = 0, found_by_search = 0;
+  for (const char* name : {"paper", "tanker", "coplanar-depot"})
+    for (int n : {5, 6, 8})
+      for (int k = 0; k < 2; ++k) {
+        if (n == 8 && std::string(name) == "tanker") continue;  // 8! orders x refuels: too many to enumerate
+        const Config c = small(name, n);
+        const std::uint64_t seed = test_scenario_seed(200 + k);
+        const int truth = exhaustive(hazard_free(c, seed));
+        const BoundResult r = bound_case(c, catalogue(), 200 + k, seed, o);
+        SCOPED_TRACE(fmt::format("{} n={} case {}", name, n, 200 + k));
+        EXPECT_TRUE(r.proven);
+        EXPECT_EQ(r.best_known, truth);
+        EXPECT_EQ(r.hazard_free_bound, truth);
+        EXPECT_GE(r.upper_bound, truth);
+        EXPECT_EQ(replay_hazard_free(c, catalogue(), seed, r.best_actions), truth);
+        short_of_all += truth < n;
+        found_by_search += r.best_source == "search";
+      }
+  EXPECT_GT(short_of_all, 3);  // the cases are not all "visit everything"
+  fmt::print("{} of the small cases cannot visit every debris, {} optima found by the search itself\n",
+             short_of_all, found_by_search);
+}
+
+// No episode of any strategy, hazards included, exceeds its case's upper bound.
+TEST(Bounds, NoEpisodeOfAnyStrategyExceedsTheUpperBound) {
+  BoundOptions o;
+  o.time_limit_s = 2.0;
+  o.beam_width = 4;
+  o.beam_depth = 2;
+  for (const char* name : {"paper", "tanker"})
+    for (int n : {8, 50}) {
+      Config c = small(name, n);
+      c.mcts.simulations = 40;
+      EvalOptions eo;
+      eo.jobs = 2;
+      eo.progress = false;
+      eo.params.mcts = c.mcts;
+      eo.params.beam = c.beam;
+      const int cases = n == 8 ? 4 : 2, trials = n == 8 ? 4 : 2;
+      std::vector<EvalJob> jobs;
+      for (const char* s : {"greedy-greedy", "mcts", "beam", "random"}) jobs.push_back({s, cases, trials, 0});
+      const auto episodes = evaluate(c, jobs, eo);
+      BoundJob bj;
+      bj.cases = cases;
+      bj.jobs = 2;
+      bj.progress = false;
+      bj.options = o;
+      const auto bounds = bound_cases(c, bj);
+      for (const auto& e : episodes) {
+        const BoundResult& b = bounds[e.test_case];
+        ASSERT_LE(e.debris_visited, b.upper_bound)
+            << name << " n=" << n << " " << e.strategy << " case " << e.test_case << " trial " << e.trial;
+        ASSERT_GE(b.upper_bound, b.best_known);
+        ASSERT_GE(b.hazard_free_bound, b.best_known);
+      }
+    }
+}
+
+TEST(Bounds, CsvRoundTripGapsAndBadInput) {
+  BoundResult a;
+  a.test_case = 3;
+  a.scenario_seed = test_scenario_seed(3);
+  a.best_known = 9;
+  a.best_source = "search";
+  a.hazard_free_bound = 9;
+  a.proven = true;
+  a.upper_bound = 12;
+  a.mission = "DEBRIS_1 -> REFUEL -> DEBRIS_2";
+  const auto dir = std::filesystem::temp_directory_path() / "kessler_bounds_test";
+  std::filesystem::create_directories(dir);
+  const std::string path = (dir / "bounds.csv").string();
+  write_atomic(path, bounds_csv({a}, 60.0));
+  double limit = 0;
+  const auto back = read_bounds_csv(path, &limit);
+  ASSERT_EQ(back.size(), 1U);
+  EXPECT_EQ(limit, 60.0);
+  EXPECT_EQ(back[0].best_known, 9);
+  EXPECT_EQ(back[0].upper_bound, 12);
+  EXPECT_TRUE(back[0].proven);
+  EXPECT_EQ(back[0].mission, a.mission);
+  // gaps: a strategy averaging 7.5 on case 3
+  StrategySummary s;
+  s.strategy = "greedy-greedy";
+  s.per_case.push_back({3, 7.5, 7, 8});
+  const auto g = strategy_gaps({s}, back);
+  EXPECT_DOUBLE_EQ(g[0].gap_best, 1.5);
+  EXPECT_DOUBLE_EQ(g[0].gap_bound, 4.5);
+  s.per_case[0].test_case = 4;
+  EXPECT_THROW((void)strategy_gaps({s}, back), std::invalid_argument);
+  // a malformed row names the file and line
+  {
+    std::ofstream out(path, std::ios::app);
+    out << "4,1000004,x,greedy,9,1,12,1,3,1.0,1,1,1.0,60,\"DEBRIS_1\"\n";
+  }
+  try {
+    (void)read_bounds_csv(path);
+    FAIL() << "a malformed row was accepted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("bounds.csv:3"), std::string::npos) << e.what();
+  }
+  BoundOptions o;
+  o.time_limit_s = 0.0;
+  EXPECT_THROW((void)bound_case(preset("paper"), catalogue(), 0, test_scenario_seed(0), o),
+               std::invalid_argument);
+  BoundJob bj;
+  bj.options.time_limit_s = -1.0;
+  EXPECT_THROW((void)bound_cases(preset("paper"), bj), std::invalid_argument);
+  std::filesystem::remove_all(dir);
+}
