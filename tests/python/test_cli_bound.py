@@ -1,0 +1,71 @@
+"""kessler bound through the command line: rows, the gap table of kessler eval --bounds, and bad input
+(docs/bounds.md)."""
+import csv
+import subprocess
+
+
+def run(cmd, ok=True):
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    if ok:
+        assert p.returncode == 0, p.stderr + p.stdout
+    return p
+
+
+
+def small_config(tmp_path):
+    cfg = tmp_path / "small.toml"
+    cfg.write_text("[scenario]\nn_debris = 7\n")
+    return str(cfg)
+
+
+def test_bound_rows_eval_gaps_and_report(kessler_bin, tmp_path):
+    cfg = small_config(tmp_path)
+    out = tmp_path / "b"
+    run([kessler_bin, "bound", "--config", cfg, "--cases", "3", "--first-case", "120", "--time-limit", "5",
+         "--jobs", "2", "--quiet", "--out", str(out)])
+    rows = list(csv.DictReader(open(out / "bounds.csv")))
+    assert [int(r["case"]) for r in rows] == [120, 121, 122]
+    for r in rows:
+        assert int(r["upper_bound"]) >= int(r["hazard_free_bound"]) >= int(r["best_known"]) >= 1
+        assert r["proven"] == "1"  # seven debris: the search ends well within 5 s
+        assert r["mission"].startswith("DEBRIS_")
+    ev = tmp_path / "e"
+    run([kessler_bin, "eval", "--config", cfg, "--strategies", "greedy-greedy,random", "--cases", "3",
+         "--first-case", "120", "--trials", "3", "--quiet", "--bounds", str(out), "--out", str(ev)])
+    md = (ev / "summary.md").read_text()
+    assert "gap to best known" in md
+    gaps = list(csv.DictReader(open(ev / "gaps.csv")))
+    for g in gaps:
+        if g["case"] != "all":
+            assert int(g["max_debris"]) <= int(g["upper_bound"])
+    run([kessler_bin, "report", str(ev)])
+    assert (ev / "bounds.png").exists()
+    # a rerun into the same folder keeps the finished cases
+    p = run([kessler_bin, "bound", "--config", cfg, "--cases", "3", "--first-case", "120", "--time-limit", "5",
+             "--quiet", "--out", str(out)])
+    assert "keeping 3 finished cases" in p.stderr
+
+
+def test_bound_bad_input_is_refused(kessler_bin, tmp_path):
+    cfg = small_config(tmp_path)
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "episodes.csv").write_text("x\n")
+    for args, needle in [(["--time-limit", "0"], "--time-limit"),
+                         (["--time-limit", "-3"], "--time-limit"),
+                         (["--first-case", "-1"], "--first-case"),
+                         (["--cases", "0"], "--cases"),
+                         (["--out", str(other)], "holds other results")]:
+        base = {"--cases": "1", "--time-limit": "1", "--out": str(tmp_path / "x")}
+        base.update(dict(zip(args[::2], args[1::2])))
+        cmd = [kessler_bin, "bound", "--config", cfg, "--quiet"] + [x for kv in base.items() for x in kv]
+        p = run(cmd, ok=False)
+        assert p.returncode != 0, args
+        assert needle in p.stderr + p.stdout, (args, p.stderr)
+    assert (other / "episodes.csv").read_text() == "x\n"
+    # bounds of another configuration are refused by eval --bounds
+    b = tmp_path / "b"
+    run([kessler_bin, "bound", "--config", cfg, "--cases", "1", "--time-limit", "1", "--quiet", "--out", str(b)])
+    p = run([kessler_bin, "eval", "--strategies", "greedy-greedy", "--cases", "1", "--trials", "1", "--quiet",
+             "--bounds", str(b), "--out", str(tmp_path / "e")], ok=False)
+    assert p.returncode != 0 and "another configuration" in p.stderr, p.stderr
