@@ -50,14 +50,36 @@ def per_case(rows):
     return out
 
 
+# The paper's figure of debris visited per strategy: its four modes in the order of its Table I,
+# RL-RL in blue (the text names that colour; the others follow matplotlib's default cycle, which
+# the paper's figure uses), then the planners beyond the paper.
+STRATEGY_STYLE = [
+    ("rl-rl", "RL-RL", "tab:blue"),
+    ("rl-greedy", "RL + Greedy CA", "tab:orange"),
+    ("greedy-rl", "Greedy + RL CA", "tab:green"),
+    ("greedy-greedy", "Greedy + Greedy", "tab:red"),
+    ("mcts", "MCTS", "tab:purple"),
+    ("beam", "Beam", "tab:brown"),
+    ("random", "Random", "tab:gray"),
+]
+
+
+def ordered(pc):
+    """(strategy, label, colour) in the paper's legend order, then any other strategy."""
+    known = [(s, label, c) for s, label, c in STRATEGY_STYLE if s in pc]
+    rest = [(s, s, None) for s in pc if s not in {k for k, _, _ in STRATEGY_STYLE}]
+    return known + rest
+
+
 def fig_cases(pc, d):
     fig, ax = plt.subplots(figsize=(11, 4.5))
-    for s, cases in pc.items():
+    for s, label, colour in ordered(pc):
+        cases = pc[s]
         ks = sorted(cases)
-        ax.plot(ks, [np.mean(cases[k]) for k in ks], marker="o", ms=3, lw=1, label=s)
+        ax.plot(ks, [np.mean(cases[k]) for k in ks], marker="o", ms=3, lw=1, label=label, color=colour)
     ax.set_xlabel("test case")
     ax.set_ylabel("debris visited (mean over trials)")
-    ax.set_title("Debris visited per test case")
+    ax.set_title("Debris Visited per Strategy (AVG)")
     ax.legend()
     ax.grid(alpha=0.3)
     save(fig, os.path.join(d, "debris_per_case.png"))
@@ -65,9 +87,9 @@ def fig_cases(pc, d):
 
 def fig_distribution(pc, d):
     fig, ax = plt.subplots(figsize=(7, 4.5))
-    names = list(pc)
-    data = [[v for vs in pc[s].values() for v in vs] for s in names]
-    ax.boxplot(data, labels=names, showmeans=True)
+    order = ordered(pc)
+    data = [[v for vs in pc[s].values() for v in vs] for s, _, _ in order]
+    ax.boxplot(data, labels=[label for _, label, _ in order], showmeans=True)
     ax.set_ylabel("debris visited per episode")
     ax.set_title("Distribution per strategy")
     ax.grid(alpha=0.3, axis="y")
@@ -145,7 +167,8 @@ def fig_training(d):
                             (axes[1], "charts/debris_visited", "debris visited per episode")):
         raw = col(name)
         ax.plot(steps, [np.nan if x is None else x for x in raw], color="0.8", lw=0.6, label="per update")
-        ax.plot(steps, smooth(raw), color="C0", lw=1.8, label="smoothed (alpha = 0.99)")
+        # the paper's figure: the smoothed curve in red over the raw signal
+        ax.plot(steps, smooth(raw), color="tab:red", lw=1.8, label="smoothed (alpha = 0.99)")
         ax.set_xlabel("environment steps")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
@@ -155,7 +178,7 @@ def fig_training(d):
             val = list(csv.DictReader(f))
         if val:
             axes[1].plot([float(r["global_step"]) for r in val], [float(r["eval/debris_visited"]) for r in val],
-                         "o-", color="C3", ms=3, lw=1, label="validation (greedy policy)")
+                         "o-", color="tab:blue", ms=3, lw=1, label="validation (greedy policy)")
     for ax in axes:
         ax.legend(loc="lower right", fontsize=8)
     fig.suptitle("Masked PPO training")
@@ -180,9 +203,10 @@ def fig_bounds(rows, d, pc=None):
             label="hazard-free bound")
     ax.step(ks, [int(rows[k]["best_known"]) for k in ks], where="mid", color="tab:red", lw=1.5,
             label="best known (hazard-free)")
-    for s, cases in (pc or {}).items():
+    for s, label, colour in ordered(pc or {}):
+        cases = pc[s]
         cs = [k for k in ks if k in cases]
-        ax.plot(cs, [np.mean(cases[k]) for k in cs], marker="o", ms=3, lw=0.8, label=s)
+        ax.plot(cs, [np.mean(cases[k]) for k in cs], marker="o", ms=3, lw=0.8, label=label, color=colour)
     ax.set_xlabel("test case")
     ax.set_ylabel("debris visited")
     ax.set_title("Debris visited per test case against the best known mission and the proven bounds")
