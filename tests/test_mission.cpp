@@ -2,6 +2,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <set>
 
 #include "kessler/astro/maneuvers.hpp"
@@ -408,4 +410,30 @@ TEST(Hazard, PassBetweenSamplesIsCaught) {
   EXPECT_GT(samples_only.metric, 1.0);  // the nearest samples are 225 km away
   EXPECT_LE(refined.metric, 1.0);
   EXPECT_NEAR(refined.t, t_mid, 1.0);
+}
+
+// A catalogue that lists an object twice is refused, naming the file, the line and the object.
+TEST(Scenario, DuplicateCatalogueObjectIsRefused) {
+  const std::string src = kessler::data_path("iridium33_debris_2021-10.tle");
+  std::ifstream in(src);
+  std::vector<std::string> lines;
+  for (std::string l; std::getline(in, l);) lines.push_back(l);
+  ASSERT_GE(lines.size(), 6U);
+  const auto path = std::filesystem::temp_directory_path() / "kessler_duplicate.tle";
+  {
+    std::ofstream out(path);
+    for (const auto& l : lines) out << l << "\n";
+    for (int k = 0; k < 3; ++k) out << lines[k] << "\n";  // the first record once more
+  }
+  kessler::Config c;
+  c.scenario.source = path.string();
+  try {
+    (void)kessler::load_catalogue(c);
+    FAIL() << "a duplicate object was accepted";
+  } catch (const std::exception& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find(path.string() + ":" + std::to_string(lines.size() + 2)), std::string::npos) << msg;
+    EXPECT_NE(msg.find("appears twice"), std::string::npos) << msg;
+  }
+  std::filesystem::remove(path);
 }

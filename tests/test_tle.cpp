@@ -122,3 +122,28 @@ TEST(Tle, MissingFileNamesPath) {
     EXPECT_NE(std::string(e.what()).find("/nonexistent/x.tle"), std::string::npos);
   }
 }
+
+// A B* field whose exponent is a lone sign ("12345-") names the field and line (it used to reach a
+// bare std::stod).
+TEST(Tle, LoneExponentSignNamesFieldAndLine) {
+  std::string l1 = kIss1;
+  l1.replace(53, 8, "-116060-");
+  l1[68] = static_cast<char>('0' + tle_checksum(l1));
+  const std::string msg = expect_error(std::string("ISS\n") + l1 + "\n" + kIss2 + "\n");
+  EXPECT_NE(msg.find("test.tle:2:"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("B*"), std::string::npos) << msg;
+}
+
+// Physically impossible orbits are refused: at 17.5 rev/day the semi-major axis (6,268 km) is
+// inside the Earth; with e = 0.06 the ISS's perigee (6,321 km) is.
+TEST(Tle, PerigeeBelowTheSurfaceIsRefused) {
+  for (const auto& [col, len, value] : {std::tuple<int, int, const char*>{52, 11, "17.50000000"},
+                                        std::tuple<int, int, const char*>{26, 7, "0600000"}}) {
+    std::string l2 = kIss2;
+    l2.replace(col, len, value);
+    l2[68] = static_cast<char>('0' + tle_checksum(l2));
+    const std::string msg = expect_error(std::string("ISS\n") + kIss1 + "\n" + l2 + "\n");
+    EXPECT_NE(msg.find("test.tle:3:"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("perigee"), std::string::npos) << msg;
+  }
+}

@@ -10,6 +10,7 @@
 
 #include "kessler/env/vector_env.hpp"
 #include "kessler/util/io.hpp"
+#include "kessler/util/progress.hpp"
 #include "kessler/util/thread_pool.hpp"
 
 using namespace kessler;
@@ -78,4 +79,15 @@ TEST(Fnv1a64, KnownVectors) {
   EXPECT_EQ(fnv1a64("", 0), 0xcbf29ce484222325ULL);
   EXPECT_EQ(fnv1a64("a", 1), 0xaf63dc4c8601ec8cULL);
   EXPECT_EQ(fnv1a64("foobar", 6), 0x85944171f73967e8ULL);
+}
+
+// Without a terminal (as under ctest) the progress line writes its first update, then at most one
+// per interval, and always the last: a log of a long run stays a few lines long.
+TEST(ProgressLine, WithoutATerminalWritesFewLines) {
+  kessler::ProgressLine p(1000.0);
+  if (p.terminal()) GTEST_SKIP() << "stderr is a terminal";
+  testing::internal::CaptureStderr();
+  for (int k = 0; k < 1000; ++k) p.show("update " + std::to_string(k), k == 999);
+  const std::string out = testing::internal::GetCapturedStderr();
+  EXPECT_EQ(out, "update 0\nupdate 999\n");
 }

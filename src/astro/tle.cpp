@@ -100,6 +100,9 @@ struct FieldReader {
     if (ep == std::string::npos || ep == 0)
       throw TleError(src, line, std::string("bad exponent field ") + what + " '" + f + "'");
     const std::string mant = f.substr(0, ep), ex = f.substr(ep);
+    if (ex.size() < 2)
+      throw TleError(src, line,
+                     std::string("bad exponent field ") + what + " '" + f + "' (no exponent digit)");
     for (char ch : mant)
       if (!std::isdigit(static_cast<unsigned char>(ch)))
         throw TleError(src, line, std::string("bad ") + what + " '" + f + "'");
@@ -190,6 +193,11 @@ Tle parse_record(const std::string& src, const std::string& name, const std::str
   el.mean_anomaly = ma * DEG;
   el.mean_motion = mm * TWO_PI / SECONDS_PER_DAY;
   el.a = std::cbrt(mu / (el.mean_motion * el.mean_motion));
+  const double perigee_km = el.a * (1.0 - el.e) - R_EARTH;
+  if (!(perigee_km > 0.0))
+    throw TleError(src, n2,
+                   "perigee " + std::to_string(perigee_km) + " km below the Earth's surface (mean motion " +
+                       std::to_string(mm) + " rev/day, eccentricity " + std::to_string(el.e) + ")");
   return t;
 }
 

@@ -1,4 +1,5 @@
 #include "kessler/eval/bounds.hpp"
+#include "kessler/util/progress.hpp"
 
 #include <fmt/core.h>
 
@@ -35,6 +36,7 @@ std::vector<BoundResult> bound_cases(const Config& config, const BoundJob& job,
   }
   std::atomic<std::size_t> next{0};
   std::mutex mutex;
+  ProgressLine progress;
   std::exception_ptr error;
   std::size_t finished = 0;
   int proven = 0;
@@ -56,12 +58,12 @@ std::vector<BoundResult> bound_cases(const Config& config, const BoundJob& job,
         if (job.progress) {
           const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
           const int width = 30, filled = static_cast<int>(width * finished / todo.size());
-          fmt::print(stderr,
-                     "\r[{}{}] {}/{} cases  optimal (hazard-free) {}  mean bound - best {:.2f}  {:.0f}s "
-                     "elapsed  ETA {:.0f}s ",
-                     std::string(filled, '#'), std::string(width - filled, '.'), finished, todo.size(),
-                     proven, gap / finished, el, el / finished * (todo.size() - finished));
-          if (finished == todo.size()) fmt::print(stderr, "\n");
+          progress.show(
+              fmt::format("[{}{}] {}/{} cases  optimal (hazard-free) {}  mean bound - best {:.2f}  "
+                          "{:.0f}s elapsed  ETA {:.0f}s ",
+                          std::string(filled, '#'), std::string(width - filled, '.'), finished, todo.size(),
+                          proven, gap / finished, el, el / finished * (todo.size() - finished)),
+              finished == todo.size());
         }
       }
     } catch (...) {

@@ -1,4 +1,5 @@
 #include "kessler/eval/evaluate.hpp"
+#include "kessler/util/progress.hpp"
 
 #include "kessler/plan/episode.hpp"
 
@@ -96,6 +97,7 @@ std::vector<EpisodeResult> evaluate(const Config& config, const std::vector<Eval
   std::vector<EpisodeResult> out(items.size());
   std::atomic<size_t> next{0}, done{0};
   std::mutex print_mutex;
+  ProgressLine progress;
   const auto start = std::chrono::steady_clock::now();
   auto report = [&](size_t d) {
     if (!opt.progress) return;
@@ -103,9 +105,10 @@ std::vector<EpisodeResult> evaluate(const Config& config, const std::vector<Eval
     const double eta = d > 0 ? el / d * (items.size() - d) : 0.0;
     const int width = 30, filled = static_cast<int>(width * d / std::max<size_t>(1, items.size()));
     std::lock_guard<std::mutex> lk(print_mutex);
-    fmt::print(stderr, "\r[{}{}] {}/{} episodes  {:.0f}s elapsed  ETA {:.0f}s ", std::string(filled, '#'),
-               std::string(width - filled, '.'), d, items.size(), el, eta);
-    if (d == items.size()) fmt::print(stderr, "\n");
+    progress.show(
+        fmt::format("[{}{}] {}/{} episodes  {:.0f}s elapsed  ETA {:.0f}s ", std::string(filled, '#'),
+                    std::string(width - filled, '.'), d, items.size(), el, eta),
+        d == items.size());
   };
   std::mutex error_mutex;
   std::exception_ptr error;

@@ -1,4 +1,5 @@
 #include "kessler/learn/trainer.hpp"
+#include "kessler/util/progress.hpp"
 
 #include <fmt/core.h>
 #include <fmt/format.h>
@@ -564,6 +565,7 @@ TrainSummary Trainer::run() {
   TrainSummary sum;
   const auto t0 = Clock::now();
   const std::int64_t step0 = m_step;
+  ProgressLine progress;
   if (m_opt.progress)
     fmt::print(stderr,
                "training {} -> {} steps: {} envs x {} steps per rollout, {} epochs, minibatch {}, lr {}, {} "
@@ -617,13 +619,14 @@ TrainSummary Trainer::run() {
         return v.empty() ? std::numeric_limits<double>::quiet_NaN()
                          : std::accumulate(v.begin(), v.end(), 0.0) / v.size();
       };
-      fmt::print(stderr,
-                 "\r[{}{}] {:>10}/{} steps | {:>6.0f} sps | ETA {:>7} | return {:6.2f} | debris {:5.2f}{}   ",
-                 std::string(fill, '#'), std::string(w - fill, '.'), m_step, m_opt.total_steps, sps,
-                 fmt_duration((m_opt.total_steps - m_step) / std::max(1e-9, sps)), mean(m_recent_returns),
-                 mean(m_recent_visited),
-                 sum.last_validation >= 0 ? fmt::format(" | val {:.2f}", sum.last_validation) : "");
-      if (last) fmt::print(stderr, "\n");
+      progress.show(
+          fmt::format(
+              "[{}{}] {:>10}/{} steps | {:>6.0f} sps | ETA {:>7} | return {:6.2f} | debris {:5.2f}{}   ",
+              std::string(fill, '#'), std::string(w - fill, '.'), m_step, m_opt.total_steps, sps,
+              fmt_duration((m_opt.total_steps - m_step) / std::max(1e-9, sps)), mean(m_recent_returns),
+              mean(m_recent_visited),
+              sum.last_validation >= 0 ? fmt::format(" | val {:.2f}", sum.last_validation) : ""),
+          last);
     }
   }
   sum.steps = m_step;

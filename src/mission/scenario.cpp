@@ -3,6 +3,7 @@
 #include <fmt/core.h>
 
 #include <algorithm>
+#include <map>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -46,7 +47,14 @@ std::shared_ptr<const Catalogue> load_catalogue(const Config& config) {
   const auto tles = load_tle(path);
   cat->records_read = static_cast<int>(tles.records.size());
   double sx = 0, sy = 0, si = 0;
+  std::map<int, int> first_line;  // NORAD id -> line of its first record
   for (const auto& t : tles.records) {
+    const auto [it, fresh] = first_line.emplace(t.norad_id, t.line_number);
+    if (!fresh)
+      throw ConfigError(
+          fmt::format("{}:{}: object {} appears twice (first at line {}); a catalogue lists each "
+                      "object once",
+                      path, t.line_number, t.norad_id, it->second));
     const double alt = t.elements.a - R_EARTH;
     if (alt < sc.min_altitude_km || alt > sc.max_altitude_km) continue;
     if (std::find(sc.exclude_norad.begin(), sc.exclude_norad.end(), t.norad_id) != sc.exclude_norad.end())
