@@ -15,6 +15,16 @@ namespace py = pybind11;
 using namespace kessler;
 
 namespace {
+// A seed from Python: a non-negative int below 2^64 (a negative one is refused, not wrapped).
+std::uint64_t to_seed(const py::handle& v, const char* name) {
+  if (!py::isinstance<py::int_>(v) || py::isinstance<py::bool_>(v))
+    throw py::type_error(std::string(name) + " must be an int");
+  const auto big = v.cast<py::int_>();
+  if (big < py::int_(0) || big >= py::int_(py::module_::import("builtins").attr("pow")(2, 64)))
+    throw py::value_error(std::string(name) + " must be in [0, 2**64), got " +
+                          py::str(v).cast<std::string>());
+  return v.cast<std::uint64_t>();
+}
 
 Config resolve_config(const py::object& config, const std::string& preset_name) {
   Config base = preset(preset_name);
@@ -52,12 +62,12 @@ class PyEnv {
   explicit PyEnv(const Env& e) : m_env(e) {}
 
   py::tuple reset(const py::object& seed, const py::object& options) {
-    std::uint64_t s = seed.is_none() ? m_seed + m_episode : seed.cast<std::uint64_t>();
+    std::uint64_t s = seed.is_none() ? m_seed + m_episode : to_seed(seed, "seed");
     ++m_episode;
     std::uint64_t hs = Env::default_hazard_seed(s);
     if (!options.is_none()) {
       auto d = options.cast<py::dict>();
-      if (d.contains("hazard_seed")) hs = d["hazard_seed"].cast<std::uint64_t>();
+      if (d.contains("hazard_seed")) hs = to_seed(d["hazard_seed"], "options['hazard_seed']");
     }
     m_env.reset(s, hs);
     py::dict info;

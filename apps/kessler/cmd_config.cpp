@@ -31,7 +31,7 @@ void add_scenario(CLI::App& app) {
   };
   auto a = std::make_shared<Args>();
   a->config.add(sub);
-  sub->add_option("--seed", a->seed, "Scenario seed")->capture_default_str();
+  sub->add_option("--seed", a->seed, "Scenario seed")->capture_default_str()->check(seed_validator());
   registry().push_back(
       {sub, [a] {
          using namespace kessler::astro;

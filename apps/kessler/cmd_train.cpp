@@ -70,7 +70,8 @@ void add_train(CLI::App& app) {
                   "Run folder: config.toml, checkpoint.kckpt, progress.csv, validation.csv, policy.kpol")
       ->capture_default_str();
   sub->add_option("--seed", opt.seed, "Seed of the network initialisation, sampling and training scenarios")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(seed_validator());
   sub->add_option("--threads", opt.threads, "Threads for the environments and LibTorch")
       ->capture_default_str()
       ->check(CLI::Range(1, 256));

@@ -30,6 +30,17 @@ void add_eval(CLI::App& app);
 void add_bound(CLI::App& app);
 void add_train(CLI::App& app);  // with LibTorch only
 
+// A seed option: a non-negative integer (an unsigned option would otherwise wrap -1 to 2^64 - 1).
+inline CLI::Validator seed_validator() {
+  return CLI::Validator(
+      [](std::string& v) {
+        if (v.empty() || v.find_first_not_of("0123456789") != std::string::npos)
+          return std::string("a seed is a non-negative integer, got '") + v + "'";
+        return std::string();
+      },
+      "SEED");
+}
+
 // The command line as typed (recorded in trained policies).
 std::string& command_line();
 

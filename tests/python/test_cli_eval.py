@@ -69,3 +69,13 @@ def test_strategy_lists_and_unwritable_outputs_are_refused_before_any_work(kessl
     p = run([kessler_bin, "eval", "--strategies", "greedy-greedy", "--cases", "1", "--trials", "1", "--quiet",
              "--out", str(blocker / "sub")], ok=False)
     assert p.returncode != 0 and "--out" in p.stderr and "episodes" not in p.stdout, p.stderr
+
+
+def test_negative_seeds_are_refused(kessler_bin, tmp_path):
+    for cmd in (["scenario", "--seed", "-1"], ["train", "--seed", "-3", "--steps", "10", "--out", str(tmp_path / "t")]):
+        p = run([kessler_bin] + cmd, ok=False)
+        if "train" in cmd and "train" not in run([kessler_bin, "--help"]).stdout:
+            continue  # built without LibTorch
+        assert p.returncode != 0, cmd
+        assert "non-negative integer" in p.stderr, p.stderr
+    assert not (tmp_path / "t").exists()

@@ -138,3 +138,16 @@ def test_vector_env_refuses_bad_actions_on_threads():
             v.step(bad)
     obs, rew, term, trunc = v.step(good)  # still usable afterwards
     assert obs.shape[0] == 4
+
+
+def test_negative_or_huge_seeds_are_refused_not_wrapped():
+    import pytest
+    e = kessler.Env()
+    for bad in (-1, 2**64):
+        with pytest.raises(ValueError, match="seed"):
+            e.reset(seed=bad)
+        with pytest.raises(ValueError, match="hazard_seed"):
+            e.reset(seed=1, options={"hazard_seed": bad})
+    with pytest.raises(TypeError):
+        e.reset(seed=1.5)
+    assert e.reset(seed=2**64 - 1)[1]["scenario_seed"] == 2**64 - 1
