@@ -91,3 +91,28 @@ TEST(ProgressLine, WithoutATerminalWritesFewLines) {
   const std::string out = testing::internal::GetCapturedStderr();
   EXPECT_EQ(out, "update 0\nupdate 999\n");
 }
+
+// parallel_items runs every item exactly once over its workers and hands back the first exception
+// only after every worker stopped.
+TEST(ParallelItems, EveryItemOnceAndExceptionsReachTheCaller) {
+  std::vector<std::atomic<int>> runs(500);
+  std::atomic<int> max_worker{0};
+  kessler::parallel_items(500, 3, [&](int k, int w) {
+    runs[k].fetch_add(1);
+    int m = max_worker.load();
+    while (w > m && !max_worker.compare_exchange_weak(m, w)) {}
+  });
+  for (const auto& r : runs) EXPECT_EQ(r.load(), 1);
+  EXPECT_LE(max_worker.load(), 2);
+  std::atomic<int> active{0};
+  EXPECT_THROW(kessler::parallel_items(100, 2,
+                                       [&](int k, int) {
+                                         active.fetch_add(1);
+                                         std::this_thread::sleep_for(std::chrono::milliseconds(1));
+                                         active.fetch_sub(1);
+                                         if (k == 10) throw std::runtime_error("item 10");
+                                       }),
+               std::runtime_error);
+  EXPECT_EQ(active.load(), 0);  // nobody is still working when the exception arrives
+  kessler::parallel_items(0, 4, [](int, int) { FAIL() << "no items"; });
+}

@@ -1,5 +1,6 @@
 #include "kessler/eval/bounds.hpp"
 #include "kessler/util/progress.hpp"
+#include "kessler/util/thread_pool.hpp"
 
 #include <fmt/core.h>
 
@@ -34,53 +35,32 @@ std::vector<BoundResult> bound_cases(const Config& config, const BoundJob& job,
     if (it != known.end()) out[k] = *it;
     else todo.push_back(k);
   }
-  std::atomic<std::size_t> next{0};
   std::mutex mutex;
   ProgressLine progress;
-  std::exception_ptr error;
   std::size_t finished = 0;
   int proven = 0;
   double gap = 0.0;
   const auto start = std::chrono::steady_clock::now();
-  auto worker = [&] {
-    try {
-      while (true) {
-        const std::size_t i = next.fetch_add(1);
-        if (i >= todo.size()) return;
-        const int k = todo[i], c = job.first_case + k;
-        BoundResult r = bound_case(config, cat, c, test_scenario_seed(c), job.options);
-        std::lock_guard<std::mutex> lk(mutex);
-        out[k] = r;
-        ++finished;
-        proven += r.proven ? 1 : 0;
-        gap += r.upper_bound - r.best_known;
-        if (done) done(r);
-        if (job.progress) {
-          const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-          const int width = 30, filled = static_cast<int>(width * finished / todo.size());
-          progress.show(
-              fmt::format("[{}{}] {}/{} cases  optimal (hazard-free) {}  mean bound - best {:.2f}  "
-                          "{:.0f}s elapsed  ETA {:.0f}s ",
-                          std::string(filled, '#'), std::string(width - filled, '.'), finished, todo.size(),
-                          proven, gap / finished, el, el / finished * (todo.size() - finished)),
-              finished == todo.size());
-        }
-      }
-    } catch (...) {
-      next.store(todo.size());
-      std::lock_guard<std::mutex> lk(mutex);
-      if (!error) error = std::current_exception();
+  parallel_items(static_cast<int>(todo.size()), job.jobs, [&](int i, int) {
+    const int k = todo[i], c = job.first_case + k;
+    BoundResult r = bound_case(config, cat, c, test_scenario_seed(c), job.options);
+    std::lock_guard<std::mutex> lk(mutex);
+    out[k] = r;
+    ++finished;
+    proven += r.proven ? 1 : 0;
+    gap += r.upper_bound - r.best_known;
+    if (done) done(r);
+    if (job.progress) {
+      const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      const int width = 30, filled = static_cast<int>(width * finished / todo.size());
+      progress.show(
+          fmt::format("[{}{}] {}/{} cases  optimal (hazard-free) {}  mean bound - best {:.2f}  "
+                      "{:.0f}s elapsed  ETA {:.0f}s ",
+                      std::string(filled, '#'), std::string(width - filled, '.'), finished, todo.size(),
+                      proven, gap / finished, el, el / finished * (todo.size() - finished)),
+          finished == todo.size());
     }
-  };
-  const int n = std::max(1, std::min<int>(job.jobs, static_cast<int>(todo.size())));
-  std::vector<std::thread> pool;
-  try {
-    for (int t = 1; t < n; ++t) pool.emplace_back(worker);
-  } catch (...) {  // a thread that cannot be started: the others do the work
-  }
-  worker();
-  for (auto& t : pool) t.join();
-  if (error) std::rethrow_exception(error);
+  });
   return out;
 }
 

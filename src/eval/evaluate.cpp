@@ -1,5 +1,6 @@
 #include "kessler/eval/evaluate.hpp"
 #include "kessler/util/progress.hpp"
+#include "kessler/util/thread_pool.hpp"
 
 #include "kessler/plan/episode.hpp"
 
@@ -110,36 +111,16 @@ std::vector<EpisodeResult> evaluate(const Config& config, const std::vector<Eval
                     std::string(width - filled, '.'), d, items.size(), el, eta),
         d == items.size());
   };
-  std::mutex error_mutex;
-  std::exception_ptr error;
-  auto worker = [&] {
-    // an exception on any worker stops every worker from taking more items and reaches the caller
-    // (the first one) once all of them have stopped
-    try {
-      std::vector<std::unique_ptr<Planner>> planners(jobs.size());
-      while (true) {
-        const size_t k = next.fetch_add(1);
-        if (k >= items.size()) return;
-        const Item& it = items[k];
-        if (!planners[it.job]) planners[it.job] = make_planner(jobs[it.job].strategy, opt.params);
-        out[k] = run_episode(prototype, *planners[it.job], jobs[it.job].strategy, it.c, it.trial);
-        report(done.fetch_add(1) + 1);
-      }
-    } catch (...) {
-      next.store(items.size());
-      std::lock_guard<std::mutex> lk(error_mutex);
-      if (!error) error = std::current_exception();
-    }
-  };
   const int nthreads = std::max(1, std::min<int>(opt.jobs, static_cast<int>(items.size())));
-  std::vector<std::thread> pool;
-  try {
-    for (int t = 1; t < nthreads; ++t) pool.emplace_back(worker);
-  } catch (...) {  // a thread that cannot be started: the others finish the work
-  }
-  worker();
-  for (auto& t : pool) t.join();
-  if (error) std::rethrow_exception(error);
+  std::vector<std::vector<std::unique_ptr<Planner>>> planners(nthreads);  // per worker, per job
+  for (auto& p : planners) p.resize(jobs.size());
+  parallel_items(static_cast<int>(items.size()), nthreads, [&](int k, int worker) {
+    const Item& it = items[k];
+    auto& pl = planners[worker][it.job];
+    if (!pl) pl = make_planner(jobs[it.job].strategy, opt.params);
+    out[k] = run_episode(prototype, *pl, jobs[it.job].strategy, it.c, it.trial);
+    report(done.fetch_add(1) + 1);
+  });
   return out;
 }
 

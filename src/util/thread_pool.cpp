@@ -99,4 +99,32 @@ void ThreadPool::parallel_for(int n, const std::function<void(int, int)>& fn) {
   if (m_error) std::rethrow_exception(std::exchange(m_error, nullptr));
 }
 
+void parallel_items(int n, int threads, const std::function<void(int, int)>& fn) {
+  std::atomic<int> next{0};
+  std::mutex error_mutex;
+  std::exception_ptr error;
+  auto worker = [&](int id) {
+    try {
+      while (true) {
+        const int k = next.fetch_add(1);
+        if (k >= n) return;
+        fn(k, id);
+      }
+    } catch (...) {
+      next.store(n);
+      std::lock_guard<std::mutex> lk(error_mutex);
+      if (!error) error = std::current_exception();
+    }
+  };
+  const int count = std::max(1, std::min(threads, n));
+  std::vector<std::thread> pool;
+  try {
+    for (int t = 1; t < count; ++t) pool.emplace_back(worker, t);
+  } catch (...) {  // a thread that cannot be started: the others finish the work
+  }
+  worker(0);
+  for (auto& t : pool) t.join();
+  if (error) std::rethrow_exception(error);
+}
+
 }  // namespace kessler

@@ -44,4 +44,11 @@ class ThreadPool {
   std::atomic<bool> m_stop{false};
 };
 
+// Runs fn(item, worker) for every item in [0, n) on up to `threads` threads started for the call
+// (the caller is worker 0), items taken dynamically; for long items such as episodes or bound
+// searches. An exception on any worker stops every worker from taking more items and is rethrown
+// here (the first one) once all of them have stopped. A thread that cannot be started leaves the
+// work to the others.
+void parallel_items(int n, int threads, const std::function<void(int item, int worker)>& fn);
+
 }  // namespace kessler
