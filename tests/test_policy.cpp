@@ -2,13 +2,16 @@
 // tests/learn.
 #include <gtest/gtest.h>
 
+#include <cstring>
 #include <filesystem>
+#include <limits>
 #include <fstream>
 #include <set>
 #include <sstream>
 
 #include "kessler/eval/evaluate.hpp"
 #include "kessler/plan/policy.hpp"
+#include "kessler/util/framed_file.hpp"
 
 using namespace kessler;
 namespace fs = std::filesystem;
@@ -257,4 +260,47 @@ TEST(BundledPolicy, LoadsAndFitsThePaperPreset) {
     (void)e.step(a);
   }
   EXPECT_GT(e.visited_count(), 0);
+}
+
+// Header fields are outside the payload's checksum, and a diverged run writes a well-formed file of
+// NaNs: an edited size is refused before anything is allocated, NaN weights when loading.
+TEST(Policy, EditedHeaderSizesAndNonFiniteWeightsAreRefused) {
+  const std::string src = data_path("../models/paper.kpol");
+  std::string magic;
+  {
+    std::ifstream in(src);
+    std::getline(in, magic);
+  }
+  auto [header, payload] = kessler::read_framed<PolicyError>(src, magic, "policy file");
+  const auto dir = std::filesystem::temp_directory_path() / "kessler_policy_edit";
+  std::filesystem::create_directories(dir);
+  const std::string path = (dir / "edited.kpol").string();
+  auto expect_refused = [&](const nlohmann::json& h, const std::string& p, const std::string& needle) {
+    kessler::write_framed(path, magic, h, p);
+    try {
+      (void)MlpPolicy::load(path);
+      ADD_FAILURE() << "accepted: " << needle;
+    } catch (const PolicyError& e) {
+      EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+    }
+  };
+  for (const auto& [key, value, needle] :
+       {std::tuple<const char*, long long, const char*>{"hidden", 1LL << 30, "hidden"},
+        {"layers", 1000, "layers"},
+        {"hidden", 4096, "needs more than the payload"},
+        {"obs_size", -5, "obs_size"},
+        {"trained_steps", -1, "trained_steps"}}) {
+    nlohmann::json h = header;
+    h[key] = value;
+    expect_refused(h, payload, needle);
+  }
+  std::string nan_payload = payload;
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  std::memcpy(nan_payload.data() + 4 * 100, &nan, sizeof nan);
+  expect_refused(header, nan_payload, "non-finite weights");
+  // the untouched frame still loads
+  kessler::write_framed(path, magic, header, payload);
+  EXPECT_NO_THROW((void)MlpPolicy::load(path));
+  std::filesystem::remove_all(dir);
 }

@@ -214,6 +214,28 @@ MlpPolicy MlpPolicy::load(const std::string& path) {
       throw bad("unsupported activation " + h.value("activation", ""));
   } catch (const nlohmann::json::exception& e) { throw bad(std::string("header: ") + e.what()); }
   const std::size_t payload_bytes = payload.size();
+  // The header is not under the payload's checksum: its sizes are checked against sane ranges and
+  // against the payload they describe before anything is allocated from them.
+  auto in_range = [&](const char* key, long long v, long long lo, long long hi) {
+    if (v < lo || v > hi) throw bad(fmt::format("header: {} = {} outside [{}, {}]", key, v, lo, hi));
+  };
+  in_range("observation_version", info.observation_version, 1, 1000);
+  in_range("obs_size", info.obs_size, 1, 1 << 20);
+  in_range("n_actions", info.n_actions, 2, 1 << 20);
+  in_range("hidden", info.hidden, 1, 1 << 14);
+  in_range("layers", info.layers, 1, 64);
+  in_range("set_hidden", info.set_hidden, 1, 1 << 14);
+  in_range("global_size", info.global_size, 0, info.obs_size);
+  in_range("per_debris", info.per_debris, 0, info.obs_size);
+  in_range("trained_steps", info.trained_steps, 0, std::numeric_limits<std::int64_t>::max());
+  {
+    // the value network is always the MLP: its floats alone must fit in the payload
+    const double h = info.hidden, vf = info.obs_size * h + h + (info.layers - 1) * (h * h + h) + h + 1;
+    if (vf * sizeof(float) > static_cast<double>(payload_bytes))
+      throw bad(
+          fmt::format("header: a network of {} x {} over {} inputs needs more than the payload's {} bytes",
+                      info.layers, info.hidden, info.obs_size, payload_bytes));
+  }
   MlpPolicy p = [&] {
     try {
       return MlpPolicy(info);
@@ -242,6 +264,14 @@ MlpPolicy MlpPolicy::load(const std::string& path) {
     take(p.m_mean.data(), p.m_mean.size());
     take(p.m_var.data(), p.m_var.size());
   }
+  // a diverged training run writes a well-formed file of NaNs: refuse it here, not in a planner
+  for (const auto* net : {&p.m_pi, &p.m_vf})
+    for (std::size_t l = 0; l < net->size(); ++l)
+      if (!(*net)[l].w.allFinite() || !(*net)[l].b.allFinite())
+        throw bad(
+            fmt::format("non-finite weights in {} network layer {}", net == &p.m_pi ? "policy" : "value", l));
+  if (info.norm_obs && (!p.m_mean.allFinite() || !p.m_var.allFinite() || (p.m_var.array() < 0.0f).any()))
+    throw bad("non-finite or negative observation statistics");
   return p;
 }
 
