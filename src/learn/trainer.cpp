@@ -544,6 +544,23 @@ void Trainer::load_checkpoint(const std::string& path) {
     m_obs_stat.count = h.at("obs_count").get<double>();
     m_progress_rows = h.at("progress").get<std::vector<std::string>>();
     m_validation_rows = h.at("validation").get<std::vector<std::string>>();
+    // The header is outside the payload's checksum: its counters must agree with each other and
+    // with the configuration (every update adds one rollout of samples and one progress row).
+    const auto& p = m_config.ppo;
+    const std::int64_t per_update = static_cast<std::int64_t>(p.n_steps / p.num_envs) * p.num_envs;
+    if (m_update < 0 || m_step != per_update * m_update)
+      throw bad(fmt::format("header: global_step {} is not update {} x {} samples per rollout (edited?)",
+                            m_step, m_update, per_update));
+    if (m_progress_rows.size() != static_cast<std::size_t>(m_update))
+      throw bad(fmt::format("header: {} progress rows for {} updates", m_progress_rows.size(), m_update));
+    if (m_validation_rows.size() > static_cast<std::size_t>(m_update) + 1)
+      throw bad(fmt::format("header: {} validation rows for {} updates", m_validation_rows.size(), m_update));
+    auto finite = [](const std::vector<double>& v) {
+      return std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x); });
+    };
+    if (!(m_obs_stat.count >= 0.0) || !std::isfinite(m_obs_stat.count) || !finite(mean) || !finite(var) ||
+        std::any_of(var.begin(), var.end(), [](double x) { return x < 0.0; }))
+      throw bad("header: non-finite or negative observation statistics");
   } catch (const nlohmann::json::exception& e) {
     throw bad(std::string("header: ") + e.what());
   } catch (const c10::Error& e) { throw bad(std::string("network state: ") + e.what_without_backtrace()); }

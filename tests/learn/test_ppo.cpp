@@ -2,6 +2,8 @@
 // checkpoints and the exported policy.
 #include <gtest/gtest.h>
 
+#include "kessler/util/framed_file.hpp"
+
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -376,6 +378,31 @@ TEST(Checkpoint, RoundTripResumeAndRefusals) {
   flipped[good.size() - 1000] ^= 0x21;
   expect_refused(flipped, "checksum");
   expect_refused("not a checkpoint\n", "first line");
+
+  // header fields are outside the payload's checksum: edited counters are refused, not trusted
+  const std::string magic = good.substr(0, good.find('\n'));
+  std::ofstream(dir + "/checkpoint.kckpt", std::ios::binary | std::ios::trunc) << good;
+  auto [header, payload] =
+      kessler::read_framed<CheckpointError>(dir + "/checkpoint.kckpt", magic, "checkpoint");
+  for (const auto& [key, value] :
+       {std::pair<const char*, long long>{"global_step", 500000}, {"update", 400000}, {"update", -1}}) {
+    nlohmann::json h = header;
+    h[key] = value;
+    kessler::write_framed(dir + "/checkpoint.kckpt", magic, h, payload);
+    std::ifstream in(dir + "/checkpoint.kckpt", std::ios::binary);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    expect_refused(ss.str(), "header");
+  }
+  nlohmann::json h = header;
+  h["obs_count"] = -3.0;
+  kessler::write_framed(dir + "/checkpoint.kckpt", magic, h, payload);
+  {
+    std::ifstream in(dir + "/checkpoint.kckpt", std::ios::binary);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    expect_refused(ss.str(), "observation statistics");
+  }
 }
 
 TEST(Learning, ReachesTheKnownOptimumOfASmallDeterministicScenario) {
