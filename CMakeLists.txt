@@ -14,6 +14,7 @@ option(KESSLER_WITH_TORCH "Build the learning library (LibTorch) and the RL stra
 option(KESSLER_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(KESSLER_BUILD_BENCH "Build the Google Benchmark suite" ON)
 option(KESSLER_BUILD_PYTHON "Build the Python module" ON)
+option(KESSLER_FUZZ "Build the libFuzzer targets in fuzz/ (clang; scripts/fuzz.sh)" OFF)
 
 find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(fmt REQUIRED)
@@ -49,6 +50,15 @@ add_executable(kessler ${KESSLER_APP_SOURCES})
 target_link_libraries(kessler PRIVATE kessler_core CLI11::CLI11 fmt::fmt tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)
 if(KESSLER_WITH_TORCH)
   target_link_libraries(kessler PRIVATE kessler_learn)
+endif()
+
+# ---- fuzz targets (libFuzzer): configure with clang++ and -fsanitize=fuzzer-no-link (scripts/fuzz.sh) ----
+if(KESSLER_FUZZ)
+  foreach(t tle config policy)
+    add_executable(fuzz_${t} fuzz/fuzz_${t}.cpp)
+    target_link_libraries(fuzz_${t} PRIVATE kessler_core fmt::fmt)
+    target_link_options(fuzz_${t} PRIVATE -fsanitize=fuzzer)
+  endforeach()
 endif()
 
 # ---- Python module (against Debian's /usr/bin/python3) ----
