@@ -2,8 +2,6 @@
 #include <fmt/core.h>
 
 #include <filesystem>
-#include <fstream>
-#include <sstream>
 
 #include "commands.hpp"
 #include "kessler/eval/bounds.hpp"
@@ -22,13 +20,6 @@ struct BoundArgs {
   double time_limit = 60.0;
   bool quiet = false;
 };
-
-std::string read_text(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
 // The files kessler bound writes; a folder holding anything else holds other results.
 bool ours(const fs::path& p) {
@@ -49,7 +40,7 @@ std::vector<BoundResult> earlier_rows(const std::string& dir, const std::string&
                       e.path().filename().string()));
   const fs::path csv = fs::path(dir) / "bounds.csv", cfg = fs::path(dir) / "config.toml";
   if (!fs::exists(csv)) return rows;
-  if (!fs::exists(cfg) || read_text(cfg) != config_text)
+  if (!fs::exists(cfg) || read_config_file(cfg.string()) != config_text)
     throw std::runtime_error(fmt::format(
         "--out: '{}' holds bounds of another configuration (its config.toml differs); choose another folder",
         dir));

@@ -95,24 +95,14 @@ std::vector<BoundResult> load_bounds(const std::string& dir, const Config& cfg,
   if (!fs::is_regular_file(csv))
     throw std::runtime_error(
         fmt::format("--bounds: no bounds.csv in '{}' (run kessler bound --out {})", dir, dir));
-  std::ifstream in(conf);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  const std::string mine = config_to_toml(cfg, true), theirs = ss.str();
-  if (!in || theirs != mine) {
-    std::stringstream a(mine), b(theirs);
-    std::string la, lb;
-    int line = 0;
-    while (true) {
-      ++line;
-      const bool ga = static_cast<bool>(std::getline(a, la)), gb = static_cast<bool>(std::getline(b, lb));
-      if (!ga && !gb) break;
-      if (!ga || !gb || la != lb)
-        throw std::runtime_error(
-            fmt::format("--bounds: {} was made for another configuration (line {}: '{}' here, '{}' there)",
-                        conf.string(), line, ga ? la : "", gb ? lb : ""));
-    }
-  }
+  if (!fs::is_regular_file(conf))
+    throw std::runtime_error(
+        fmt::format("--bounds: no config.toml in '{}' (not a kessler bound folder)", dir));
+  const std::string diff =
+      first_difference(read_config_file(conf.string()), config_to_toml(cfg, true), "there", "here");
+  if (!diff.empty())
+    throw std::runtime_error(
+        fmt::format("--bounds: {} was made for another configuration ({})", conf.string(), diff));
   auto rows = read_bounds_csv(csv.string(), &time_limit);
   for (const auto& j : jobs)
     for (int c = j.first_case; c < j.first_case + j.cases; ++c)

@@ -460,6 +460,23 @@ Config config_from_toml(const std::string& text, const std::string& source, Conf
   return c;
 }
 
+std::string first_difference(const std::string& a, const std::string& b, const std::string& label_a,
+                             const std::string& label_b) {
+  std::istringstream sa(a), sb(b);
+  std::string la, lb, section;
+  while (true) {
+    const bool ga = static_cast<bool>(std::getline(sa, la)), gb = static_cast<bool>(std::getline(sb, lb));
+    if (!ga && !gb) return "";
+    if (!ga) la.clear();
+    if (!gb) lb.clear();
+    if (!la.empty() && la[0] == '[') section = la;
+    if (la != lb) {
+      auto strip = [](const std::string& x) { return x.substr(0, x.find("  #")); };
+      return fmt::format("{} {} has '{}', {} has '{}'", section, label_a, strip(la), label_b, strip(lb));
+    }
+  }
+}
+
 std::string read_config_file(const std::string& path) {
   namespace fs = std::filesystem;
   std::error_code ec;

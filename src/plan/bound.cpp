@@ -81,15 +81,14 @@ void LegBounds::fill_pair(int from, int to, const CircularOrbit& A, const Circul
   const auto leg = transfer_leg(A, B);
   const bool detour = m_detours && to < m_n;
   const double max_km = c.hazard.max_detour_km;
+  const Vec3 nodes = A.h.cross(B.h);
+  const double theta = std::atan2(nodes.norm(), std::clamp(A.h.dot(B.h), -1.0, 1.0));  // as the model's
   double detour_dv = 0.0, detour_time = 0.0;
   if (detour) {
-    const double theta = std::acos(std::clamp(A.h.dot(B.h), -1.0, 1.0));
     detour_dv = detour_hohmann_dv(A.a, B.a, std::min(theta, astro::PI), max_km);
     detour_time = astro::hohmann_plane_change(A.a, B.a - max_km, std::min(theta, astro::PI)).tof +
                   astro::hohmann(B.a - max_km, B.a).tof;
   }
-  const Vec3 nodes = A.h.cross(B.h);
-  const double theta = std::atan2(nodes.norm(), std::clamp(A.h.dot(B.h), -1.0, 1.0));
   if (!(theta > c.transfer.plane_tolerance_rad)) {
     // Coplanar: departure at once, any lead can arrive; only the Hohmann parts are bounded.
     for (int b = 0; b < m_buckets; ++b) {

@@ -30,22 +30,6 @@ std::vector<MlpPolicy::Layer> make_net(int in, int hidden, int layers, int out) 
   return net;
 }
 
-// The first line where two TOML texts differ, for a readable mismatch message.
-std::string first_difference(const std::string& a, const std::string& b) {
-  std::istringstream sa(a), sb(b);
-  std::string la, lb, section;
-  while (true) {
-    const bool ga = static_cast<bool>(std::getline(sa, la)), gb = static_cast<bool>(std::getline(sb, lb));
-    if (!ga && !gb) return "";
-    if (!ga) la.clear();
-    if (!gb) lb.clear();
-    if (!la.empty() && la[0] == '[') section = la;
-    if (la != lb) {
-      auto strip = [](const std::string& s) { return s.substr(0, s.find("  #")); };
-      return fmt::format("{} policy has '{}', this run has '{}'", section, strip(la), strip(lb));
-    }
-  }
-}
 }  // namespace
 
 MlpPolicy::MlpPolicy(const PolicyInfo& info) : m_info(info) {
@@ -152,7 +136,8 @@ void MlpPolicy::check_compatible(const Config& config, const std::string& source
   } catch (const ConfigError&) {
     // a key this build no longer knows: compare the text as recorded
   }
-  if (here != recorded) fail("the mission configuration differs: " + first_difference(recorded, here));
+  if (here != recorded)
+    fail("the mission configuration differs: " + first_difference(recorded, here, "policy", "this run"));
 }
 
 void MlpPolicy::save(const std::string& path) const {

@@ -157,6 +157,10 @@ std::vector<ConfigField> config_fields(Config& c);
                                  const std::vector<std::string>& other_tables = {});
 // The text of a TOML file; throws ConfigError naming it when it cannot be read or is not a file.
 [[nodiscard]] std::string read_config_file(const std::string& path);
+// The first line where two configuration texts differ, for a readable mismatch message:
+// "[section] <label_a> has 'line', <label_b> has 'line'" (comments stripped); empty when equal.
+[[nodiscard]] std::string first_difference(const std::string& a, const std::string& b,
+                                           const std::string& label_a, const std::string& label_b);
 // Applies the keys of TOML text to `fields` (range and allowed values checked; errors name the
 // source, line, table and key). A table no field belongs to is refused unless it is one of
 // `other_tables`.
