@@ -134,6 +134,10 @@ int run_eval(const Config& cfg, std::vector<EvalJob> jobs, const EvalOptions& op
       "beam: width {}, depth {}\n- wall time {:.1f} s on {} jobs\n\n",
       m.simulations, m.rollout_depth, m.c_uct, m.evaluator, m.rollout_policy, m.prior,
       m.reuse_tree ? "on" : "off", opt.params.beam.width, opt.params.beam.depth, wall, opt.jobs);
+  if (std::any_of(jobs.begin(), jobs.end(), [](const EvalJob& j) { return j.strategy == "rl-mcts"; }))
+    md.insert(md.size() - 1, fmt::format("- rl-mcts: {} simulations, leaf value {:g} x value network + {:g} x "
+                                         "rollout, widening {:g}\n",
+                                         m.rl_simulations, 1.0 - m.rl_value_mix, m.rl_value_mix, m.rl_widening));
   md += summary_markdown(summary);
   std::vector<std::string> written = {"episodes.csv", "summary.csv", "summary.md", "missions.json"};
   if (!bounds_dir.empty()) {
@@ -225,7 +229,7 @@ void add_eval_command(CLI::App& app) {
   a->config.add(sub);
   a->policy.add(sub);
   sub->add_option("--strategies", a->strategies,
-                  fmt::format("Comma-separated: {} [default: all seven when a policy is available, "
+                  fmt::format("Comma-separated: {} [default: all eight when a policy is available, "
                               "else the four non-learned ones]",
                               fmt::join(strategy_names(), ", ")));
   sub->add_option("--cases", a->cases, "Test cases (scenario seeds), at most 100 in the protocol")

@@ -63,9 +63,10 @@ void add_train(CLI::App& app) {
   auto& copt = a->config;
   auto& opt = a->train;
   copt.add(sub);
-  sub->add_option("--steps", opt.total_steps, "Environment steps in total (over all environments)")
-      ->capture_default_str()
-      ->check(CLI::PositiveNumber);
+  sub->add_option("--steps", opt.total_steps,
+                  "PPO environment steps in total (over all environments) [default: 10000000, or 0 with "
+                  "[expert] rounds: expert iteration alone]")
+      ->check(CLI::NonNegativeNumber);
   sub->add_option("--out", opt.out_dir,
                   "Run folder: config.toml, checkpoint.kckpt, progress.csv, validation.csv, policy.kpol")
       ->capture_default_str();
@@ -100,6 +101,8 @@ void add_train(CLI::App& app) {
              "peak memory {:.0f} MiB\n",
              s.steps, s.updates, wall, s.sps, 100 * s.env_s / total, 100 * s.inference_s / total,
              100 * s.update_s / total, s.peak_rss_kib / 1024.0);
+         if (s.expert_rounds > 0)
+           fmt::print("expert iteration: {} rounds in {:.1f} s (expert.csv)\n", s.expert_rounds, s.expert_s);
          if (s.last_validation >= 0)
            fmt::print("validation (rl-rl, {} scenarios): {:.2f} debris visited\n", t.config().ppo.eval_cases,
                       s.last_validation);

@@ -77,6 +77,9 @@ void PlannerOptions::add(CLI::App* sub) {
       {"--mcts-rollout", "mcts.rollout_policy", "MCTS rollout policy: greedy or random", true},
       {"--mcts-prior", "mcts.prior", "MCTS prior: none (UCT) or cost (PUCT)", true},
       {"--mcts-reuse", "mcts.reuse_tree", "MCTS tree reuse between decisions: true or false", false},
+      {"--rl-mcts-sims", "mcts.rl_simulations", "rl-mcts simulations per decision ([mcts] rl_simulations)", false},
+      {"--rl-mcts-mix", "mcts.rl_value_mix",
+       "rl-mcts leaf value: (1 - X) value network + X rollout ([mcts] rl_value_mix)", false},
       {"--beam-width", "beam.width", "Beam width ([beam] width)", false},
       {"--beam-depth", "beam.depth", "Beam depth, decisions looked ahead ([beam] depth)", false},
   };
@@ -116,7 +119,7 @@ kessler::Config PlannerOptions::apply(kessler::Config cfg) const {
 kessler::Config ConfigOptions::resolve() const {
   kessler::Config base = kessler::preset(preset);
   if (file.empty()) return base;
-  return kessler::load_config(file, base, {"ppo"});
+  return kessler::load_config(file, base, {"ppo", "expert"});  // the learning layer's tables
 }
 
 #ifdef KESSLER_WITH_TORCH

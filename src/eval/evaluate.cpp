@@ -3,6 +3,7 @@
 #include "kessler/util/thread_pool.hpp"
 
 #include "kessler/plan/episode.hpp"
+#include "kessler/plan/policy_search.hpp"
 
 #include <fmt/core.h>
 #include <fmt/format.h>
@@ -22,7 +23,7 @@
 namespace kessler {
 
 std::vector<std::string> strategy_names() {
-  return {"rl-rl", "rl-greedy", "greedy-rl", "greedy-greedy", "mcts", "beam", "random"};
+  return {"rl-rl", "rl-greedy", "greedy-rl", "rl-mcts", "greedy-greedy", "mcts", "beam", "random"};
 }
 
 std::unique_ptr<Planner> make_planner(const std::string& s, const StrategyParams& p) {
@@ -36,6 +37,7 @@ std::unique_ptr<Planner> make_planner(const std::string& s, const StrategyParams
     if (!p.policy)
       throw std::invalid_argument(fmt::format("strategy '{}' needs a trained policy (--policy FILE)", s));
     if (s == "rl-rl") return std::make_unique<RlPlanner>(p.policy, RlRole::all, p.rl_sample);
+    if (s == "rl-mcts") return make_rl_mcts(p.policy, p.mcts, p.policy_source);
     if (s == "rl-greedy")
       return std::make_unique<Mode>(s, std::make_unique<RlPlanner>(p.policy, RlRole::sequence, p.rl_sample),
                                     std::make_unique<GreedyCA>());
@@ -46,7 +48,9 @@ std::unique_ptr<Planner> make_planner(const std::string& s, const StrategyParams
       fmt::format("unknown strategy '{}' (known: {})", s, fmt::join(strategy_names(), ", ")));
 }
 
-bool needs_policy(const std::string& s) { return s == "rl-rl" || s == "rl-greedy" || s == "greedy-rl"; }
+bool needs_policy(const std::string& s) {
+  return s == "rl-rl" || s == "rl-greedy" || s == "greedy-rl" || s == "rl-mcts";
+}
 
 std::uint64_t test_scenario_seed(int c) { return TEST_SEED_BASE + static_cast<std::uint64_t>(c); }
 std::uint64_t test_hazard_seed(int c, int trial) {

@@ -92,6 +92,43 @@ std::vector<ConfigField> ppo_fields(PpoConfig& p) {
   };
 }
 
+std::vector<ConfigField> expert_fields(ExpertConfig& e) {
+  return {
+      {"expert", "rounds", &e.rounds, 0, 100000, "expert-iteration rounds before PPO (0: off)", {}},
+      {"expert", "episodes", &e.episodes, 1, 10000000, "searched self-play episodes per round", {}},
+      {"expert", "simulations", &e.simulations, 1, 1000000, "search simulations per self-play decision", {}},
+      {"expert",
+       "first_expert",
+       &e.first_expert,
+       0,
+       0,
+       "round 1's search: \"mcts\" (the [mcts] planner) or \"policy\" (guided by the initial network)",
+       {"mcts", "policy"}},
+      {"expert",
+       "value_mix",
+       &e.value_mix,
+       0,
+       1,
+       "self-play leaf value: (1 - this) x value network + this x rollout evaluator",
+       {}},
+      {"expert",
+       "explore_steps",
+       &e.explore_steps,
+       0,
+       100000,
+       "decisions drawn in proportion to the root visits at the start of each self-play episode",
+       {}},
+      {"expert", "replay_rounds", &e.replay_rounds, 1, 1000, "latest rounds whose episodes each fit uses", {}},
+      {"expert", "epochs", &e.epochs, 1, 1000, "passes over the replayed samples per round", {}},
+      {"expert", "minibatch", &e.minibatch, 1, 1 << 24, "samples per gradient step", {}},
+      {"expert", "learning_rate", &e.learning_rate, 0, 1, "Adam step size of the fits", {}},
+      {"expert", "value_weight", &e.value_weight, 0, 1e6, "value loss weight (squared error in visits)", {}},
+      {"expert", "eval_search", &e.eval_search, 0, 0, "validate rl-mcts as well as rl-rl after each round", {}},
+  };
+}
+
+std::vector<std::string> learning_tables() { return {"ppo", "expert"}; }
+
 void validate(const PpoConfig& p, const std::string& source) {
   auto fail = [&](const std::string& m) { throw ConfigError(source + ": " + m); };
   if (p.minibatch > p.n_steps)
@@ -101,9 +138,12 @@ void validate(const PpoConfig& p, const std::string& source) {
 }
 
 TrainConfig train_config_from_toml(const std::string& text, const std::string& source, TrainConfig base) {
-  TrainConfig c(config_from_toml(text, source, static_cast<const Config&>(base), {"ppo"}));
+  TrainConfig c(config_from_toml(text, source, static_cast<const Config&>(base), learning_tables()));
   c.ppo = base.ppo;
-  read_fields(text, source, ppo_fields(c.ppo), config_tables());
+  c.expert = base.expert;
+  auto fields = ppo_fields(c.ppo);
+  for (auto& f : expert_fields(c.expert)) fields.push_back(std::move(f));
+  read_fields(text, source, fields, config_tables());
   validate(c.ppo, source);
   return c;
 }
@@ -114,7 +154,8 @@ TrainConfig load_train_config(const std::string& path, TrainConfig base) {
 
 std::string train_config_to_toml(const TrainConfig& cc) {
   PpoConfig p = cc.ppo;
-  return config_to_toml(cc) + fields_to_toml(ppo_fields(p));
+  ExpertConfig e = cc.expert;
+  return config_to_toml(cc) + fields_to_toml(ppo_fields(p)) + fields_to_toml(expert_fields(e));
 }
 
 }  // namespace kessler

@@ -32,6 +32,9 @@ constexpr const char* PROGRESS_HEADER =
     "global_step,update,charts/episodic_return,charts/debris_visited,charts/episodes,losses/policy_loss,"
     "losses/value_loss,losses/entropy,losses/approx_kl,losses/clipfrac,charts/learning_rate,charts/SPS,"
     "time/env_s,time/inference_s,time/update_s";
+constexpr const char* EXPERT_HEADER =
+    "round,episodes,samples,expert/debris_visited,losses/policy_ce,losses/value_mse,charts/agreement,"
+    "eval/rl_rl,eval/rl_mcts,eval/value_mae,time/search_s,time/fit_s,time/eval_s";
 
 double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
@@ -66,6 +69,7 @@ Trainer::Trainer(const TrainConfig& config, TrainOptions opt) : m_config(config)
     m_config = load_train_config(cfg.string());
   }
   kessler::validate(m_config, "training configuration");
+  if (m_opt.total_steps < 0) m_opt.total_steps = m_config.expert.rounds > 0 ? 0 : 10000000;
   torch::manual_seed(m_opt.seed);
   torch::set_num_threads(std::max(1, m_opt.threads));
   m_rng.reseed(derive_seed(m_opt.seed, Stream::trainer_sampler));
@@ -302,6 +306,7 @@ UpdateStats Trainer::step_update() {
     bootstrap(r, st);
   }
   update(r, st);
+  m_value_target = "discounted";
   m_step += r.B;
   ++m_update;
   st.global_step = m_step;
@@ -392,6 +397,7 @@ Trainer::CloneStats Trainer::clone_teacher() {
   cs.samples = B;
   cs.demo_debris = d.debris / std::max(1, p.bc_episodes);
   if (B > 0) fit_demonstrations(d, cs);
+  m_value_target = "discounted";
   return cs;
 }
 
@@ -450,6 +456,7 @@ MlpPolicy Trainer::export_policy() const {
   info.trained_steps = m_step;
   info.seed = m_opt.seed;
   info.trained_with = m_opt.command_line;
+  info.value_target = m_value_target;
   MlpPolicy pol(info);
   ActorCritic net = m_net;
   export_weights(net, pol);
@@ -510,6 +517,24 @@ void Trainer::save_checkpoint(const std::string& path) const {
   h["obs_var"] = m_obs_stat.var;
   h["progress"] = m_progress_rows;
   h["validation"] = m_validation_rows;
+  h["value_target"] = m_value_target;
+  h["expert_round"] = m_expert_round;
+  h["expert"] = m_expert_rows;
+  nlohmann::json replay = nlohmann::json::array();
+  for (const auto& round : m_replay) {
+    nlohmann::json r = nlohmann::json::array();
+    for (const auto& ep : round) {
+      nlohmann::json v = nlohmann::json::array();
+      for (const auto& dec : ep.visits) {
+        std::vector<int> flat;
+        for (const auto& [a, n] : dec) flat.insert(flat.end(), {a, n});
+        v.push_back(flat);
+      }
+      r.push_back({{"s", ep.scenario}, {"h", ep.hazard}, {"a", ep.actions}, {"v", v}, {"n", ep.visited}});
+    }
+    replay.push_back(r);
+  }
+  h["replay"] = replay;
   write_framed(path, CKPT_MAGIC, std::move(h), payload);
 }
 
@@ -519,7 +544,13 @@ void Trainer::load_checkpoint(const std::string& path) {
     return CheckpointError(fmt::format("{}: not a valid checkpoint: {}", path, why));
   };
   try {
-    const std::string cfg = h.at("config").get<std::string>();
+    // the recorded configuration resolved by this build (a key added since takes its default)
+    std::string cfg = h.at("config").get<std::string>();
+    try {
+      cfg = train_config_to_toml(train_config_from_toml(cfg, path + " (recorded configuration)"));
+    } catch (const ConfigError&) {
+      // a key this build no longer knows: compare the text as recorded
+    }
     if (cfg != train_config_to_toml(m_config))
       throw bad("it was written with another configuration than this run's config.toml");
     const auto mean = h.at("obs_mean").get<std::vector<double>>();
@@ -544,6 +575,43 @@ void Trainer::load_checkpoint(const std::string& path) {
     m_obs_stat.count = h.at("obs_count").get<double>();
     m_progress_rows = h.at("progress").get<std::vector<std::string>>();
     m_validation_rows = h.at("validation").get<std::vector<std::string>>();
+    m_value_target = h.value("value_target", std::string("discounted"));
+    if (m_value_target != "discounted" && m_value_target != "return")
+      throw bad("header: value_target '" + m_value_target + "' is not one of: discounted, return");
+    m_expert_round = h.value("expert_round", 0);
+    m_expert_rows = h.value("expert", std::vector<std::string>{});
+    m_replay.clear();
+    for (const auto& r : h.value("replay", nlohmann::json::array())) {
+      std::vector<ExpertEpisode> round;
+      for (const auto& e : r) {
+        ExpertEpisode ep;
+        ep.scenario = e.at("s").get<std::uint64_t>();
+        ep.hazard = e.at("h").get<std::uint64_t>();
+        ep.actions = e.at("a").get<std::vector<int>>();
+        ep.visited = e.at("n").get<int>();
+        for (const auto& dec : e.at("v")) {
+          const auto flat = dec.get<std::vector<int>>();
+          if (flat.size() % 2 != 0) throw bad("header: replay visits must be (action, visits) pairs");
+          std::vector<std::pair<int, int>> d;
+          for (std::size_t q = 0; q < flat.size(); q += 2) {
+            if (flat[q] < 0 || flat[q] >= m_net->shape.n_actions || flat[q + 1] < 0)
+              throw bad(fmt::format("header: replay action {} / visits {} out of range", flat[q], flat[q + 1]));
+            d.emplace_back(flat[q], flat[q + 1]);
+          }
+          ep.visits.push_back(std::move(d));
+        }
+        if (ep.visits.size() != ep.actions.size()) throw bad("header: replay visits and actions differ in length");
+        for (int a : ep.actions)
+          if (a < 0 || a >= m_net->shape.n_actions) throw bad(fmt::format("header: replay action {} out of range", a));
+        round.push_back(std::move(ep));
+      }
+      m_replay.push_back(std::move(round));
+    }
+    if (m_expert_round < 0 || m_expert_round > m_config.expert.rounds ||
+        (!m_expert_rows.empty() && m_expert_rows.size() != static_cast<std::size_t>(m_expert_round) + 1) ||
+        static_cast<int>(m_replay.size()) > std::min(m_expert_round, m_config.expert.replay_rounds))
+      throw bad(fmt::format("header: expert round {} with {} rows and {} replayed rounds (edited?)", m_expert_round,
+                            m_expert_rows.size(), m_replay.size()));
     // The header is outside the payload's checksum: its counters must agree with each other and
     // with the configuration (every update adds one rollout of samples and one progress row).
     const auto& p = m_config.ppo;
@@ -574,6 +642,11 @@ void Trainer::write_progress() const {
   std::string v = "global_step,update,eval/debris_visited\n";
   for (const auto& r : m_validation_rows) v += r + "\n";
   write_atomic((dir / "validation.csv").string(), v);
+  if (!m_expert_rows.empty()) {
+    std::string e = std::string(EXPERT_HEADER) + "\n";
+    for (const auto& r : m_expert_rows) e += r + "\n";
+    write_atomic((dir / "expert.csv").string(), e);
+  }
 }
 
 TrainSummary Trainer::run() {
@@ -583,7 +656,7 @@ TrainSummary Trainer::run() {
   const auto t0 = Clock::now();
   const std::int64_t step0 = m_step;
   ProgressLine progress;
-  if (m_opt.progress)
+  if (m_opt.progress && m_opt.total_steps > m_step)
     fmt::print(stderr,
                "training {} -> {} steps: {} envs x {} steps per rollout, {} epochs, minibatch {}, lr {}, {} "
                "threads\n",
@@ -592,7 +665,7 @@ TrainSummary Trainer::run() {
   if (m_opt.progress && p.eval_every > 0)
     fmt::print(stderr, "validation baseline (greedy-greedy, {} scenarios): {:.2f} debris\n", p.eval_cases,
                validate_greedy(p.eval_cases));
-  if (p.bc_episodes > 0 && m_step == 0 && !m_cloned) {
+  if (p.bc_episodes > 0 && m_step == 0 && !m_cloned && m_expert_rows.empty()) {
     const auto tc = Clock::now();
     const auto cs = clone_teacher();
     sum.clone_s = seconds_since(tc);
@@ -614,6 +687,47 @@ TrainSummary Trainer::run() {
     export_policy().save((dir / "policy.kpol").string());
     write_progress();
   };
+  const auto& ex = m_config.expert;
+  if (ex.rounds > 0 && m_expert_round < ex.rounds && m_step == 0) {
+    const auto te = Clock::now();
+    auto row = [&](const ExpertStats& st) {
+      m_expert_rows.push_back(fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{}", st.round, st.episodes,
+                                          st.samples, fmt_num(st.expert_debris), fmt_num(st.policy_ce),
+                                          fmt_num(st.value_mse), fmt_num(st.agreement), fmt_num(st.val_rl),
+                                          fmt_num(st.val_search), fmt_num(st.val_value_mae),
+                                          fmt_num(st.search_s), fmt_num(st.fit_s), fmt_num(st.eval_s)));
+    };
+    if (m_expert_rows.empty()) {
+      // round 0: the network expert iteration starts from (the value error "before")
+      ExpertStats st0;
+      const auto t2 = Clock::now();
+      expert_validation(st0);
+      st0.eval_s = seconds_since(t2);
+      row(st0);
+      if (m_opt.progress)
+        fmt::print(stderr, "expert iteration: {} rounds of {} searched episodes ({} simulations per decision); "
+                           "initial network: rl-rl {:.2f} debris, value error {:.2f} visits\n",
+                   ex.rounds, ex.episodes, ex.simulations, st0.val_rl, st0.val_value_mae);
+    }
+    while (m_expert_round < ex.rounds) {
+      const ExpertStats st = expert_round();
+      row(st);
+      ++sum.expert_rounds;
+      checkpoint();
+      if (on_expert_round) on_expert_round(st);
+      sum.last_validation = st.val_rl;
+      if (m_opt.progress)
+        fmt::print(stderr,
+                   "round {}/{}: search {:.2f} debris ({:.0f} s); fit {} samples: cross-entropy {:.3f}, value mse "
+                   "{:.2f}, {:.1f}% of the search's choices ({:.0f} s); validation rl-rl {:.2f}{}, value error "
+                   "{:.2f} visits ({:.0f} s)\n",
+                   st.round, ex.rounds, st.expert_debris, st.search_s, st.samples, st.policy_ce, st.value_mse,
+                   100.0 * st.agreement, st.fit_s, st.val_rl,
+                   std::isfinite(st.val_search) ? fmt::format(", rl-mcts {:.2f}", st.val_search) : "",
+                   st.val_value_mae, st.eval_s);
+    }
+    sum.expert_s = seconds_since(te);
+  }
   while (m_step < m_opt.total_steps) {
     const UpdateStats st = step_update();
     sum.env_s += st.env_s;

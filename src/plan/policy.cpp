@@ -50,7 +50,9 @@ MlpPolicy::MlpPolicy(const PolicyInfo& info) : m_info(info) {
   } else {
     throw PolicyError("unknown policy network '" + info.network + "' (known: mlp, set)");
   }
-  m_vf = make_net(info.obs_size, info.hidden, info.layers, 1);
+  if (info.value_target != "discounted" && info.value_target != "return" && info.value_target != "none")
+    throw PolicyError("unknown value target '" + info.value_target + "' (known: discounted, return, none)");
+  if (info.value_target != "none") m_vf = make_net(info.obs_size, info.hidden, info.layers, 1);
   if (info.norm_obs) {
     m_mean = Eigen::VectorXf::Zero(info.obs_size);
     m_var = Eigen::VectorXf::Ones(info.obs_size);
@@ -103,6 +105,7 @@ void MlpPolicy::logits(const float* obs, float* out) const {
 }
 
 float MlpPolicy::value(const float* obs) const {
+  if (m_vf.empty()) throw PolicyError("this policy has no value network (value_target \"none\")");
   Eigen::VectorXf x;
   normalise(obs, x);
   return run(m_vf, x, nullptr);
@@ -167,6 +170,7 @@ void MlpPolicy::save(const std::string& path) const {
   h["layers"] = m_info.layers;
   h["activation"] = "tanh";
   h["norm_obs"] = m_info.norm_obs;
+  h["value_target"] = m_info.value_target;
   h["config"] = m_info.config_toml;
   h["trained_steps"] = m_info.trained_steps;
   h["seed"] = m_info.seed;
@@ -191,6 +195,9 @@ MlpPolicy MlpPolicy::load(const std::string& path) {
     info.hidden = h.at("hidden").get<int>();
     info.layers = h.at("layers").get<int>();
     info.norm_obs = h.at("norm_obs").get<bool>();
+    info.value_target = h.value("value_target", "discounted");
+    if (info.value_target != "discounted" && info.value_target != "return" && info.value_target != "none")
+      throw bad("header: value_target '" + info.value_target + "' is not one of: discounted, return, none");
     info.config_toml = h.at("config").get<std::string>();
     info.trained_steps = h.at("trained_steps").get<std::int64_t>();
     info.seed = h.at("seed").get<std::uint64_t>();
@@ -213,7 +220,7 @@ MlpPolicy MlpPolicy::load(const std::string& path) {
   in_range("global_size", info.global_size, 0, info.obs_size);
   in_range("per_debris", info.per_debris, 0, info.obs_size);
   in_range("trained_steps", info.trained_steps, 0, std::numeric_limits<std::int64_t>::max());
-  {
+  if (info.value_target != "none") {
     // the value network is always the MLP: its floats alone must fit in the payload
     const double h = info.hidden, vf = info.obs_size * h + h + (info.layers - 1) * (h * h + h) + h + 1;
     if (vf * sizeof(float) > static_cast<double>(payload_bytes))

@@ -42,8 +42,9 @@ void Mcts::begin_episode(std::uint64_t seed) {
 int Mcts::new_node(const Env& env) {
   Node nd;
   m_actions = affordable_actions(env);
+  const bool by_prior = m_eval->orders_edges();
   // order: greedy's choice, then Refuel, then the others by the cost prior's weight
-  if (m_actions.size() > 1) {
+  if (m_actions.size() > 1 && !by_prior) {
     m_prior.assign(m_actions.size(), 0.0);
     const bool ca = ca_decision_pending(env);
     const int first = ca ? GreedyCA().choose(env) : GreedySequence().choose(env);
@@ -60,6 +61,20 @@ int Mcts::new_node(const Env& env) {
   nd.edges.resize(m_actions.size());
   m_prior.assign(m_actions.size(), 0.0);
   nd.has_prior = !m_actions.empty() && m_eval->prior(env, m_actions, m_prior);
+  if (by_prior && nd.has_prior && m_actions.size() > 1) {
+    // most likely first (ties: action order), so that widening opens the policy's choices first
+    std::vector<std::size_t> order(m_actions.size());
+    for (std::size_t q = 0; q < order.size(); ++q) order[q] = q;
+    std::stable_sort(order.begin(), order.end(), [&](std::size_t x, std::size_t y) { return m_prior[x] > m_prior[y]; });
+    std::vector<int> a(order.size());
+    std::vector<double> pr(order.size());
+    for (std::size_t q = 0; q < order.size(); ++q) {
+      a[q] = m_actions[order[q]];
+      pr[q] = m_prior[order[q]];
+    }
+    m_actions = std::move(a);
+    m_prior = std::move(pr);
+  }
   for (std::size_t q = 0; q < m_actions.size(); ++q) {
     nd.edges[q].action = m_actions[q];
     nd.edges[q].prior = nd.has_prior ? m_prior[q] : 1.0 / m_actions.size();
@@ -181,6 +196,7 @@ int Mcts::find_root(const Env& env) {
 
 int Mcts::choose(const Env& real) {
   const int root = find_root(real);
+  m_root_visits.clear();
   if (m_nodes[root].edges.empty()) {
     m_last_node = -1;
     GreedySequence g;  // nothing affordable: any choice ends the episode
@@ -201,6 +217,19 @@ int Mcts::choose(const Env& real) {
     if (a.visits > b.visits ||
         (a.visits == b.visits && a.visits > 0 && a.value / a.visits > b.value / b.visits))
       best = q;
+  }
+  for (const Edge& e : nd.edges) m_root_visits.emplace_back(e.action, e.visits);
+  if (real.steps() < m_explore_steps && nd.visits > 0) {
+    // self-play: an edge with probability proportional to its visits
+    std::uint64_t u = m_rng.below(static_cast<std::uint64_t>(nd.visits));
+    for (int q = 0; q < static_cast<int>(nd.edges.size()); ++q) {
+      const auto v = static_cast<std::uint64_t>(nd.edges[q].visits);
+      if (u < v) {
+        best = q;
+        break;
+      }
+      u -= v;
+    }
   }
   m_last_node = root;
   m_last_edge = best;

@@ -58,12 +58,12 @@ def test_train_resume_eval_report(kessler_bin, tmp_path):
     assert [int(r["global_step"]) for r in rows] == [64, 128, 192, 256]
     assert {"charts/episodic_return", "losses/approx_kl", "charts/SPS"} <= set(rows[0])
 
-    # the policy drives all seven strategies
+    # the policy drives all eight strategies
     ev = tmp_path / "eval"
     run([kessler_bin, "eval", "--config", str(cfg), "--policy", str(out / "policy.kpol"), "--cases", "2",
-         "--trials", "1", "--mcts-sims", "5", "--out", str(ev), "--quiet"])
+         "--trials", "1", "--mcts-sims", "5", "--rl-mcts-sims", "5", "--out", str(ev), "--quiet"])
     strategies = {r["strategy"] for r in csv.DictReader(open(ev / "episodes.csv"))}
-    assert strategies == {"rl-rl", "rl-greedy", "greedy-rl", "greedy-greedy", "mcts", "beam", "random"}
+    assert strategies == {"rl-rl", "rl-greedy", "greedy-rl", "rl-mcts", "greedy-greedy", "mcts", "beam", "random"}
 
     # the training curve
     run([kessler_bin, "report", str(out)])

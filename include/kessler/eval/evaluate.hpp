@@ -17,12 +17,12 @@ namespace kessler {
 struct StrategyParams {
   MctsParams mcts;
   BeamParams beam;
-  std::shared_ptr<const MlpPolicy> policy;  // for rl-rl, rl-greedy, greedy-rl
+  std::shared_ptr<const MlpPolicy> policy;  // for rl-rl, rl-greedy, greedy-rl, rl-mcts
   std::string policy_source;                // its file, for messages
   bool rl_sample = false;                   // sample the policy instead of its most likely action
 };
 
-// Strategy names: rl-rl, rl-greedy, greedy-rl (these need StrategyParams::policy), greedy-greedy,
+// Strategy names: rl-rl, rl-greedy, greedy-rl, rl-mcts (these need StrategyParams::policy), greedy-greedy,
 // mcts, beam, random.
 [[nodiscard]] std::vector<std::string> strategy_names();
 [[nodiscard]] std::unique_ptr<Planner> make_planner(const std::string& strategy, const StrategyParams& p);

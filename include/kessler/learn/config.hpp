@@ -43,21 +43,44 @@ struct PpoConfig {
   int eval_cases = 20;                       // validation scenarios (seeds 2,000,000 + case)
 };
 
+// Expert iteration (docs/learning.md, "Expert iteration"): rounds of searched self-play on
+// training scenarios; the policy is fitted to the search's root visit distribution and the value
+// network to the rewards that followed; each round searches with the network of the last. PPO
+// (the [ppo] table) may fine-tune afterwards (kessler train --steps).
+struct ExpertConfig {
+  int rounds = 0;                     // 0: off (pure PPO, or cloning then PPO)
+  int episodes = 400;                 // searched self-play episodes per round
+  int simulations = 100;              // search simulations per self-play decision
+  std::string first_expert = "mcts";  // round 1's search: "mcts" (the [mcts] planner) or "policy"
+  double value_mix = 0.5;             // leaf value of the policy-guided search: (1 - x) network + x rollout
+  int explore_steps = 8;              // decisions drawn from the visit counts at the start of an episode
+  int replay_rounds = 2;              // rounds whose episodes each fit uses (the latest ones)
+  int epochs = 8;                     // passes over the replayed samples per round
+  int minibatch = 256;
+  double learning_rate = 1e-3;  // Adam step size of the fits
+  double value_weight = 1.0;    // value loss weight (mean squared error in visits)
+  bool eval_search = true;      // validate rl-mcts too after each round
+};
+
 // A mission configuration plus the learning keys: what a training run reads from its TOML file.
 struct TrainConfig : Config {
   PpoConfig ppo;
+  ExpertConfig expert;
   TrainConfig() = default;
   explicit TrainConfig(const Config& mission) : Config(mission) {}
 };
 
 std::vector<ConfigField> ppo_fields(PpoConfig& p);
+std::vector<ConfigField> expert_fields(ExpertConfig& e);
+// The tables of the learning layer ([ppo], [expert]).
+[[nodiscard]] std::vector<std::string> learning_tables();
 // Cross-field checks of [ppo]; throws ConfigError naming the source.
 void validate(const PpoConfig& p, const std::string& source = "<config>");
 // Both layers' tables from TOML text (errors name the source, line, table and key).
 [[nodiscard]] TrainConfig train_config_from_toml(const std::string& text, const std::string& source,
                                                  TrainConfig base = {});
 [[nodiscard]] TrainConfig load_train_config(const std::string& path, TrainConfig base = {});
-// The mission tables, then [ppo]; loads back unchanged.
+// The mission tables, then [ppo] and [expert]; loads back unchanged.
 [[nodiscard]] std::string train_config_to_toml(const TrainConfig& c);
 
 }  // namespace kessler

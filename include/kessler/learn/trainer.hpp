@@ -7,6 +7,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -27,7 +28,9 @@ inline constexpr std::uint64_t VALIDATION_SEED_BASE = 2000000;
 
 struct TrainOptions {
   std::string out_dir = "runs/ppo";
-  std::int64_t total_steps = 10000000;
+  // PPO environment steps in total; -1: 10,000,000, or 0 when [expert] rounds > 0 (expert
+  // iteration alone)
+  std::int64_t total_steps = -1;
   std::uint64_t seed = 0;
   int threads = 2;
   bool resume = false;
@@ -54,6 +57,21 @@ struct TrainSummary {
   long peak_rss_kib = 0;
   double last_validation = -1.0;  // mean debris visited (rl-rl, greedy) on the validation set
   double clone_s = 0.0;           // wall time of behaviour cloning (0 without)
+  int expert_rounds = 0;          // expert-iteration rounds run in this session
+  double expert_s = 0.0;          // their wall time
+};
+
+// One expert-iteration round's record (a row of expert.csv; round 0 is the initial network).
+struct ExpertStats {
+  int round = 0;
+  int episodes = 0;
+  std::int64_t samples = 0;
+  double expert_debris = std::numeric_limits<double>::quiet_NaN();  // mean over the round's self-play
+  double policy_ce = std::numeric_limits<double>::quiet_NaN();      // last epoch: cross-entropy to the visits
+  double value_mse = std::numeric_limits<double>::quiet_NaN();      // last epoch: squared error in visits
+  double agreement = std::numeric_limits<double>::quiet_NaN();      // share of the most visited root edges matched
+  double val_rl = 0.0, val_search = std::numeric_limits<double>::quiet_NaN(), val_value_mae = 0.0;
+  double search_s = 0.0, fit_s = 0.0, eval_s = 0.0;
 };
 
 class Trainer {
@@ -84,16 +102,38 @@ class Trainer {
   // The same for greedy-greedy (the baseline printed at the start of a run).
   [[nodiscard]] double validate_greedy(int cases) const;
 
+  // One expert-iteration round: searched self-play, then the fit; run() calls it before PPO
+  // while fewer than [expert] rounds are done.
+  ExpertStats expert_round();
+  // rl-rl's mean debris on `cases` validation scenarios and the value network's mean absolute
+  // error against the rewards that followed in those episodes (in visits).
+  [[nodiscard]] std::pair<double, double> validate_with_value(int cases) const;
+  // rl-mcts's mean debris on `cases` validation scenarios (parallel over the cases).
+  [[nodiscard]] double validate_search(int cases) const;
+  [[nodiscard]] int expert_rounds_done() const { return m_expert_round; }
+
   [[nodiscard]] std::int64_t global_step() const { return m_step; }
   [[nodiscard]] int updates() const { return m_update; }
   [[nodiscard]] const TrainConfig& config() const { return m_config; }
   [[nodiscard]] ActorCritic& net() { return m_net; }
   // Called after each update (tests, custom logging).
   std::function<void(const UpdateStats&)> on_update;
+  // Called after each expert-iteration round, once its checkpoint is written.
+  std::function<void(const ExpertStats&)> on_expert_round;
 
  private:
   struct Rollout;
   struct Demonstrations;
+  // A searched self-play episode, stored as its seeds, actions and root visits: the states are
+  // replayed from them (the environment is deterministic), so a checkpoint holds the replay.
+  struct ExpertEpisode {
+    std::uint64_t scenario = 0, hazard = 0;
+    std::vector<int> actions;
+    std::vector<std::vector<std::pair<int, int>>> visits;  // per decision: (action, root visits)
+    int visited = 0;
+  };
+  void fit_expert(ExpertStats& st);
+  void expert_validation(ExpertStats& st);
   Demonstrations collect_demonstrations();
   void fit_demonstrations(Demonstrations& d, CloneStats& cs);
   void prepare_obs(const float* raw, float* out, int rows);
@@ -116,7 +156,10 @@ class Trainer {
   int m_update = 0;
   std::uint64_t m_env_generation = 0;  // bumps on resume so restarted envs get fresh seeds
   bool m_cloned = false;
-  std::vector<std::string> m_progress_rows, m_validation_rows;
+  std::vector<std::string> m_progress_rows, m_validation_rows, m_expert_rows;
+  int m_expert_round = 0;
+  std::vector<std::vector<ExpertEpisode>> m_replay;  // the latest replay_rounds rounds
+  std::string m_value_target = "discounted";         // what the value network was last fitted to
   std::vector<float> m_recent_returns, m_recent_visited;
 };
 

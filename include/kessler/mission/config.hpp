@@ -96,6 +96,12 @@ struct MctsConfig {
   // edges, ordered greedy's choice first, Refuel next, then by transfer cost (0: every edge).
   double widening = 0.3;
   int widening_base = 2;
+  // rl-mcts: the same search guided by a trained policy (its masked distribution is the PUCT
+  // prior, its value network the leaf value), with a budget and widening of its own. A leaf's
+  // value is (1 - rl_value_mix) x the value network + rl_value_mix x the rollout evaluator's.
+  int rl_simulations = 100;
+  double rl_value_mix = 0.5;
+  double rl_widening = 0.5;
 };
 
 // Beam search over the hazard-free model (MODEL.md section 8); score = visit_weight * visits +

@@ -36,6 +36,9 @@ class Evaluator {
   // A prior over `actions` (the affordable actions of env) into `out`, summing to 1. Returns false
   // when the evaluator has none (the search then uses UCT).
   virtual bool prior(const Env& env, std::span<const int> actions, std::span<double> out) { return false; }
+  // True when the search should order a node's edges by this prior (most likely first) for
+  // progressive widening, instead of greedy's choice, Refuel, then by cost.
+  [[nodiscard]] virtual bool orders_edges() const { return false; }
 };
 
 // The visits still possible, estimated from the state alone (no search): 0 when no action is

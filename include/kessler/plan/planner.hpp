@@ -61,11 +61,17 @@ class Mcts : public Planner {
   explicit Mcts(MctsParams p = {});
   Mcts(MctsParams p, std::unique_ptr<Evaluator> evaluator);
   ~Mcts() override;
-  [[nodiscard]] std::string name() const override { return "mcts"; }
+  [[nodiscard]] std::string name() const override { return m_name; }
+  void set_name(std::string name) { m_name = std::move(name); }
   void begin_episode(std::uint64_t seed) override;
   [[nodiscard]] int choose(const Env& env) override;
   // Simulations the last decision inherited from the previous tree (tree reuse), for tests.
   [[nodiscard]] int reused_visits() const { return m_reused; }
+  // Self-play exploration: while env.steps() < steps, play a root edge drawn with probability
+  // proportional to its visits (from the planner's generator) instead of the most visited.
+  void set_exploration(int steps) { m_explore_steps = steps; }
+  // The last decision's root edges as (action, visits); empty when nothing was affordable.
+  [[nodiscard]] const std::vector<std::pair<int, int>>& root_visits() const { return m_root_visits; }
 
  private:
   struct Edge;
@@ -76,6 +82,9 @@ class Mcts : public Planner {
   int find_root(const Env& env);
   MctsParams m_p;
   std::unique_ptr<Evaluator> m_eval;
+  std::string m_name = "mcts";
+  int m_explore_steps = 0;
+  std::vector<std::pair<int, int>> m_root_visits;
   Rng m_rng{0};
   std::vector<Node> m_nodes;
   // the decision played: its node and edge, and the env's step count then (tree reuse)

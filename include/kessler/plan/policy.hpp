@@ -36,6 +36,10 @@ struct PolicyInfo {
   int global_size = 0, per_debris = 0, set_hidden = 64;  // "set" only
   int hidden = 256, layers = 2;
   bool norm_obs = false;
+  // What the value network predicts: "discounted" (PPO's gamma-discounted return; files written
+  // before this field), "return" (the undiscounted rewards still to come: expert iteration) or
+  // "none" (no value network in the file; such a policy cannot guide rl-mcts).
+  std::string value_target = "discounted";
   std::string config_toml;  // the mission configuration (config_to_toml(c, true): no planner or [ppo] tables)
   std::int64_t trained_steps = 0;
   std::uint64_t seed = 0;
@@ -60,7 +64,9 @@ class MlpPolicy {
 
   // Logits for one observation (n_actions floats) and the value estimate.
   void logits(const float* obs, float* out) const;
+  // The value estimate; throws PolicyError when the policy has no value network.
   [[nodiscard]] float value(const float* obs) const;
+  [[nodiscard]] bool has_value() const { return !m_vf.empty(); }
 
   [[nodiscard]] const PolicyInfo& info() const { return m_info; }
   // "mlp": hidden layers then the head; "set": W1, W2, W3 (3 x set_hidden), W_r, w_r (the refuel head)

@@ -35,6 +35,7 @@ enum class Stream : std::uint64_t {
   trainer_envs = 0xE11,       // + generation: the trainer's environment seeds (run seed)
   cloning = 0xBC,             // behaviour-cloning demonstrations (run seed)
   search = 0x5EA5C4,          // a search planner's simulations (planner seed)
+  expert = 0xE7E7000,         // + round: expert iteration's self-play episodes (run seed)
 };
 
 inline std::uint64_t derive_seed(std::uint64_t seed, Stream stream, std::uint64_t index = 0) {

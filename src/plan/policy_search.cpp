@@ -1,0 +1,71 @@
+#include "kessler/plan/policy_search.hpp"
+
+#include <fmt/core.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace kessler {
+
+PolicyEvaluator::PolicyEvaluator(std::shared_ptr<const MlpPolicy> policy, const MctsConfig& c,
+                                 double value_mix)
+    : m_policy(std::move(policy)), m_mix(value_mix), m_rollout(c) {
+  if (!m_policy) throw PolicyError("PolicyEvaluator needs a policy");
+  if (!m_policy->has_value()) throw PolicyError("PolicyEvaluator: the policy has no value network");
+  if (!(m_mix >= 0.0 && m_mix <= 1.0))
+    throw std::invalid_argument(fmt::format("value mix {} outside [0, 1]", m_mix));
+  m_obs.resize(m_policy->info().obs_size);
+  m_logits.resize(m_policy->info().n_actions);
+}
+
+double PolicyEvaluator::network_value(const Env& env) {
+  if (env.done()) return 0.0;
+  env.observe(m_obs.data());
+  const double v = m_policy->value(m_obs.data());
+  const double cap = std::max(0.0, env.config().reward.visit) * (env.n_debris() - env.visited_count());
+  return std::isfinite(v) ? std::clamp(v, 0.0, cap) : 0.0;
+}
+
+double PolicyEvaluator::value(const Env& env, Rng& rng) {
+  if (env.done() || !any_affordable(env)) return 0.0;
+  const double net = m_mix < 1.0 ? network_value(env) : 0.0;
+  const double roll = m_mix > 0.0 ? m_rollout.value(env, rng) : 0.0;
+  return (1.0 - m_mix) * net + m_mix * roll;
+}
+
+bool PolicyEvaluator::prior(const Env& env, std::span<const int> actions, std::span<double> out) {
+  env.observe(m_obs.data());
+  m_policy->logits(m_obs.data(), m_logits.data());
+  float top = -std::numeric_limits<float>::infinity();
+  for (int a : actions) top = std::max(top, m_logits[a]);
+  double sum = 0.0;
+  for (std::size_t q = 0; q < actions.size(); ++q)
+    sum += out[q] = std::exp(static_cast<double>(m_logits[actions[q]] - top));
+  if (!(sum > 0.0) || !std::isfinite(sum)) return false;  // a degenerate network: plain UCT
+  for (std::size_t q = 0; q < actions.size(); ++q) out[q] /= sum;
+  return true;
+}
+
+MctsParams rl_mcts_params(const MctsConfig& c) {
+  MctsParams p = c;
+  p.simulations = c.rl_simulations;
+  p.widening = c.rl_widening;
+  return p;
+}
+
+std::unique_ptr<Mcts> make_rl_mcts(std::shared_ptr<const MlpPolicy> policy, const MctsConfig& c,
+                                   const std::string& source) {
+  if (!policy) throw PolicyError("rl-mcts needs a trained policy (--policy FILE)");
+  if (!policy->has_value())
+    throw PolicyError(
+        fmt::format("{}: rl-mcts needs a policy with a value network; this one has none "
+                    "(value_target \"none\")",
+                    source));
+  auto m =
+      std::make_unique<Mcts>(rl_mcts_params(c), std::make_unique<PolicyEvaluator>(policy, c, c.rl_value_mix));
+  m->set_name("rl-mcts");
+  return m;
+}
+
+}  // namespace kessler

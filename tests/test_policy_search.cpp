@@ -1,0 +1,194 @@
+// The policy-guided search (rl-mcts) and its evaluator; the training side (expert iteration) is
+// tested in tests/learn/test_expert.cpp.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <numeric>
+
+#include "kessler/eval/evaluate.hpp"
+#include "kessler/plan/episode.hpp"
+#include "kessler/plan/policy_search.hpp"
+
+using namespace kessler;
+namespace fs = std::filesystem;
+
+namespace {
+std::shared_ptr<const Catalogue> catalogue() {
+  static auto c = load_catalogue(Config{});
+  return c;
+}
+
+// A policy of the configuration's shape with seeded random weights.
+MlpPolicy random_policy(const Config& c, std::uint64_t seed, const std::string& value_target = "return") {
+  const Env e(c, catalogue());
+  PolicyInfo info;
+  info.obs_size = e.obs_size();
+  info.n_actions = e.n_actions();
+  info.hidden = 16;
+  info.value_target = value_target;
+  info.config_toml = config_to_toml(c, true);
+  MlpPolicy p(info);
+  Rng r(seed);
+  auto fill = [&](auto& m, double s) {
+    m = m.unaryExpr([&](float) { return static_cast<float>(r.uniform(-s, s)); });
+  };
+  for (auto* net : {&p.policy_layers(), &p.value_layers()})
+    for (auto& l : *net) {
+      fill(l.w, 0.3);
+      fill(l.b, 0.1);
+    }
+  return p;
+}
+
+Env started(const Config& c, std::uint64_t seed) {
+  Env env(c, catalogue());
+  env.reset(seed, Env::default_hazard_seed(seed));
+  return env;
+}
+}  // namespace
+
+// The prior is the policy's softmax restricted to the actions given: computed here from the
+// logits independently (max-shifted exponentials, normalised).
+TEST(PolicyEvaluator, PriorIsTheSoftmaxOfTheLogitsOverTheAffordableActions) {
+  const Config c;
+  auto pol = std::make_shared<const MlpPolicy>(random_policy(c, 3));
+  PolicyEvaluator ev(pol, c.mcts, 0.0);
+  Env env = started(c, 1000001);
+  const auto actions = affordable_actions(env);
+  ASSERT_GT(actions.size(), 2u);
+  std::vector<double> prior(actions.size());
+  ASSERT_TRUE(ev.prior(env, actions, prior));
+  std::vector<float> obs(env.obs_size()), logits(env.n_actions());
+  env.observe(obs.data());
+  pol->logits(obs.data(), logits.data());
+  double z = 0.0;
+  for (int a : actions) z += std::exp(static_cast<double>(logits[a]));
+  for (std::size_t q = 0; q < actions.size(); ++q)
+    EXPECT_NEAR(prior[q], std::exp(static_cast<double>(logits[actions[q]])) / z, 1e-7);
+  EXPECT_NEAR(std::accumulate(prior.begin(), prior.end(), 0.0), 1.0, 1e-12);
+}
+
+// value mix 0 is the network's value clamped to [0, unvisited]; mix 1 is the rollout evaluator's
+// value exactly (same generator state); mix 0.5 their mean.
+TEST(PolicyEvaluator, ValueMixesTheNetworkAndTheRolloutEvaluator) {
+  const Config c;
+  auto pol = std::make_shared<const MlpPolicy>(random_policy(c, 4));
+  Env env = started(c, 1000002);
+  std::vector<float> obs(env.obs_size());
+  env.observe(obs.data());
+  const double raw = pol->value(obs.data());
+  const double cap = c.reward.visit * env.n_debris();
+  PolicyEvaluator net(pol, c.mcts, 0.0), roll(pol, c.mcts, 1.0), half(pol, c.mcts, 0.5);
+  Rng r0(9), r1(9), r2(9);
+  const double v_net = net.value(env, r0);
+  EXPECT_DOUBLE_EQ(v_net, std::clamp(raw, 0.0, cap));
+  RolloutEvaluator reference(c.mcts);
+  const double v_ref = reference.value(env, r1);
+  EXPECT_DOUBLE_EQ(roll.value(env, r2), v_ref);
+  Rng r3(9);
+  EXPECT_NEAR(half.value(env, r3), 0.5 * v_net + 0.5 * v_ref, 1e-12);
+  // a finished episode is worth nothing
+  Env end = env;
+  auto greedy = make_planner("greedy-greedy", StrategyParams{});
+  (void)play_episode(end, *greedy, 1);
+  ASSERT_TRUE(end.done());
+  EXPECT_EQ(net.value(end, r0), 0.0);
+}
+
+// rl-mcts plays valid actions, records its root visits (summing to the simulations of a fresh
+// tree), is repeatable for a seed, and self-play exploration draws among the root edges.
+TEST(RlMcts, PlaysRepeatablyAndRecordsItsRootVisits) {
+  Config c;
+  c.mcts.rl_simulations = 30;
+  auto pol = std::make_shared<const MlpPolicy>(random_policy(c, 5));
+  auto run = [&](int explore) {
+    auto m = make_rl_mcts(pol, c.mcts);
+    EXPECT_EQ(m->name(), "rl-mcts");
+    m->set_exploration(explore);
+    Env env = started(c, 1000003);
+    std::vector<int> acts;
+    EpisodeHooks hooks;
+    bool first = true;
+    hooks.before_step = [&](const Env& now, int a) {
+      EXPECT_TRUE(now.valid(a));
+      acts.push_back(a);
+      const auto& rv = m->root_visits();
+      if (!rv.empty()) {
+        EXPECT_TRUE(std::any_of(rv.begin(), rv.end(), [&](const auto& e) { return e.first == a; }));
+        if (first) {
+          int n = 0;
+          for (const auto& e : rv) n += e.second;
+          EXPECT_EQ(n, 30);  // the first decision builds a fresh tree
+        }
+      }
+      first = false;
+    };
+    (void)play_episode(env, *m, 77, hooks);
+    return acts;
+  };
+  const auto a = run(0), b = run(0);
+  EXPECT_EQ(a, b);
+  EXPECT_GT(a.size(), 2u);
+  const auto x = run(1000), y = run(1000);
+  EXPECT_EQ(x, y);  // exploration draws from the planner's seeded generator
+}
+
+// The strategy: refuses a policy without a value network naming its file; runs with one; two
+// evaluations give identical episodes.
+TEST(RlMcts, StrategyNeedsAValueNetworkAndIsDeterministic) {
+  Config c;
+  c.scenario.n_debris = 12;
+  c.mcts.rl_simulations = 20;
+  StrategyParams p;
+  p.mcts = c.mcts;
+  EXPECT_THROW((void)make_planner("rl-mcts", p), std::invalid_argument);  // no policy at all
+  p.policy = std::make_shared<const MlpPolicy>(random_policy(c, 6, "none"));
+  p.policy_source = "novalue.kpol";
+  try {
+    (void)make_planner("rl-mcts", p);
+    FAIL() << "a policy without a value network was accepted";
+  } catch (const PolicyError& e) {
+    EXPECT_NE(std::string(e.what()).find("novalue.kpol"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("value network"), std::string::npos) << e.what();
+  }
+  EXPECT_NO_THROW((void)make_planner("rl-rl", p));  // the reactive policy needs no value
+  p.policy = std::make_shared<const MlpPolicy>(random_policy(c, 7));
+  EvalOptions o;
+  o.progress = false;
+  o.jobs = 2;
+  o.params = p;
+  const auto r1 = evaluate(c, {{"rl-mcts", 3, 2}}, o);
+  o.jobs = 1;
+  const auto r2 = evaluate(c, {{"rl-mcts", 3, 2}}, o);
+  ASSERT_EQ(r1.size(), 6u);
+  for (std::size_t k = 0; k < r1.size(); ++k) {
+    EXPECT_EQ(r1[k].mission, r2[k].mission);
+    EXPECT_EQ(r1[k].strategy, "rl-mcts");
+  }
+  Config other = c;
+  other.budget.dv_max_kms = 4.0;
+  EXPECT_THROW((void)evaluate(other, {{"rl-mcts", 1, 1}}, o), PolicyError);
+}
+
+// value_target round-trips through the file; "none" writes no value network and stays loadable.
+TEST(Policy, ValueTargetRoundTripsAndNoneHasNoValueNetwork) {
+  const Config c;
+  const auto dir = fs::temp_directory_path() / "kessler-test-policy-search";
+  fs::create_directories(dir);
+  for (const std::string vt : {"discounted", "return", "none"}) {
+    const std::string path = (dir / (vt + ".kpol")).string();
+    random_policy(c, 8, vt).save(path);
+    const MlpPolicy q = MlpPolicy::load(path);
+    EXPECT_EQ(q.info().value_target, vt);
+    EXPECT_EQ(q.has_value(), vt != "none");
+    std::vector<float> obs(q.info().obs_size, 0.1f);
+    if (vt == "none") EXPECT_THROW((void)q.value(obs.data()), PolicyError);
+    else EXPECT_TRUE(std::isfinite(q.value(obs.data())));
+  }
+  PolicyInfo bad;
+  bad.obs_size = 4;
+  bad.n_actions = 4;
+  bad.value_target = "advantage";
+  EXPECT_THROW((void)MlpPolicy(bad), PolicyError);
+}
