@@ -4,4 +4,4 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/deps.sh
 bash scripts/build.sh
-exec ./build/kessler main "$@"
+exec ./build/kessler main --force "$@"  # the quick start regenerates results/main

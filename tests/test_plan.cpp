@@ -72,8 +72,9 @@ TEST(Greedy, FollowsTheRefuelRule) {
         // it only chains on when the way back to a depot stays affordable (or refuelling is not)
         Env after = e;
         (void)after.step(a);
-        if (e.refuel_eligible() && e.affordable(s.refuel()) && !after.done())
+        if (e.refuel_eligible() && e.affordable(s.refuel()) && !after.done()) {
           EXPECT_LE(after.nearest_depot().cost.dv, after.fuel() + 1e-12);
+        }
       } else if (s.is_refuel(a)) {
         ++refuels;
         EXPECT_LE(e.action_cost(a).dv, e.fuel());

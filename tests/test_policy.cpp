@@ -185,7 +185,9 @@ TEST(RlPlanner, GreedyActionIsTheBestValidLogitAndRolesAreRespected) {
       EXPECT_TRUE(e.valid(a_seq));
       bool seq_option = false;
       for (int a = 0; a <= e.n_debris(); ++a) seq_option = seq_option || e.valid(a);
-      if (seq_option) EXPECT_LE(a_seq, e.n_debris());
+      if (seq_option) {
+        EXPECT_LE(a_seq, e.n_debris());
+      }
       if (ca_decision_pending(e)) {
         ++ca_decisions;
         const int a_ca = ca.choose(e);

@@ -74,10 +74,27 @@ nlohmann::json mission_json(const Env& env, const EpisodeResult& r) {
   return j;
 }
 
-// Fails before any work when the output folder cannot be created or written.
-void check_writable(const std::string& out_dir) {
+// The files an evaluation writes, and the figures kessler report draws from them: replaced as a
+// set (an old gaps.csv or figure does not survive a new evaluation).
+bool is_eval_result(const std::string& name) {
+  static const char* files[] = {"episodes.csv",  "summary.csv", "summary.md",
+                                "missions.json", "gaps.csv",    "bounds.csv"};
+  for (const char* f : files)
+    if (name == f) return true;
+  return name.size() > 4 && name.compare(name.size() - 4, 4, ".png") == 0;
+}
+
+// Fails before any work when the output folder cannot be created or written, or holds the
+// results of an earlier evaluation and force is not set.
+void check_writable(const std::string& out_dir, bool force) {
   namespace fs = std::filesystem;
   std::error_code ec;
+  if (!force)
+    for (const char* f : {"episodes.csv", "summary.csv", "missions.json"})
+      if (fs::exists(fs::path(out_dir) / f))
+        throw std::runtime_error(fmt::format(
+            "--out: '{}' already holds results ({}); pass --force to replace them, or choose another --out",
+            out_dir, f));
   fs::create_directories(out_dir, ec);
   if (ec || !fs::is_directory(out_dir))
     throw std::runtime_error(
@@ -112,8 +129,8 @@ std::vector<BoundResult> load_bounds(const std::string& dir, const Config& cfg,
 }
 
 int run_eval(const Config& cfg, std::vector<EvalJob> jobs, const EvalOptions& opt, const std::string& out_dir,
-             bool print_table, const std::string& bounds_dir = "") {
-  check_writable(out_dir);
+             bool print_table, bool force, const std::string& bounds_dir = "") {
+  check_writable(out_dir, force);
   double bound_limit = 0.0;
   const auto bounds =
       bounds_dir.empty() ? std::vector<BoundResult>{} : load_bounds(bounds_dir, cfg, jobs, bound_limit);
@@ -122,9 +139,9 @@ int run_eval(const Config& cfg, std::vector<EvalJob> jobs, const EvalOptions& op
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const auto summary = summarize(results);
   namespace fs = std::filesystem;
-  fs::create_directories(out_dir);
-  write_atomic((fs::path(out_dir) / "episodes.csv").string(), episodes_csv(results));
-  write_atomic((fs::path(out_dir) / "summary.csv").string(), summary_csv(summary));
+  OutputSet set(out_dir, is_eval_result);
+  set.add("episodes.csv", episodes_csv(results));
+  set.add("summary.csv", summary_csv(summary));
   std::string md = "# Kessler evaluation\n\n";
   for (const auto& j : jobs) md += fmt::format("- {}: {} cases x {} trials\n", j.strategy, j.cases, j.trials);
   const auto& m = opt.params.mcts;
@@ -135,16 +152,17 @@ int run_eval(const Config& cfg, std::vector<EvalJob> jobs, const EvalOptions& op
       m.simulations, m.rollout_depth, m.c_uct, m.evaluator, m.rollout_policy, m.prior,
       m.reuse_tree ? "on" : "off", opt.params.beam.width, opt.params.beam.depth, wall, opt.jobs);
   if (std::any_of(jobs.begin(), jobs.end(), [](const EvalJob& j) { return j.strategy == "rl-mcts"; }))
-    md.insert(md.size() - 1, fmt::format("- rl-mcts: {} simulations, leaf value {:g} x value network + {:g} x "
-                                         "rollout, widening {:g}\n",
-                                         m.rl_simulations, 1.0 - m.rl_value_mix, m.rl_value_mix, m.rl_widening));
+    md.insert(md.size() - 1,
+              fmt::format("- rl-mcts: {} simulations, leaf value {:g} x value network + {:g} x "
+                          "rollout, widening {:g}\n",
+                          m.rl_simulations, 1.0 - m.rl_value_mix, m.rl_value_mix, m.rl_widening));
   md += summary_markdown(summary);
   std::vector<std::string> written = {"episodes.csv", "summary.csv", "summary.md", "missions.json"};
   if (!bounds_dir.empty()) {
     const auto gaps = strategy_gaps(summary, bounds);
     md += fmt::format("\n## Gap to the best known mission and to the upper bound ({})\n\n", bounds_dir);
     md += gaps_markdown(gaps);
-    write_atomic((fs::path(out_dir) / "gaps.csv").string(), gaps_csv(gaps));
+    set.add("gaps.csv", gaps_csv(gaps));
     std::vector<BoundResult> used;  // the rows of this evaluation's cases, for the report
     for (const auto& b : bounds)
       for (const auto& j : jobs)
@@ -152,7 +170,7 @@ int run_eval(const Config& cfg, std::vector<EvalJob> jobs, const EvalOptions& op
           used.push_back(b);
           break;
         }
-    write_atomic((fs::path(out_dir) / "bounds.csv").string(), bounds_csv(used, bound_limit));
+    set.add("bounds.csv", bounds_csv(used, bound_limit));
     written.push_back("gaps.csv");
     written.push_back("bounds.csv");
     for (const auto& g : gaps)
@@ -161,7 +179,7 @@ int run_eval(const Config& cfg, std::vector<EvalJob> jobs, const EvalOptions& op
             fmt::format("{}: {} cases with an episode above the proven upper bound (a bug)", g.strategy,
                         g.above_bound_cases));
   }
-  write_atomic((fs::path(out_dir) / "summary.md").string(), md);
+  set.add("summary.md", md);
   // one example mission per strategy (case 0, trial 0) for the report's timeline and 3-D view
   const auto cat = load_catalogue(cfg);
   nlohmann::json ex = nlohmann::json::array();
@@ -171,7 +189,8 @@ int run_eval(const Config& cfg, std::vector<EvalJob> jobs, const EvalOptions& op
     const auto r = run_episode(proto, *pl, j.strategy, 0, 0, &fin);
     ex.push_back(mission_json(fin, r));
   }
-  write_atomic((fs::path(out_dir) / "missions.json").string(), ex.dump());
+  set.add("missions.json", ex.dump());
+  set.commit();  // the whole set at once: a reader sees the old results or these
   if (print_table) fmt::print("{}", md);
   fmt::print("wrote {}/{}\n", out_dir, fmt::join(written, ", "));
   return 0;
@@ -184,7 +203,7 @@ struct EvalArgs {
   PlannerOptions planner;
   std::string strategies, out = "results/eval", bounds;
   int cases = 100, trials = 10, jobs = 2, first_case = 0;
-  bool quiet = false;
+  bool quiet = false, force = false;
 };
 
 int eval_command(const EvalArgs& a) {
@@ -220,7 +239,7 @@ int eval_command(const EvalArgs& a) {
   if (rl) a.policy.load_into(opt.params, cfg);
   opt.jobs = a.jobs;
   opt.progress = !a.quiet;
-  return run_eval(cfg, js, opt, a.out, true, a.bounds);
+  return run_eval(cfg, js, opt, a.out, true, a.force, a.bounds);
 }
 
 void add_eval_command(CLI::App& app) {
@@ -246,6 +265,7 @@ void add_eval_command(CLI::App& app) {
   sub->add_option("--jobs", a->jobs, "Parallel workers")->capture_default_str()->check(CLI::Range(1, 256));
   sub->add_option("--out", a->out, "Output folder")->capture_default_str();
   sub->add_flag("--quiet", a->quiet, "No progress bar");
+  sub->add_flag("--force", a->force, "Replace the results already in --out");
   sub->add_option("--bounds", a->bounds,
                   "Folder of kessler bound for the same configuration and cases: adds each strategy's gap to "
                   "the best known mission and to the upper bound (summary.md, gaps.csv)");
@@ -260,6 +280,7 @@ struct MainArgs {
   bool full = false;
   int jobs = 2;
   std::string out = "results/main";
+  bool force = false;
 };
 
 int main_command(const MainArgs& a) {
@@ -284,7 +305,7 @@ int main_command(const MainArgs& a) {
              a.full ? "full protocol"
                     : "default: MCTS on 3 trials per case instead of 10; --full for the complete protocol",
              a.config.file.empty() ? "preset " + a.config.preset : a.config.file);
-  return run_eval(cfg, js, opt, a.out, true);
+  return run_eval(cfg, js, opt, a.out, true, a.force);
 }
 
 void add_main_command(CLI::App& app) {
@@ -297,6 +318,7 @@ void add_main_command(CLI::App& app) {
                 "The complete protocol: 100 cases x 10 trials for every strategy, MCTS included");
   sub->add_option("--jobs", a->jobs, "Parallel workers")->capture_default_str()->check(CLI::Range(1, 256));
   sub->add_option("--out", a->out, "Output folder")->capture_default_str();
+  sub->add_flag("--force", a->force, "Replace the results already in --out");
   registry().push_back({sub, [a] { return main_command(*a); }});
 }
 

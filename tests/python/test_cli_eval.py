@@ -39,7 +39,9 @@ def test_bad_planner_options_are_refused_and_write_nothing(kessler_bin, tmp_path
 def test_report_takes_a_folder_name_with_quotes(kessler_bin, tmp_path):
     out = tmp_path / "it's \"here\"; touch INJECTED"
     run([kessler_bin, "plan", "--strategy", "greedy-greedy", "--case", "1", "--out", str(out)])
-    run([kessler_bin, "eval", "--strategies", "greedy-greedy", "--cases", "2", "--trials", "1", "--quiet", "--out", str(out)])
+    # the plan's missions.json is a result: the evaluation replaces it only when asked
+    run([kessler_bin, "eval", "--strategies", "greedy-greedy", "--cases", "2", "--trials", "1", "--quiet", "--force",
+         "--out", str(out)])
     run([kessler_bin, "report", str(out)])
     assert (out / "debris_per_case.png").exists()
     assert not (tmp_path / "INJECTED").exists()
