@@ -59,6 +59,7 @@ STRATEGY_STYLE = [
     ("greedy-rl", "Greedy + RL CA", "tab:green"),
     ("greedy-greedy", "Greedy + Greedy", "tab:red"),
     ("mcts", "MCTS", "tab:purple"),
+    ("rl-mcts", "RL-guided MCTS", "tab:pink"),
     ("beam", "Beam", "tab:brown"),
     ("random", "Random", "tab:gray"),
 ]
@@ -185,6 +186,35 @@ def fig_training(d):
     save(fig, os.path.join(d, "training_curve.png"))
 
 
+def fig_expert(d):
+    """Expert iteration per round (expert.csv): the searched self-play's debris, the validation of
+    rl-rl and rl-mcts, and the value network's error on the validation episodes."""
+    with open(os.path.join(d, "expert.csv"), newline="") as f:
+        rows = list(csv.DictReader(f))
+
+    def col(name):
+        return [float(r[name]) if r.get(name) not in (None, "") else np.nan for r in rows]
+
+    rounds = [int(r["round"]) for r in rows]
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.2))
+    ax = axes[0]
+    ax.plot(rounds, col("expert/debris_visited"), "s-", color="tab:purple", ms=4, label="self-play search")
+    ax.plot(rounds, col("eval/rl_mcts"), "o-", color="tab:pink", ms=4, label="validation rl-mcts")
+    ax.plot(rounds, col("eval/rl_rl"), "o-", color="tab:blue", ms=4, label="validation rl-rl")
+    ax.set_xlabel("round (0: the initial network)")
+    ax.set_ylabel("debris visited per episode")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower right", fontsize=8)
+    ax = axes[1]
+    ax.plot(rounds, col("eval/value_mae"), "o-", color="tab:red", ms=4, label="value error on validation [visits]")
+    ax.plot(rounds, col("charts/agreement"), "s-", color="tab:green", ms=4, label="policy agrees with search (share)")
+    ax.set_xlabel("round")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper right", fontsize=8)
+    fig.suptitle("Expert iteration")
+    save(fig, os.path.join(d, "expert_curve.png"))
+
+
 def load_bounds_rows(path):
     with open(path, newline="") as f:
         return {int(r["case"]): r for r in csv.DictReader(f)}
@@ -220,6 +250,11 @@ def main():
         sys.exit(__doc__)
     d = sys.argv[1]
     if os.path.exists(os.path.join(d, "progress.csv")) and not os.path.exists(os.path.join(d, "episodes.csv")):
+        if os.path.exists(os.path.join(d, "expert.csv")):
+            fig_expert(d)
+            with open(os.path.join(d, "progress.csv")) as f:
+                if sum(1 for _ in f) <= 1:
+                    return  # expert iteration alone: no PPO updates to draw
         fig_training(d)
         return
     bounds_only = os.path.join(d, "bounds.csv")

@@ -192,3 +192,28 @@ TEST(Policy, ValueTargetRoundTripsAndNoneHasNoValueNetwork) {
   bad.value_target = "advantage";
   EXPECT_THROW((void)MlpPolicy(bad), PolicyError);
 }
+
+// A caller that plays another action than the search's (self-play's DAgger) tells it so; the
+// next decision then reuses that action's subtree (its visits less the one that created it).
+TEST(Mcts, AnotherActionPlayedKeepsItsSubtree) {
+  Config c;
+  c.hazard.probability = 0.0;  // one outcome per action: the subtree is the executed child
+  c.mcts.simulations = 80;
+  Mcts m(c.mcts);
+  m.begin_episode(3);
+  Env env = started(c, 1000004);
+  const int a = m.choose(env);
+  int b = -1, nb = 0;
+  for (const auto& [act, n] : m.root_visits())
+    if (act != a && n > nb) b = act, nb = n;
+  ASSERT_GE(nb, 2) << "no second edge with visits";
+  m.played(b);
+  (void)env.step(b);
+  (void)m.choose(env);
+  EXPECT_EQ(m.reused_visits(), nb - 1);
+  // an action without an edge: nothing to reuse
+  m.played(-5);
+  (void)env.step(m.root_visits().back().first);
+  (void)m.choose(env);
+  EXPECT_EQ(m.reused_visits(), 0);
+}

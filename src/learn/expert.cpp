@@ -37,6 +37,35 @@ std::unique_ptr<Mcts> expert_planner(const TrainConfig& c, std::shared_ptr<const
   m->set_exploration(c.expert.explore_steps);
   return m;
 }
+
+// Self-play that plays the network's own choice instead of the search's on a share of the
+// decisions (drawn from a generator of its own), telling the search which action was played.
+class SelfPlay : public Planner {
+ public:
+  SelfPlay(std::unique_ptr<Mcts> search, std::shared_ptr<const MlpPolicy> policy, double policy_play)
+      : m_search(std::move(search)), m_play(policy ? policy_play : 0.0) {
+    if (m_play > 0.0) m_rl = std::make_unique<RlPlanner>(std::move(policy), RlRole::all);
+  }
+  [[nodiscard]] std::string name() const override { return "expert"; }
+  void begin_episode(std::uint64_t seed) override {
+    m_search->begin_episode(seed);
+    m_rng.reseed(derive_seed(seed, Stream::search, 1));
+  }
+  [[nodiscard]] int choose(const Env& env) override {
+    const int a = m_search->choose(env);
+    if (m_play <= 0.0 || m_rng.uniform() >= m_play) return a;
+    const int b = m_rl->choose(env);
+    if (b != a) m_search->played(b);
+    return b;
+  }
+  [[nodiscard]] const Mcts& search() const { return *m_search; }
+
+ private:
+  std::unique_ptr<Mcts> m_search;
+  std::unique_ptr<RlPlanner> m_rl;
+  double m_play;
+  Rng m_rng{0};
+};
 }  // namespace
 
 ExpertStats Trainer::expert_round() {
@@ -51,7 +80,7 @@ ExpertStats Trainer::expert_round() {
   std::vector<ExpertEpisode> eps(ex.episodes);
   const std::uint64_t base = derive_seed(m_opt.seed, Stream::expert, static_cast<std::uint64_t>(st.round));
   const int threads = std::max(1, std::min(m_opt.threads, ex.episodes));
-  std::vector<std::unique_ptr<Mcts>> planners(threads);
+  std::vector<std::unique_ptr<SelfPlay>> planners(threads);
   std::vector<std::unique_ptr<Env>> envs(threads);
   std::atomic<int> done{0};
   std::atomic<long> visited{0};
@@ -59,12 +88,12 @@ ExpertStats Trainer::expert_round() {
   ProgressLine progress;
   parallel_items(ex.episodes, threads, [&](int k, int w) {
     if (!planners[w]) {
-      planners[w] = expert_planner(m_config, policy);
+      planners[w] = std::make_unique<SelfPlay>(expert_planner(m_config, policy), policy, ex.policy_play);
       envs[w] = std::make_unique<Env>(m_config, m_catalogue);
       envs[w]->set_recording(false);
     }
     Env& env = *envs[w];
-    Mcts& planner = *planners[w];
+    SelfPlay& planner = *planners[w];
     ExpertEpisode& ep = eps[k];
     const std::uint64_t raw = base + static_cast<std::uint64_t>(k);
     ep.scenario = raw % static_cast<std::uint64_t>(m_config.ppo.train_seeds);
@@ -73,7 +102,7 @@ ExpertStats Trainer::expert_round() {
     EpisodeHooks hooks;
     hooks.before_step = [&](const Env&, int a) {
       ep.actions.push_back(a);
-      ep.visits.push_back(planner.root_visits());
+      ep.visits.push_back(planner.search().root_visits());
     };
     (void)play_episode(env, planner, derive_seed(raw, Stream::planner), hooks);
     ep.visited = env.visited_count();

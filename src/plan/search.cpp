@@ -65,7 +65,8 @@ int Mcts::new_node(const Env& env) {
     // most likely first (ties: action order), so that widening opens the policy's choices first
     std::vector<std::size_t> order(m_actions.size());
     for (std::size_t q = 0; q < order.size(); ++q) order[q] = q;
-    std::stable_sort(order.begin(), order.end(), [&](std::size_t x, std::size_t y) { return m_prior[x] > m_prior[y]; });
+    std::stable_sort(order.begin(), order.end(),
+                     [&](std::size_t x, std::size_t y) { return m_prior[x] > m_prior[y]; });
     std::vector<int> a(order.size());
     std::vector<double> pr(order.size());
     for (std::size_t q = 0; q < order.size(); ++q) {
@@ -157,6 +158,17 @@ double Mcts::simulate(Env& env, int node, int depth) {
   e.value += g;
   m_nodes[node].visits += 1;
   return g;
+}
+
+void Mcts::played(int action) {
+  if (m_last_node < 0) return;
+  const auto& edges = m_nodes[m_last_node].edges;
+  for (int q = 0; q < static_cast<int>(edges.size()); ++q)
+    if (edges[q].action == action) {
+      m_last_edge = q;
+      return;
+    }
+  m_last_node = -1;
 }
 
 // The node for the real state: the subtree of the last action played, for the outcome observed.

@@ -112,7 +112,7 @@ TEST(ExpertIteration, TheFitLearnsTheSearchsChoices) {
   Trainer many(c, options(fresh_dir("fit30")));
   const ExpertStats s = many.expert_round();
   EXPECT_GT(s.agreement, a1 + 0.1) << "1 epoch " << a1 << ", 40 epochs " << s.agreement << ", " << s.samples
-                                     << " samples";
+                                   << " samples";
   EXPECT_GT(s.agreement, 0.8);
 }
 
@@ -168,6 +168,29 @@ TEST(ExpertIteration, SelfPlayIsIndependentOfTheThreadCount) {
   EXPECT_EQ(s1.expert_debris, s2.expert_debris);
 }
 
+// policy_play 1: after round 1 every self-play decision is the network's own; the search's
+// visits remain the targets, and the run stays repeatable.
+TEST(ExpertIteration, PolicyPlayRunsAndIsRepeatable) {
+  TrainConfig c = small();
+  c.expert.rounds = 2;
+  c.expert.policy_play = 1.0;
+  c.expert.eval_search = false;
+  const std::string a = fresh_dir("pp-a"), b = fresh_dir("pp-b");
+  std::vector<ExpertStats> sa;
+  {
+    Trainer t(c, options(a));
+    t.on_expert_round = [&](const ExpertStats& s) { sa.push_back(s); };
+    (void)t.run();
+  }
+  {
+    Trainer t(c, options(b));
+    (void)t.run();
+  }
+  ASSERT_EQ(sa.size(), 2u);
+  EXPECT_GT(sa[1].samples, sa[0].samples);
+  EXPECT_EQ(read(a + "/policy.kpol"), read(b + "/policy.kpol"));
+}
+
 TEST(ExpertIteration, ConfigurationIsValidatedAndRoundTrips) {
   TrainConfig c = small();
   c.expert.first_expert = "policy";
@@ -186,6 +209,7 @@ TEST(ExpertIteration, ConfigurationIsValidatedAndRoundTrips) {
   };
   EXPECT_EQ(refused("[expert]\nrounds = -1\n", "rounds"), "");
   EXPECT_EQ(refused("[expert]\nvalue_mix = 1.5\n", "value_mix"), "");
+  EXPECT_EQ(refused("[expert]\npolicy_play = -0.1\n", "policy_play"), "");
   EXPECT_EQ(refused("[expert]\nfirst_expert = \"beam\"\n", "first_expert"), "");
   EXPECT_EQ(refused("[expert]\nepisodes_per_round = 3\n", "episodes_per_round"), "");
 }

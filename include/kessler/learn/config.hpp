@@ -54,6 +54,7 @@ struct ExpertConfig {
   std::string first_expert = "mcts";  // round 1's search: "mcts" (the [mcts] planner) or "policy"
   double value_mix = 0.5;             // leaf value of the policy-guided search: (1 - x) network + x rollout
   int explore_steps = 8;              // decisions drawn from the visit counts at the start of an episode
+  double policy_play = 0.0;  // share of self-play decisions that play the network's own choice (DAgger)
   int replay_rounds = 2;              // rounds whose episodes each fit uses (the latest ones)
   int epochs = 8;                     // passes over the replayed samples per round
   int minibatch = 256;

@@ -70,6 +70,9 @@ class Mcts : public Planner {
   // Self-play exploration: while env.steps() < steps, play a root edge drawn with probability
   // proportional to its visits (from the planner's generator) instead of the most visited.
   void set_exploration(int steps) { m_explore_steps = steps; }
+  // Tells the search that `action` was played instead of its choice (a caller overriding it),
+  // so the subtree kept for the next decision is that action's (none when it has no edge).
+  void played(int action);
   // The last decision's root edges as (action, visits); empty when nothing was affordable.
   [[nodiscard]] const std::vector<std::pair<int, int>>& root_visits() const { return m_root_visits; }
 
