@@ -249,12 +249,13 @@ def main():
     if len(sys.argv) != 2:
         sys.exit(__doc__)
     d = sys.argv[1]
-    if os.path.exists(os.path.join(d, "progress.csv")) and not os.path.exists(os.path.join(d, "episodes.csv")):
-        if os.path.exists(os.path.join(d, "expert.csv")):
-            fig_expert(d)
-            with open(os.path.join(d, "progress.csv")) as f:
-                if sum(1 for _ in f) <= 1:
-                    return  # expert iteration alone: no PPO updates to draw
+    training = not os.path.exists(os.path.join(d, "episodes.csv"))
+    if training and os.path.exists(os.path.join(d, "expert.csv")):
+        fig_expert(d)
+        pp = os.path.join(d, "progress.csv")
+        if not os.path.exists(pp) or sum(1 for _ in open(pp)) <= 1:
+            return  # expert iteration alone: no PPO updates to draw
+    if training and os.path.exists(os.path.join(d, "progress.csv")):
         fig_training(d)
         return
     bounds_only = os.path.join(d, "bounds.csv")

@@ -89,3 +89,32 @@ def test_policy_errors_name_the_file(kessler_bin, tmp_path):
     ck.write_bytes(bytes(data))
     p = run([kessler_bin, "train", "--resume", "--steps", "128", "--out", str(out), "--quiet"], ok=False)
     assert p.returncode != 0 and "checkpoint.kckpt" in p.stderr and "checksum" in p.stderr
+
+
+def test_expert_iteration_train_eval_report(kessler_bin, tmp_path):
+    """[expert] rounds through the command line: expert.csv, a policy that guides rl-mcts, the
+    report's expert curve; a policy without the configuration's shape is refused for rl-mcts."""
+    if not has_train(kessler_bin):
+        pytest.skip("built without LibTorch")
+    cfg = tmp_path / "expert.toml"
+    cfg.write_text('[scenario]\nsource = "synthetic"\nn_debris = 6\n[ppo]\nnetwork = "set"\nset_hidden = 8\n'
+                   "hidden = 16\neval_cases = 2\n[mcts]\nrl_simulations = 6\n"
+                   "[expert]\nrounds = 2\nepisodes = 4\nsimulations = 6\nminibatch = 16\nepochs = 2\npolicy_play = 0.5\n")
+    out = tmp_path / "run"
+    p = run([kessler_bin, "train", "--config", str(cfg), "--out", str(out), "--threads", "1"])
+    assert "expert iteration: 2 rounds" in p.stdout
+    rows = list(csv.DictReader(open(out / "expert.csv")))
+    assert [int(r["round"]) for r in rows] == [0, 1, 2]
+    assert {"eval/rl_rl", "eval/rl_mcts", "eval/value_mae", "losses/policy_ce"} <= set(rows[0])
+    assert len(list(csv.DictReader(open(out / "progress.csv")))) == 0  # no PPO without --steps
+    ev = tmp_path / "eval"
+    run([kessler_bin, "eval", "--config", str(cfg), "--policy", str(out / "policy.kpol"), "--strategies",
+         "rl-mcts,rl-rl", "--cases", "2", "--trials", "1", "--out", str(ev), "--quiet"])
+    assert {r["strategy"] for r in csv.DictReader(open(ev / "episodes.csv"))} == {"rl-mcts", "rl-rl"}
+    assert "rl-mcts: 6 simulations" in (ev / "summary.md").read_text()
+    run([kessler_bin, "report", str(out)])
+    assert (out / "expert_curve.png").stat().st_size > 1000
+    # the policy of another mission configuration is refused for rl-mcts, naming the difference
+    p = run([kessler_bin, "eval", "--policy", str(out / "policy.kpol"), "--strategies", "rl-mcts", "--cases", "1",
+             "--trials", "1", "--out", str(tmp_path / "x"), "--quiet"], ok=False)
+    assert p.returncode != 0 and "policy.kpol" in p.stderr, p.stderr
