@@ -32,7 +32,8 @@ std::string& command_line() {
 
 void PolicyOptions::add(CLI::App* sub) {
   sub->add_option("--policy", file,
-                  "Trained policy (.kpol) for the RL strategies [default: the bundled models/paper.kpol]");
+                  "Trained policy (.kpol) for the RL strategies [default: the bundled policy trained for the "
+                  "configuration: models/paper.kpol, or models/expert-tanker.kpol for the tanker preset]");
   sub->add_flag("--rl-sample", sample,
                 "RL planners sample from the masked policy instead of taking its most likely action");
 }
@@ -42,8 +43,26 @@ std::string PolicyOptions::bundled() { return kessler::data_path("../models/pape
 bool PolicyOptions::available() const { return std::filesystem::exists(file.empty() ? bundled() : file); }
 
 void PolicyOptions::load_into(kessler::StrategyParams& p, const kessler::Config& config) const {
-  const std::string path = file.empty() ? bundled() : file;
+  std::string path = file.empty() ? bundled() : file;
   auto policy = std::make_shared<const kessler::MlpPolicy>(kessler::MlpPolicy::load(path));
+  if (file.empty()) {
+    // the bundled policy trained for this configuration: paper.kpol, else expert-tanker.kpol
+    const std::string tanker = kessler::data_path("../models/expert-tanker.kpol");
+    bool fits = true;
+    try {
+      policy->check_compatible(config, path);
+    } catch (const kessler::PolicyError&) { fits = false; }
+    if (!fits && std::filesystem::exists(tanker)) {
+      auto other = std::make_shared<const kessler::MlpPolicy>(kessler::MlpPolicy::load(tanker));
+      try {
+        other->check_compatible(config, tanker);
+        policy = std::move(other);
+        path = tanker;
+      } catch (const kessler::PolicyError&) {
+        // neither fits: the error below names paper.kpol's first difference
+      }
+    }
+  }
   policy->check_compatible(config, path);
   p.policy = std::move(policy);
   p.policy_source = path;
@@ -57,7 +76,8 @@ int run_selected(CLI::App& app) {
 }
 
 void ConfigOptions::add(CLI::App* sub) {
-  sub->add_option("--preset", preset, "Configuration preset (paper, coplanar-depot, tanker)")->capture_default_str();
+  sub->add_option("--preset", preset, "Configuration preset (paper, coplanar-depot, tanker)")
+      ->capture_default_str();
   sub->add_option("--config", file, "TOML configuration file (applied over the preset)");
 }
 
@@ -77,7 +97,8 @@ void PlannerOptions::add(CLI::App* sub) {
       {"--mcts-rollout", "mcts.rollout_policy", "MCTS rollout policy: greedy or random", true},
       {"--mcts-prior", "mcts.prior", "MCTS prior: none (UCT) or cost (PUCT)", true},
       {"--mcts-reuse", "mcts.reuse_tree", "MCTS tree reuse between decisions: true or false", false},
-      {"--rl-mcts-sims", "mcts.rl_simulations", "rl-mcts simulations per decision ([mcts] rl_simulations)", false},
+      {"--rl-mcts-sims", "mcts.rl_simulations", "rl-mcts simulations per decision ([mcts] rl_simulations)",
+       false},
       {"--rl-mcts-mix", "mcts.rl_value_mix",
        "rl-mcts leaf value: (1 - X) value network + X rollout ([mcts] rl_value_mix)", false},
       {"--beam-width", "beam.width", "Beam width ([beam] width)", false},
