@@ -26,14 +26,13 @@ double seconds_since(Clock::time_point t0) {
 // The self-play search of a round: the [mcts] planner (first round, first_expert "mcts") or the
 // search guided by the current network.
 std::unique_ptr<Mcts> expert_planner(const TrainConfig& c, std::shared_ptr<const MlpPolicy> policy) {
-  MctsParams p = c.mcts;
+  // rl-mcts's parameters (rl_widening) for the guided search, the [mcts] planner's otherwise;
+  // the self-play budget in both
+  MctsParams p = policy ? rl_mcts_params(c.mcts) : c.mcts;
   p.simulations = c.expert.simulations;
   std::unique_ptr<Mcts> m;
   if (!policy) m = std::make_unique<Mcts>(p);
-  else {
-    p.widening = c.mcts.rl_widening;
-    m = std::make_unique<Mcts>(p, std::make_unique<PolicyEvaluator>(policy, c.mcts, c.expert.value_mix));
-  }
+  else m = std::make_unique<Mcts>(p, std::make_unique<PolicyEvaluator>(policy, c.mcts, c.expert.value_mix));
   m->set_exploration(c.expert.explore_steps);
   return m;
 }
