@@ -15,6 +15,12 @@ option(KESSLER_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(KESSLER_BUILD_BENCH "Build the Google Benchmark suite" ON)
 option(KESSLER_BUILD_PYTHON "Build the Python module" ON)
 option(KESSLER_FUZZ "Build the libFuzzer targets in fuzz/ (clang; scripts/fuzz.sh)" OFF)
+# Open MPI (docs/cluster.md): on when found; every command still runs as one process without mpirun.
+find_package(MPI COMPONENTS CXX QUIET)
+option(KESSLER_WITH_MPI "Run eval, main, bound, sweep and train over MPI ranks under mpirun / srun" ${MPI_CXX_FOUND})
+if(KESSLER_WITH_MPI AND NOT MPI_CXX_FOUND)
+  message(FATAL_ERROR "KESSLER_WITH_MPI is on but no MPI was found (Debian: libopenmpi-dev openmpi-bin)")
+endif()
 
 find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(fmt REQUIRED)
@@ -34,6 +40,11 @@ add_library(kessler_core STATIC ${KESSLER_CORE_SOURCES})
 target_include_directories(kessler_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(kessler_core PUBLIC Eigen3::Eigen Threads::Threads PRIVATE fmt::fmt tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)
 target_compile_definitions(kessler_core PUBLIC KESSLER_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+if(KESSLER_WITH_MPI)
+  # only src/util/dist.cpp includes <mpi.h>
+  set_source_files_properties(src/util/dist.cpp PROPERTIES COMPILE_DEFINITIONS KESSLER_WITH_MPI=1)
+  target_link_libraries(kessler_core PRIVATE MPI::MPI_CXX)
+endif()
 
 # ---- learning: masked PPO (the only target that links LibTorch) ----
 if(KESSLER_WITH_TORCH)
@@ -117,4 +128,4 @@ if(KESSLER_BUILD_BENCH)
 endif()
 
 message(STATUS "Kessler ${PROJECT_VERSION}: build type ${CMAKE_BUILD_TYPE}, torch ${KESSLER_WITH_TORCH}, "
-               "tests ${KESSLER_BUILD_TESTS}, bench ${KESSLER_BUILD_BENCH}, python ${KESSLER_BUILD_PYTHON}")
+               "mpi ${KESSLER_WITH_MPI}, tests ${KESSLER_BUILD_TESTS}, bench ${KESSLER_BUILD_BENCH}, python ${KESSLER_BUILD_PYTHON}")

@@ -2,13 +2,14 @@
 # The C++ test suite under sanitizers: AddressSanitizer + UndefinedBehaviorSanitizer over every
 # GoogleTest test (core and learning) in build-asan/, and ThreadSanitizer over the threaded code
 # (thread pool, parallel items, vector environment, parallel evaluation and bounds, rl-mcts) in
-# build-tsan/. Only the test targets are built, without LTO; any report fails the script.
+# build-tsan/. Only the test targets are built, without LTO and without MPI (its paths are tested
+# under mpirun by tests/python/test_mpi.py); any report fails the script.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 JOBS="${KESSLER_JOBS:-2}"
 GEN=()
 command -v ninja >/dev/null && GEN=(-G Ninja)
-common=(-DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_INTERPROCEDURAL_OPTIMIZATION=OFF -DKESSLER_BUILD_BENCH=OFF
+common=(-DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_INTERPROCEDURAL_OPTIMIZATION=OFF -DKESSLER_BUILD_BENCH=OFF -DKESSLER_WITH_MPI=OFF
         -DKESSLER_BUILD_PYTHON=OFF -DKESSLER_BUILD_TESTS=ON)
 if [ ! -f build-asan/CMakeCache.txt ]; then
   cmake -S . -B build-asan "${GEN[@]}" "${common[@]}" \

@@ -5,6 +5,7 @@
 
 #include "commands.hpp"
 #include "kessler/eval/bounds.hpp"
+#include "kessler/util/dist.hpp"
 #include "kessler/util/io.hpp"
 
 namespace kessler::cli {
@@ -63,11 +64,16 @@ int bound_command(const BoundArgs& a) {
   job.jobs = a.jobs;
   job.progress = !a.quiet;
   job.options.time_limit_s = a.time_limit;
+  // under MPI every rank reads the earlier rows (the same cases to do) before the root writes
   auto known = earlier_rows(a.out, config_text, a.time_limit);
-  if (!known.empty())
+  dist::barrier();
+  const bool root = dist::is_root();
+  if (!known.empty() && root)
     fmt::print(stderr, "kessler bound: keeping {} finished cases of {}\n", known.size(), a.out);
-  fs::create_directories(a.out);
-  write_atomic((fs::path(a.out) / "config.toml").string(), config_text);
+  if (root) {
+    fs::create_directories(a.out);
+    write_atomic((fs::path(a.out) / "config.toml").string(), config_text);
+  }
   // every finished case rewrites bounds.csv (atomically), so an interrupted run leaves complete rows
   std::vector<BoundResult> rows = known;
   auto save = [&](const BoundResult& r) {
@@ -76,12 +82,12 @@ int bound_command(const BoundArgs& a) {
               [](const BoundResult& x, const BoundResult& y) { return x.test_case < y.test_case; });
     write_atomic((fs::path(a.out) / "bounds.csv").string(), bounds_csv(rows, a.time_limit));
   };
-  const auto res = bound_cases(cfg, job, save, known);
+  const auto res = bound_cases(cfg, job, save, known);  // save is called on the root only
+  if (!root) return 0;
   write_atomic((fs::path(a.out) / "bounds.csv").string(), bounds_csv(res, a.time_limit));
-  std::string md =
-      fmt::format("# Kessler bounds\n\n- {}: cases {} .. {}, time limit {} s per case, {} jobs\n\n",
-                  a.config.file.empty() ? "preset " + a.config.preset : a.config.file, a.first_case,
-                  a.first_case + a.cases - 1, a.time_limit, a.jobs);
+  std::string md = fmt::format("# Kessler bounds\n\n- {}: cases {} .. {}, time limit {} s per case, {}\n\n",
+                               a.config.file.empty() ? "preset " + a.config.preset : a.config.file,
+                               a.first_case, a.first_case + a.cases - 1, a.time_limit, jobs_text(a.jobs));
   md += bounds_markdown(res);
   write_atomic((fs::path(a.out) / "bounds.md").string(), md);
   fmt::print("{}wrote {}/bounds.csv, bounds.md, config.toml\n", md, a.out);

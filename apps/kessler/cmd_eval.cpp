@@ -17,6 +17,7 @@
 #include "commands.hpp"
 #include "kessler/eval/bounds.hpp"
 #include "kessler/eval/evaluate.hpp"
+#include "kessler/util/dist.hpp"
 
 extern char** environ;
 
@@ -130,13 +131,15 @@ std::vector<BoundResult> load_bounds(const std::string& dir, const Config& cfg,
 
 int run_eval(const Config& cfg, std::vector<EvalJob> jobs, const EvalOptions& opt, const std::string& out_dir,
              bool print_table, bool force, const std::string& bounds_dir = "") {
-  check_writable(out_dir, force);
+  const bool root = dist::is_root();  // under MPI every rank evaluates, the root alone writes
+  if (root) check_writable(out_dir, force);
   double bound_limit = 0.0;
   const auto bounds =
       bounds_dir.empty() ? std::vector<BoundResult>{} : load_bounds(bounds_dir, cfg, jobs, bound_limit);
   const auto t0 = std::chrono::steady_clock::now();
   auto results = evaluate(cfg, jobs, opt);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (!root) return 0;
   const auto summary = summarize(results);
   namespace fs = std::filesystem;
   OutputSet set(out_dir, is_eval_result);
@@ -148,9 +151,9 @@ int run_eval(const Config& cfg, std::vector<EvalJob> jobs, const EvalOptions& op
   md += fmt::format(
       "- MCTS: {} simulations, rollout depth {}, c = {}, evaluator {} ({} rollouts), prior {}, tree reuse "
       "{}; "
-      "beam: width {}, depth {}\n- wall time {:.1f} s on {} jobs\n\n",
+      "beam: width {}, depth {}\n- wall time {:.1f} s on {}\n\n",
       m.simulations, m.rollout_depth, m.c_uct, m.evaluator, m.rollout_policy, m.prior,
-      m.reuse_tree ? "on" : "off", opt.params.beam.width, opt.params.beam.depth, wall, opt.jobs);
+      m.reuse_tree ? "on" : "off", opt.params.beam.width, opt.params.beam.depth, wall, jobs_text(opt.jobs));
   if (std::any_of(jobs.begin(), jobs.end(), [](const EvalJob& j) { return j.strategy == "rl-mcts"; }))
     md.insert(md.size() - 1,
               fmt::format("- rl-mcts: {} simulations, leaf value {:g} x value network + {:g} x "
@@ -212,8 +215,9 @@ int eval_command(const EvalArgs& a) {
     if (a.policy.available()) list = fmt::format("{}", fmt::join(strategy_names(), ","));
     else {
       list = "greedy-greedy,beam,mcts,random";
-      fmt::print(stderr, "kessler eval: no policy at {}; running the non-learned strategies ({})\n",
-                 a.policy.file.empty() ? PolicyOptions::bundled() : a.policy.file, list);
+      if (dist::is_root())
+        fmt::print(stderr, "kessler eval: no policy at {}; running the non-learned strategies ({})\n",
+                   a.policy.file.empty() ? PolicyOptions::bundled() : a.policy.file, list);
     }
   }
   std::vector<EvalJob> js;
@@ -298,13 +302,14 @@ int main_command(const MainArgs& a) {
       popt.load_into(opt.params, cfg);
       js.insert(js.begin(), {{"rl-rl", 100, 10}, {"rl-greedy", 100, 10}, {"greedy-rl", 100, 10}});
     } catch (const PolicyError& e) {
-      fmt::print(stderr, "kessler main: skipping the RL strategies: {}\n", e.what());
+      if (dist::is_root()) fmt::print(stderr, "kessler main: skipping the RL strategies: {}\n", e.what());
     }
   }
-  fmt::print("Kessler main job ({}): {}\n",
-             a.full ? "full protocol"
-                    : "default: MCTS on 3 trials per case instead of 10; --full for the complete protocol",
-             a.config.file.empty() ? "preset " + a.config.preset : a.config.file);
+  if (dist::is_root())
+    fmt::print("Kessler main job ({}): {}\n",
+               a.full ? "full protocol"
+                      : "default: MCTS on 3 trials per case instead of 10; --full for the complete protocol",
+               a.config.file.empty() ? "preset " + a.config.preset : a.config.file);
   return run_eval(cfg, js, opt, a.out, true, a.force);
 }
 

@@ -10,6 +10,7 @@
 #include "bench_registry.hpp"
 #include "commands.hpp"
 #include "kessler/learn/trainer.hpp"
+#include "kessler/util/dist.hpp"
 
 namespace kessler::cli {
 
@@ -84,7 +85,7 @@ void add_train(CLI::App& app) {
          const auto& copt = a->config;
          auto& opt = a->train;
          const bool quiet = a->quiet;
-         if (opt.resume && !copt.file.empty())
+         if (opt.resume && !copt.file.empty() && dist::is_root())
            fmt::print(stderr,
                       "kessler train: --resume uses the run's own config.toml; --config {} is ignored\n",
                       copt.file);
@@ -93,6 +94,7 @@ void add_train(CLI::App& app) {
          const auto t0 = std::chrono::steady_clock::now();
          learn::Trainer t(opt.resume ? TrainConfig{} : copt.resolve_training(), opt);
          const auto s = t.run();
+         if (!dist::is_root()) return 0;  // the root reports for every rank
          const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
          const double total = std::max(1e-9, s.env_s + s.inference_s + s.update_s);
          fmt::print(
@@ -101,6 +103,11 @@ void add_train(CLI::App& app) {
              "peak memory {:.0f} MiB\n",
              s.steps, s.updates, wall, s.sps, 100 * s.env_s / total, 100 * s.inference_s / total,
              100 * s.update_s / total, s.peak_rss_kib / 1024.0);
+         if (s.ranks > 1)
+           fmt::print(
+               "data-parallel on {} MPI ranks x {} threads; every rank ends with the same weights "
+               "(FNV-1a {:016x})\n",
+               s.ranks, opt.threads, s.weights_checksum);
          if (s.expert_rounds > 0)
            fmt::print("expert iteration: {} rounds in {:.1f} s (expert.csv)\n", s.expert_rounds, s.expert_s);
          if (s.last_validation >= 0)

@@ -6,6 +6,7 @@
 #include <filesystem>
 
 #include "kessler/mission/scenario.hpp"
+#include "kessler/util/dist.hpp"
 
 namespace kessler::cli {
 
@@ -20,9 +21,15 @@ void add_all_commands(CLI::App& app) {
   add_eval(app);
   add_bound(app);
   add_bench(app);
+  add_sweep(app);
 #ifdef KESSLER_WITH_TORCH
   add_train(app);
 #endif
+}
+
+std::string jobs_text(int jobs) {
+  return dist::size() > 1 ? fmt::format("{} ranks x {} jobs", dist::size(), jobs)
+                          : fmt::format("{} jobs", jobs);
 }
 
 std::string& command_line() {

@@ -28,6 +28,7 @@ void add_scenario(CLI::App& app);
 void add_bench(CLI::App& app);
 void add_eval(CLI::App& app);
 void add_bound(CLI::App& app);
+void add_sweep(CLI::App& app);
 void add_train(CLI::App& app);  // with LibTorch only
 
 // A seed option: a non-negative integer (an unsigned option would otherwise wrap -1 to 2^64 - 1).
@@ -40,6 +41,9 @@ inline CLI::Validator seed_validator() {
       },
       "SEED");
 }
+
+// "N jobs", or "R ranks x N jobs" under MPI, for the records of a run.
+std::string jobs_text(int jobs);
 
 // The command line as typed (recorded in trained policies).
 std::string& command_line();

@@ -1,8 +1,10 @@
 #include "kessler/eval/bounds.hpp"
+#include "kessler/util/dist.hpp"
 #include "kessler/util/progress.hpp"
 #include "kessler/util/thread_pool.hpp"
 
 #include <fmt/core.h>
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <atomic>
@@ -15,6 +17,36 @@
 #include <thread>
 
 namespace kessler {
+
+namespace {
+// A case's row as JSON, for rows sent between MPI ranks.
+nlohmann::json bound_to_json(const BoundResult& r) {
+  return {{"c", r.test_case},           {"ss", r.scenario_seed}, {"bk", r.best_known},
+          {"src", r.best_source},       {"a", r.best_actions},   {"m", r.mission},
+          {"hfb", r.hazard_free_bound}, {"p", r.proven},         {"ub", r.upper_bound},
+          {"ux", r.upper_bound_exact},  {"sec", r.seconds},      {"n", r.nodes},
+          {"rn", r.relaxed_nodes},      {"mem", r.memory_bytes}};
+}
+
+BoundResult bound_from_json(const nlohmann::json& j) {
+  BoundResult r;
+  r.test_case = j.at("c").get<int>();
+  r.scenario_seed = j.at("ss").get<std::uint64_t>();
+  r.best_known = j.at("bk").get<int>();
+  r.best_source = j.at("src").get<std::string>();
+  r.best_actions = j.at("a").get<std::vector<int>>();
+  r.mission = j.at("m").get<std::string>();
+  r.hazard_free_bound = j.at("hfb").get<int>();
+  r.proven = j.at("p").get<bool>();
+  r.upper_bound = j.at("ub").get<int>();
+  r.upper_bound_exact = j.at("ux").get<bool>();
+  r.seconds = j.at("sec").get<double>();
+  r.nodes = j.at("n").get<std::uint64_t>();
+  r.relaxed_nodes = j.at("rn").get<std::uint64_t>();
+  r.memory_bytes = j.at("mem").get<std::size_t>();
+  return r;
+}
+}  // namespace
 
 std::vector<BoundResult> bound_cases(const Config& config, const BoundJob& job,
                                      const std::function<void(const BoundResult&)>& done,
@@ -35,32 +67,48 @@ std::vector<BoundResult> bound_cases(const Config& config, const BoundJob& job,
     if (it != known.end()) out[k] = *it;
     else todo.push_back(k);
   }
-  std::mutex mutex;
   ProgressLine progress;
   std::size_t finished = 0;
   int proven = 0;
   double gap = 0.0;
   const auto start = std::chrono::steady_clock::now();
-  parallel_items(static_cast<int>(todo.size()), job.jobs, [&](int i, int) {
-    const int k = todo[i], c = job.first_case + k;
-    BoundResult r = bound_case(config, cat, c, test_scenario_seed(c), job.options);
-    std::lock_guard<std::mutex> lk(mutex);
-    out[k] = r;
-    ++finished;
-    proven += r.proven ? 1 : 0;
-    gap += r.upper_bound - r.best_known;
-    if (done) done(r);
-    if (job.progress) {
-      const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-      const int width = 30, filled = static_cast<int>(width * finished / todo.size());
-      progress.show(
-          fmt::format("[{}{}] {}/{} cases  optimal (hazard-free) {}  mean bound - best {:.2f}  "
-                      "{:.0f}s elapsed  ETA {:.0f}s ",
-                      std::string(filled, '#'), std::string(width - filled, '.'), finished, todo.size(),
-                      proven, gap / finished, el, el / finished * (todo.size() - finished)),
-          finished == todo.size());
-    }
-  });
+  // over MPI ranks: cases handed out by the root, rows sent back serialised (written by the root)
+  const bool ranks = dist::size() > 1;
+  dist::for_items(
+      static_cast<int>(todo.size()), job.jobs,
+      [&](int i, int) -> std::string {
+        const int k = todo[i], c = job.first_case + k;
+        BoundResult r = bound_case(config, cat, c, test_scenario_seed(c), job.options);
+        if (ranks) return bound_to_json(r).dump();
+        out[k] = std::move(r);
+        return {};
+      },
+      [&](int i, std::string&& text) {
+        const int k = todo[i];
+        if (ranks) out[k] = bound_from_json(nlohmann::json::parse(text));
+        const BoundResult& r = out[k];
+        ++finished;
+        proven += r.proven ? 1 : 0;
+        gap += r.upper_bound - r.best_known;
+        if (done) done(r);
+        if (job.progress && dist::is_root()) {
+          const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+          const int width = 30, filled = static_cast<int>(width * finished / todo.size());
+          progress.show(
+              fmt::format("[{}{}] {}/{} cases  optimal (hazard-free) {}  mean bound - best {:.2f}  "
+                          "{:.0f}s elapsed  ETA {:.0f}s ",
+                          std::string(filled, '#'), std::string(width - filled, '.'), finished, todo.size(),
+                          proven, gap / finished, el, el / finished * (todo.size() - finished)),
+              finished == todo.size());
+        }
+      });
+  if (ranks) {  // every rank returns every row
+    nlohmann::json all = nlohmann::json::array();
+    if (dist::is_root())
+      for (const auto& r : out) all.push_back(bound_to_json(r));
+    const auto j = nlohmann::json::parse(dist::broadcast(dist::is_root() ? all.dump() : std::string()));
+    for (size_t k = 0; k < out.size(); ++k) out[k] = bound_from_json(j.at(k));
+  }
   return out;
 }
 

@@ -1,4 +1,5 @@
 #include "kessler/eval/evaluate.hpp"
+#include "kessler/util/dist.hpp"
 #include "kessler/util/progress.hpp"
 #include "kessler/util/thread_pool.hpp"
 
@@ -7,6 +8,7 @@
 
 #include <fmt/core.h>
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <atomic>
@@ -85,6 +87,40 @@ EpisodeResult run_episode(const Env& prototype, Planner& planner, const std::str
   return r;
 }
 
+namespace {
+// An episode's result as JSON (doubles written to round-trip exactly), for results sent between
+// MPI ranks.
+nlohmann::json episode_to_json(const EpisodeResult& r) {
+  return {{"s", r.strategy},     {"c", r.test_case},       {"t", r.trial},           {"ss", r.scenario_seed},
+          {"hs", r.hazard_seed}, {"d", r.debris_visited},  {"mt", r.mission_time_h}, {"dv", r.total_dv_kms},
+          {"col", r.collisions}, {"ref", r.refuels},       {"ca", r.ca_maneuvers},   {"hz", r.hazards},
+          {"dec", r.decisions},  {"rt", r.refuel_times_h}, {"why", r.reason},        {"ms", r.decision_ms},
+          {"m", r.mission}};
+}
+
+EpisodeResult episode_from_json(const nlohmann::json& j) {
+  EpisodeResult r;
+  r.strategy = j.at("s").get<std::string>();
+  r.test_case = j.at("c").get<int>();
+  r.trial = j.at("t").get<int>();
+  r.scenario_seed = j.at("ss").get<std::uint64_t>();
+  r.hazard_seed = j.at("hs").get<std::uint64_t>();
+  r.debris_visited = j.at("d").get<int>();
+  r.mission_time_h = j.at("mt").get<double>();
+  r.total_dv_kms = j.at("dv").get<double>();
+  r.collisions = j.at("col").get<int>();
+  r.refuels = j.at("ref").get<int>();
+  r.ca_maneuvers = j.at("ca").get<int>();
+  r.hazards = j.at("hz").get<int>();
+  r.decisions = j.at("dec").get<int>();
+  r.refuel_times_h = j.at("rt").get<std::vector<double>>();
+  r.reason = j.at("why").get<std::string>();
+  r.decision_ms = j.at("ms").get<double>();
+  r.mission = j.at("m").get<std::string>();
+  return r;
+}
+}  // namespace
+
 std::vector<EpisodeResult> evaluate(const Config& config, const std::vector<EvalJob>& jobs,
                                     const EvalOptions& opt) {
   const auto cat = load_catalogue(config);
@@ -100,12 +136,12 @@ std::vector<EpisodeResult> evaluate(const Config& config, const std::vector<Eval
       for (int t = 0; t < jobs[j].trials; ++t) items.push_back({j, c, t});
   }
   std::vector<EpisodeResult> out(items.size());
-  std::atomic<size_t> next{0}, done{0};
+  size_t done = 0;  // items collected (on the root: of every rank)
   std::mutex print_mutex;
   ProgressLine progress;
   const auto start = std::chrono::steady_clock::now();
   auto report = [&](size_t d) {
-    if (!opt.progress) return;
+    if (!opt.progress || !dist::is_root()) return;
     const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     const double eta = d > 0 ? el / d * (items.size() - d) : 0.0;
     const int width = 30, filled = static_cast<int>(width * d / std::max<size_t>(1, items.size()));
@@ -118,13 +154,31 @@ std::vector<EpisodeResult> evaluate(const Config& config, const std::vector<Eval
   const int nthreads = std::max(1, std::min<int>(opt.jobs, static_cast<int>(items.size())));
   std::vector<std::vector<std::unique_ptr<Planner>>> planners(nthreads);  // per worker, per job
   for (auto& p : planners) p.resize(jobs.size());
-  parallel_items(static_cast<int>(items.size()), nthreads, [&](int k, int worker) {
-    const Item& it = items[k];
-    auto& pl = planners[worker][it.job];
-    if (!pl) pl = make_planner(jobs[it.job].strategy, opt.params);
-    out[k] = run_episode(prototype, *pl, jobs[it.job].strategy, it.c, it.trial);
-    report(done.fetch_add(1) + 1);
-  });
+  // Over MPI ranks the items are handed out by the root and their results sent back serialised;
+  // in one process they are stored directly. Either way out[k] is item k's result.
+  const bool ranks = dist::size() > 1;
+  dist::for_items(
+      static_cast<int>(items.size()), nthreads,
+      [&](int k, int worker) -> std::string {
+        const Item& it = items[k];
+        auto& pl = planners[worker][it.job];
+        if (!pl) pl = make_planner(jobs[it.job].strategy, opt.params);
+        EpisodeResult r = run_episode(prototype, *pl, jobs[it.job].strategy, it.c, it.trial);
+        if (ranks) return episode_to_json(r).dump();
+        out[k] = std::move(r);
+        return {};
+      },
+      [&](int k, std::string&& text) {
+        if (ranks) out[k] = episode_from_json(nlohmann::json::parse(text));
+        report(++done);
+      });
+  if (ranks) {  // every rank returns the whole evaluation
+    nlohmann::json all = nlohmann::json::array();
+    if (dist::is_root())
+      for (const auto& r : out) all.push_back(episode_to_json(r));
+    const auto j = nlohmann::json::parse(dist::broadcast(dist::is_root() ? all.dump() : std::string()));
+    for (size_t k = 0; k < out.size(); ++k) out[k] = episode_from_json(j.at(k));
+  }
   return out;
 }
 

@@ -19,6 +19,7 @@
 #include "kessler/env/vector_env.hpp"
 #include "kessler/eval/evaluate.hpp"
 #include "kessler/plan/episode.hpp"
+#include "kessler/util/dist.hpp"
 #include "kessler/util/framed_file.hpp"
 
 namespace kessler::learn {
@@ -69,10 +70,17 @@ Trainer::Trainer(const TrainConfig& config, TrainOptions opt) : m_config(config)
     m_config = load_train_config(cfg.string());
   }
   kessler::validate(m_config, "training configuration");
+  m_rank = dist::rank();
+  m_ranks = dist::size();
+  if (m_ranks > 1) check_ranks();
+  m_opt.progress = m_opt.progress && m_rank == 0;  // the root reports for every rank
   if (m_opt.total_steps < 0) m_opt.total_steps = m_config.expert.rounds > 0 ? 0 : 10000000;
   torch::manual_seed(m_opt.seed);
   torch::set_num_threads(std::max(1, m_opt.threads));
-  m_rng.reseed(derive_seed(m_opt.seed, Stream::trainer_sampler));
+  // over MPI ranks each rank samples its own actions and minibatches (rank 0 as one process does)
+  m_rng.reseed(m_rank == 0
+                   ? derive_seed(m_opt.seed, Stream::trainer_sampler)
+                   : derive_seed(m_opt.seed, Stream::trainer_sampler, static_cast<std::uint64_t>(m_rank)));
   const auto& p = m_config.ppo;
   m_catalogue = load_catalogue(m_config);
   m_net = ActorCritic(network_shape(m_config, m_catalogue), p.ortho_init);
@@ -86,18 +94,91 @@ Trainer::Trainer(const TrainConfig& config, TrainOptions opt) : m_config(config)
     if (fs::exists(dir / "checkpoint.kckpt"))
       throw CheckpointError(fmt::format(
           "'{}' already holds a run (checkpoint.kckpt); use --resume or another --out", dir.string()));
-    fs::create_directories(dir);
-    write_atomic((dir / "config.toml").string(), train_config_to_toml(m_config));
+    if (m_rank == 0) {
+      fs::create_directories(dir);
+      write_atomic((dir / "config.toml").string(), train_config_to_toml(m_config));
+    }
   }
+  sync_weights();
   make_envs();
+}
+
+// Data-parallel training over MPI ranks (docs/cluster.md): each rank steps num_envs / ranks
+// environments and computes gradients on minibatch / ranks samples of each minibatch; the
+// gradients are averaged over the ranks before every optimiser step.
+void Trainer::check_ranks() const {
+  const auto& p = m_config.ppo;
+  auto refuse = [&](const std::string& why) {
+    throw std::invalid_argument(fmt::format("training on {} MPI ranks: {}", m_ranks, why));
+  };
+  if (p.num_envs % m_ranks != 0)
+    refuse(fmt::format("[ppo] num_envs ({}) must be a multiple of the number of ranks", p.num_envs));
+  if (p.minibatch % m_ranks != 0)
+    refuse(fmt::format("[ppo] minibatch ({}) must be a multiple of the number of ranks", p.minibatch));
+  if (p.norm_obs)
+    refuse("[ppo] norm_obs = true is not supported (each rank would keep its own observation statistics)");
+  if (m_config.expert.rounds > 0)
+    refuse(
+        "[expert] rounds run in one process; run expert iteration without mpirun (--threads for its "
+        "searches)");
+}
+
+std::vector<torch::Tensor> Trainer::parameters_in_order() const { return m_net->parameters(); }
+
+// The root's weights on every rank (non-root ranks contribute zeros to a sum).
+void Trainer::sync_weights() {
+  if (m_ranks == 1) return;
+  torch::NoGradGuard ng;
+  auto params = parameters_in_order();
+  std::vector<float> flat;
+  for (const auto& t : params) {
+    const auto c = t.detach().contiguous();
+    flat.insert(flat.end(), c.data_ptr<float>(), c.data_ptr<float>() + c.numel());
+  }
+  if (m_rank != 0) std::fill(flat.begin(), flat.end(), 0.0f);
+  dist::allreduce_sum(flat.data(), flat.size());
+  size_t at = 0;
+  for (auto& t : params) {
+    t.copy_(torch::from_blob(flat.data() + at, t.sizes(), torch::kFloat32));
+    at += static_cast<size_t>(t.numel());
+  }
+}
+
+// The gradients averaged over the ranks (one MPI_Allreduce over all of them).
+void Trainer::allreduce_gradients() {
+  auto params = parameters_in_order();
+  m_grad_buffer.clear();
+  for (const auto& t : params) {
+    const auto g = t.grad().contiguous();
+    m_grad_buffer.insert(m_grad_buffer.end(), g.data_ptr<float>(), g.data_ptr<float>() + g.numel());
+  }
+  dist::allreduce_sum(m_grad_buffer.data(), m_grad_buffer.size());
+  const float scale = 1.0f / static_cast<float>(m_ranks);
+  for (auto& x : m_grad_buffer) x *= scale;
+  size_t at = 0;
+  for (auto& t : params) {
+    t.grad().copy_(torch::from_blob(m_grad_buffer.data() + at, t.sizes(), torch::kFloat32));
+    at += static_cast<size_t>(t.numel());
+  }
+}
+
+std::uint64_t Trainer::weights_checksum() const {
+  std::uint64_t h = fnv1a64(nullptr, 0);
+  for (const auto& t : parameters_in_order()) {
+    const auto c = t.detach().contiguous();
+    h = fnv1a64(c.data_ptr<float>(), sizeof(float) * static_cast<size_t>(c.numel()), h);
+  }
+  return h;
 }
 
 Trainer::~Trainer() = default;
 
 void Trainer::make_envs() {
   const auto& p = m_config.ppo;
-  const std::uint64_t base = derive_seed(m_opt.seed, Stream::trainer_envs, m_env_generation);
-  m_venv = std::make_unique<VectorEnv>(p.num_envs, m_config, base, m_opt.threads, m_catalogue, true);
+  std::uint64_t base = derive_seed(m_opt.seed, Stream::trainer_envs, m_env_generation);
+  if (m_rank > 0) base = derive_seed(base, Stream::trainer_envs, static_cast<std::uint64_t>(m_rank));
+  m_venv =
+      std::make_unique<VectorEnv>(p.num_envs / m_ranks, m_config, base, m_opt.threads, m_catalogue, true);
   m_venv->set_seed_modulus(static_cast<std::uint64_t>(p.train_seeds));
   m_venv->reset();
 }
@@ -231,7 +312,8 @@ void Trainer::update(Rollout& r, UpdateStats& st) {
   const auto b_logp = torch::from_blob(r.logp.data(), {B}, torch::kFloat32);
   const auto b_adv = torch::from_blob(r.adv.data(), {B}, torch::kFloat32);
   const auto b_ret = torch::from_blob(r.ret.data(), {B}, torch::kFloat32);
-  const int mb = std::min(p.minibatch, B);
+  // this rank's share of each minibatch (B is this rank's share of the rollout)
+  const int mb = std::min(p.minibatch, B * m_ranks) / m_ranks;
   std::vector<std::int64_t> perm(B);
   double sum_pl = 0, sum_vl = 0, sum_ent = 0, sum_kl = 0, sum_cf = 0;
   int n_mb = 0;
@@ -252,6 +334,7 @@ void Trainer::update(Rollout& r, UpdateStats& st) {
                         b_ret.index_select(0, idx), ent, p);
       m_optim->zero_grad();
       L.total.backward();
+      if (m_ranks > 1) allreduce_gradients();
       if (p.max_grad_norm > 0) torch::nn::utils::clip_grad_norm_(m_net->parameters(), p.max_grad_norm);
       m_optim->step();
       sum_pl += L.policy.item<double>();
@@ -263,7 +346,23 @@ void Trainer::update(Rollout& r, UpdateStats& st) {
       ++n_mb;
       ++epoch_mb;
     }
+    if (p.target_kl > 0 && m_ranks > 1) {  // every rank stops after the same epoch
+      double x[2] = {epoch_kl, static_cast<double>(epoch_mb)};
+      dist::allreduce_sum(x, 2);
+      epoch_kl = x[0];
+      epoch_mb = static_cast<int>(x[1]);
+    }
     if (p.target_kl > 0 && epoch_mb > 0 && epoch_kl / epoch_mb > p.target_kl) stop = true;
+  }
+  if (m_ranks > 1) {  // the statistics of the whole minibatches
+    double x[6] = {sum_pl, sum_vl, sum_ent, sum_kl, sum_cf, static_cast<double>(n_mb)};
+    dist::allreduce_sum(x, 6);
+    sum_pl = x[0];
+    sum_vl = x[1];
+    sum_ent = x[2];
+    sum_kl = x[3];
+    sum_cf = x[4];
+    n_mb = static_cast<int>(x[5]);
   }
   st.update_s = seconds_since(t_up);
   const double k = std::max(1, n_mb);
@@ -298,7 +397,7 @@ UpdateStats Trainer::step_update() {
                   : p.learning_rate;
   for (auto& g : m_optim->param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);
   st.learning_rate = lr;
-  Rollout r(p.num_envs, p.n_steps / p.num_envs, m_venv->obs_size(), m_venv->n_actions());
+  Rollout r(p.num_envs / m_ranks, p.n_steps / p.num_envs, m_venv->obs_size(), m_venv->n_actions());
   {
     torch::NoGradGuard ng;
     m_net->eval();
@@ -307,14 +406,21 @@ UpdateStats Trainer::step_update() {
   }
   update(r, st);
   m_value_target = "discounted";
-  m_step += r.B;
+  if (m_ranks > 1) {  // episodes finished on every rank
+    double x[3] = {r.ret_sum, r.vis_sum, static_cast<double>(r.episodes)};
+    dist::allreduce_sum(x, 3);
+    r.ret_sum = x[0];
+    r.vis_sum = x[1];
+    r.episodes = static_cast<int>(x[2]);
+  }
+  m_step += static_cast<std::int64_t>(r.B) * m_ranks;
   ++m_update;
   st.global_step = m_step;
   st.update = m_update;
   st.episodes = r.episodes;
   st.episodic_return = r.episodes ? r.ret_sum / r.episodes : std::numeric_limits<double>::quiet_NaN();
   st.debris_visited = r.episodes ? r.vis_sum / r.episodes : std::numeric_limits<double>::quiet_NaN();
-  st.sps = r.B / std::max(1e-9, seconds_since(t_start));
+  st.sps = static_cast<double>(r.B) * m_ranks / std::max(1e-9, seconds_since(t_start));
   log_update(st);
   if (on_update) on_update(st);
   return st;
@@ -595,14 +701,17 @@ void Trainer::load_checkpoint(const std::string& path) {
           std::vector<std::pair<int, int>> d;
           for (std::size_t q = 0; q < flat.size(); q += 2) {
             if (flat[q] < 0 || flat[q] >= m_net->shape.n_actions || flat[q + 1] < 0)
-              throw bad(fmt::format("header: replay action {} / visits {} out of range", flat[q], flat[q + 1]));
+              throw bad(
+                  fmt::format("header: replay action {} / visits {} out of range", flat[q], flat[q + 1]));
             d.emplace_back(flat[q], flat[q + 1]);
           }
           ep.visits.push_back(std::move(d));
         }
-        if (ep.visits.size() != ep.actions.size()) throw bad("header: replay visits and actions differ in length");
+        if (ep.visits.size() != ep.actions.size())
+          throw bad("header: replay visits and actions differ in length");
         for (int a : ep.actions)
-          if (a < 0 || a >= m_net->shape.n_actions) throw bad(fmt::format("header: replay action {} out of range", a));
+          if (a < 0 || a >= m_net->shape.n_actions)
+            throw bad(fmt::format("header: replay action {} out of range", a));
         round.push_back(std::move(ep));
       }
       m_replay.push_back(std::move(round));
@@ -610,8 +719,8 @@ void Trainer::load_checkpoint(const std::string& path) {
     if (m_expert_round < 0 || m_expert_round > m_config.expert.rounds ||
         (!m_expert_rows.empty() && m_expert_rows.size() != static_cast<std::size_t>(m_expert_round) + 1) ||
         static_cast<int>(m_replay.size()) > std::min(m_expert_round, m_config.expert.replay_rounds))
-      throw bad(fmt::format("header: expert round {} with {} rows and {} replayed rounds (edited?)", m_expert_round,
-                            m_expert_rows.size(), m_replay.size()));
+      throw bad(fmt::format("header: expert round {} with {} rows and {} replayed rounds (edited?)",
+                            m_expert_round, m_expert_rows.size(), m_replay.size()));
     // The header is outside the payload's checksum: its counters must agree with each other and
     // with the configuration (every update adds one rollout of samples and one progress row).
     const auto& p = m_config.ppo;
@@ -675,7 +784,7 @@ TrainSummary Trainer::run() {
                  "{:.1f}% matched\n",
                  cs.episodes, p.bc_teacher, cs.samples, cs.demo_debris, sum.clone_s, cs.loss,
                  100.0 * cs.accuracy);
-    if (p.eval_every > 0) {
+    if (p.eval_every > 0 && m_rank == 0) {
       sum.last_validation = validate(p.eval_cases);
       m_validation_rows.push_back(fmt::format("{},{},{:.4f}", m_step, m_update, sum.last_validation));
       if (m_opt.progress)
@@ -683,6 +792,7 @@ TrainSummary Trainer::run() {
     }
   }
   auto checkpoint = [&] {
+    if (m_rank != 0) return;  // the root writes the run's files
     save_checkpoint((dir / "checkpoint.kckpt").string());
     export_policy().save((dir / "policy.kpol").string());
     write_progress();
@@ -705,8 +815,9 @@ TrainSummary Trainer::run() {
       st0.eval_s = seconds_since(t2);
       row(st0);
       if (m_opt.progress)
-        fmt::print(stderr, "expert iteration: {} rounds of {} searched episodes ({} simulations per decision); "
-                           "initial network: rl-rl {:.2f} debris, value error {:.2f} visits\n",
+        fmt::print(stderr,
+                   "expert iteration: {} rounds of {} searched episodes ({} simulations per decision); "
+                   "initial network: rl-rl {:.2f} debris, value error {:.2f} visits\n",
                    ex.rounds, ex.episodes, ex.simulations, st0.val_rl, st0.val_value_mae);
     }
     while (m_expert_round < ex.rounds) {
@@ -717,14 +828,15 @@ TrainSummary Trainer::run() {
       if (on_expert_round) on_expert_round(st);
       sum.last_validation = st.val_rl;
       if (m_opt.progress)
-        fmt::print(stderr,
-                   "round {}/{}: search {:.2f} debris ({:.0f} s); fit {} samples: cross-entropy {:.3f}, value mse "
-                   "{:.2f}, {:.1f}% of the search's choices ({:.0f} s); validation rl-rl {:.2f}{}, value error "
-                   "{:.2f} visits ({:.0f} s)\n",
-                   st.round, ex.rounds, st.expert_debris, st.search_s, st.samples, st.policy_ce, st.value_mse,
-                   100.0 * st.agreement, st.fit_s, st.val_rl,
-                   std::isfinite(st.val_search) ? fmt::format(", rl-mcts {:.2f}", st.val_search) : "",
-                   st.val_value_mae, st.eval_s);
+        fmt::print(
+            stderr,
+            "round {}/{}: search {:.2f} debris ({:.0f} s); fit {} samples: cross-entropy {:.3f}, value mse "
+            "{:.2f}, {:.1f}% of the search's choices ({:.0f} s); validation rl-rl {:.2f}{}, value error "
+            "{:.2f} visits ({:.0f} s)\n",
+            st.round, ex.rounds, st.expert_debris, st.search_s, st.samples, st.policy_ce, st.value_mse,
+            100.0 * st.agreement, st.fit_s, st.val_rl,
+            std::isfinite(st.val_search) ? fmt::format(", rl-mcts {:.2f}", st.val_search) : "",
+            st.val_value_mae, st.eval_s);
     }
     sum.expert_s = seconds_since(te);
   }
@@ -735,12 +847,12 @@ TrainSummary Trainer::run() {
     sum.update_s += st.update_s;
     ++sum.updates;
     const bool last = m_step >= m_opt.total_steps;
-    if (p.eval_every > 0 && (m_update % p.eval_every == 0 || last)) {
+    if (p.eval_every > 0 && (m_update % p.eval_every == 0 || last) && m_rank == 0) {
       sum.last_validation = validate(p.eval_cases);
       m_validation_rows.push_back(fmt::format("{},{},{:.4f}", m_step, m_update, sum.last_validation));
     }
     if (m_update % p.checkpoint_every == 0 || last) checkpoint();
-    else if (m_update % 10 == 0) write_progress();
+    else if (m_update % 10 == 0 && m_rank == 0) write_progress();
     if (m_opt.progress) {
       const double el = seconds_since(t0);
       const double sps = (m_step - step0) / std::max(1e-9, el);
@@ -760,6 +872,15 @@ TrainSummary Trainer::run() {
           last);
     }
   }
+  if (m_ranks > 1) {  // every rank must end with the root's network
+    sum.weights_checksum = weights_checksum();
+    const auto all = dist::gather(fmt::format("{:016x}", sum.weights_checksum));
+    for (size_t r = 1; r < all.size(); ++r)
+      if (all[r] != all[0])
+        throw std::runtime_error(fmt::format(
+            "rank {} ends with other weights than rank 0 (checksum {} against {})", r, all[r], all[0]));
+  }
+  sum.ranks = m_ranks;
   sum.steps = m_step;
   sum.wall_s = seconds_since(t0);
   sum.sps = (m_step - step0) / std::max(1e-9, sum.wall_s);

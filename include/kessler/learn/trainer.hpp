@@ -55,10 +55,12 @@ struct TrainSummary {
   double wall_s = 0.0, env_s = 0.0, inference_s = 0.0, update_s = 0.0;
   double sps = 0.0;
   long peak_rss_kib = 0;
-  double last_validation = -1.0;  // mean debris visited (rl-rl, greedy) on the validation set
-  double clone_s = 0.0;           // wall time of behaviour cloning (0 without)
-  int expert_rounds = 0;          // expert-iteration rounds run in this session
-  double expert_s = 0.0;          // their wall time
+  double last_validation = -1.0;       // mean debris visited (rl-rl, greedy) on the validation set
+  double clone_s = 0.0;                // wall time of behaviour cloning (0 without)
+  int expert_rounds = 0;               // expert-iteration rounds run in this session
+  double expert_s = 0.0;               // their wall time
+  int ranks = 1;                       // MPI ranks that trained together (data-parallel)
+  std::uint64_t weights_checksum = 0;  // FNV-1a of the final weights, checked equal on every rank
 };
 
 // One expert-iteration round's record (a row of expert.csv; round 0 is the initial network).
@@ -69,7 +71,8 @@ struct ExpertStats {
   double expert_debris = std::numeric_limits<double>::quiet_NaN();  // mean over the round's self-play
   double policy_ce = std::numeric_limits<double>::quiet_NaN();      // last epoch: cross-entropy to the visits
   double value_mse = std::numeric_limits<double>::quiet_NaN();      // last epoch: squared error in visits
-  double agreement = std::numeric_limits<double>::quiet_NaN();      // share of the most visited root edges matched
+  double agreement =
+      std::numeric_limits<double>::quiet_NaN();  // share of the most visited root edges matched
   double val_rl = 0.0, val_search = std::numeric_limits<double>::quiet_NaN(), val_value_mae = 0.0;
   double search_s = 0.0, fit_s = 0.0, eval_s = 0.0;
 };
@@ -111,6 +114,8 @@ class Trainer {
   // rl-mcts's mean debris on `cases` validation scenarios (parallel over the cases).
   [[nodiscard]] double validate_search(int cases) const;
   [[nodiscard]] int expert_rounds_done() const { return m_expert_round; }
+  // FNV-1a 64 of the network's parameters (equal on every MPI rank after each update).
+  [[nodiscard]] std::uint64_t weights_checksum() const;
 
   [[nodiscard]] std::int64_t global_step() const { return m_step; }
   [[nodiscard]] int updates() const { return m_update; }
@@ -144,6 +149,10 @@ class Trainer {
   void log_update(const UpdateStats& st);
   void make_envs();
   void write_progress() const;
+  void check_ranks() const;
+  void sync_weights();
+  void allreduce_gradients();
+  [[nodiscard]] std::vector<torch::Tensor> parameters_in_order() const;
   TrainConfig m_config;
   TrainOptions m_opt;
   std::shared_ptr<const Catalogue> m_catalogue;  // loaded once: environments, cloning, validation
@@ -161,6 +170,8 @@ class Trainer {
   std::vector<std::vector<ExpertEpisode>> m_replay;  // the latest replay_rounds rounds
   std::string m_value_target = "discounted";         // what the value network was last fitted to
   std::vector<float> m_recent_returns, m_recent_visited;
+  int m_rank = 0, m_ranks = 1;       // MPI rank and ranks (1 without mpirun)
+  std::vector<float> m_grad_buffer;  // the flattened gradients reduced over the ranks
 };
 
 // Peak resident memory of this process [KiB] (VmHWM), 0 where unavailable.
