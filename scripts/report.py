@@ -7,7 +7,8 @@ mission; with bounds.csv (`kessler eval --bounds`) each strategy per case agains
 mission and the upper bound. A bounds folder (bounds.csv from `kessler bound`): the best known
 mission and the bounds per case. A training run folder (progress.csv, validation.csv from `kessler train`): the training
 curve, episodic return and debris visited with exponential smoothing (alpha = 0.99, as in the
-paper), and the validation evaluations.
+paper), and the validation evaluations. A sweep folder (sweep.csv from `kessler sweep`): each
+metric against each swept key, one line per strategy (the mean over the other keys' values).
 
 Usage: report.py DIR
 """
@@ -245,10 +246,64 @@ def fig_bounds(rows, d, pc=None):
     save(fig, os.path.join(d, "bounds.png"))
 
 
+SWEEP_METRICS = [("avg_debris", "debris visited"), ("mean_refuels", "refuels"),
+                 ("mean_total_dv_kms", "total dv [km/s]"), ("mean_mission_time_h", "mission time [h]")]
+
+
+def fig_sweep(d):
+    """Each metric against each swept key: one panel per (metric, key), one line per strategy,
+    each point the mean over the points that share that key's value."""
+    with open(os.path.join(d, "sweep.csv")) as f:
+        reader = csv.reader(f)
+        header = next(reader)
+        rows = [dict(zip(header, r)) for r in reader]
+    keys = header[1:header.index("strategy")]
+    if not rows or not keys:
+        return
+    strategies = list(dict.fromkeys(r["strategy"] for r in rows))
+
+    def as_number(v):
+        try:
+            return float(v)
+        except ValueError:
+            return None
+
+    fig, axes = plt.subplots(len(SWEEP_METRICS), len(keys), figsize=(4.2 * len(keys), 2.8 * len(SWEEP_METRICS)),
+                             squeeze=False)
+    for col, key in enumerate(keys):
+        values = list(dict.fromkeys(r[key] for r in rows))
+        numeric = all(as_number(v) is not None for v in values)
+        if numeric:
+            values.sort(key=float)
+        xs = [float(v) for v in values] if numeric else list(range(len(values)))
+        for row, (metric, label) in enumerate(SWEEP_METRICS):
+            ax = axes[row][col]
+            for s in strategies:
+                ys = []
+                for v in values:
+                    sel = [float(r[metric]) for r in rows if r["strategy"] == s and r[key] == v]
+                    ys.append(sum(sel) / len(sel) if sel else math.nan)
+                ax.plot(xs, ys, marker="o", label=s)
+            if not numeric:
+                ax.set_xticks(xs)
+                ax.set_xticklabels(values, rotation=20)
+            if row == len(SWEEP_METRICS) - 1:
+                ax.set_xlabel(key)
+            if col == 0:
+                ax.set_ylabel(label)
+            ax.grid(alpha=0.3)
+    axes[0][0].legend(fontsize=8)
+    fig.suptitle("kessler sweep: each metric against each key (mean over the other keys)")
+    save(fig, os.path.join(d, "sweep.png"))
+
+
 def main():
     if len(sys.argv) != 2:
         sys.exit(__doc__)
     d = sys.argv[1]
+    if os.path.exists(os.path.join(d, "sweep.csv")):
+        fig_sweep(d)
+        return
     training = not os.path.exists(os.path.join(d, "episodes.csv"))
     if training and os.path.exists(os.path.join(d, "expert.csv")):
         fig_expert(d)

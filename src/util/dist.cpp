@@ -52,6 +52,7 @@ void check(int rc, const char* what) {
 // Waits for a request without holding the lock between tests (other threads of the process may
 // send and receive meanwhile).
 void wait(MPI_Request& req) {
+  int pause_us = 10;
   while (true) {
     int flag = 0;
     {
@@ -59,7 +60,8 @@ void wait(MPI_Request& req) {
       check(MPI_Test(&req, &flag, MPI_STATUS_IGNORE), "MPI_Test");
     }
     if (flag) return;
-    std::this_thread::sleep_for(std::chrono::microseconds(20));
+    std::this_thread::sleep_for(std::chrono::microseconds(pause_us));
+    pause_us = std::min(2 * pause_us, 200);
   }
 }
 
@@ -324,6 +326,10 @@ void for_items(int n, int threads, const std::function<std::string(int, int)>& f
       guarded([&] {
         int finals = 0;
         std::string buf;
+        // polling backs off while no request comes (up to 1 ms between probes: a probe makes
+        // MPI's progress engine poll every transport, which would otherwise take a fifth of a
+        // core from the workers), and is fast again as soon as one does
+        int pause_us = 10;
         while (finals < remote) {
           int flag = 0;
           MPI_Status status;
@@ -340,9 +346,11 @@ void for_items(int n, int threads, const std::function<std::string(int, int)>& f
             }
           }
           if (!flag) {
-            std::this_thread::sleep_for(std::chrono::microseconds(50));
+            std::this_thread::sleep_for(std::chrono::microseconds(pause_us));
+            pause_us = std::min(2 * pause_us, 1000);
             continue;
           }
+          pause_us = 10;
           Message m = decode(buf);
           if (!m.final) {
             const int k = next.fetch_add(1);
