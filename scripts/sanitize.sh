@@ -9,8 +9,8 @@ cd "$(dirname "$0")/.."
 JOBS="${KESSLER_JOBS:-2}"
 GEN=()
 command -v ninja >/dev/null && GEN=(-G Ninja)
-common=(-DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_INTERPROCEDURAL_OPTIMIZATION=OFF -DKESSLER_BUILD_BENCH=OFF -DKESSLER_WITH_MPI=OFF
-        -DKESSLER_BUILD_PYTHON=OFF -DKESSLER_BUILD_TESTS=ON)
+common=(-DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_INTERPROCEDURAL_OPTIMIZATION=OFF -DKESSLER_BUILD_BENCH=OFF
+        -DKESSLER_BUILD_PYTHON=OFF -DKESSLER_BUILD_TESTS=ON -DKESSLER_WITH_MPI=OFF)
 if [ ! -f build-asan/CMakeCache.txt ]; then
   cmake -S . -B build-asan "${GEN[@]}" "${common[@]}" \
     -DCMAKE_CXX_FLAGS="-O1 -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined" \
@@ -37,5 +37,5 @@ if [ -x build-asan/kessler_learn_tests ]; then
 fi
 echo "== TSan: threaded tests"
 TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1" build-tsan/kessler_tests --gtest_brief=1 \
-  --gtest_filter='ThreadPool.*:ParallelItems.*:VectorEnv.*:VectorEnvThreads.*:Eval.*:Bounds.*:RlMcts.*'
+  --gtest_filter='ThreadPool.*:ParallelItems.*:VectorEnv.*:VectorEnvThreads.*:Eval.*:Bounds.*:RlMcts.*:DistSingleProcess.*'
 echo "sanitize.sh: no report"

@@ -137,6 +137,11 @@ def test_two_rank_training_ends_with_identical_weights_and_resumes(kessler, tmp_
     assert "data-parallel on 2 MPI ranks" in p.stdout and "same weights" in p.stdout, p.stdout
     rows = list(csv.DictReader(open(out / "progress.csv")))
     assert [int(r["global_step"]) for r in rows] == [2048, 4096]  # global steps, written once
+    # a 2-rank run is repeatable: the same seeds give the same updates
+    again = tmp_path / "again"
+    run(MPIRUN + ["2", kessler] + base[:-1] + [str(again), "--steps", "4096"])
+    timing = ["charts/SPS", "time/env_s", "time/inference_s", "time/update_s"]
+    assert table(out / "progress.csv", timing) == table(again / "progress.csv", timing)
     p = run(MPIRUN + ["2", kessler] + base + ["--steps", "6144", "--resume"])
     assert "same weights" in p.stdout
     assert [int(r["global_step"]) for r in csv.DictReader(open(out / "progress.csv"))] == [2048, 4096, 6144]
