@@ -237,13 +237,19 @@ std::string broadcast(const std::string& text) {
   return text;
 }
 
+#ifdef KESSLER_WITH_MPI
+namespace {
+void allreduce_in_place(void* data, std::size_t n, MPI_Datatype type) {
+  std::lock_guard<std::mutex> lk(g_mpi_mutex);
+  check(MPI_Allreduce(MPI_IN_PLACE, data, static_cast<int>(n), type, MPI_SUM, MPI_COMM_WORLD),
+        "MPI_Allreduce");
+}
+}  // namespace
+#endif
+
 void allreduce_sum(float* data, std::size_t n) {
 #ifdef KESSLER_WITH_MPI
-  if (g_size > 1) {
-    std::lock_guard<std::mutex> lk(g_mpi_mutex);
-    check(MPI_Allreduce(MPI_IN_PLACE, data, static_cast<int>(n), MPI_FLOAT, MPI_SUM, MPI_COMM_WORLD),
-          "MPI_Allreduce");
-  }
+  if (g_size > 1) allreduce_in_place(data, n, MPI_FLOAT);
 #else
   (void)data;
   (void)n;
@@ -252,11 +258,7 @@ void allreduce_sum(float* data, std::size_t n) {
 
 void allreduce_sum(double* data, std::size_t n) {
 #ifdef KESSLER_WITH_MPI
-  if (g_size > 1) {
-    std::lock_guard<std::mutex> lk(g_mpi_mutex);
-    check(MPI_Allreduce(MPI_IN_PLACE, data, static_cast<int>(n), MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD),
-          "MPI_Allreduce");
-  }
+  if (g_size > 1) allreduce_in_place(data, n, MPI_DOUBLE);
 #else
   (void)data;
   (void)n;
