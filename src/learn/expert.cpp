@@ -1,6 +1,7 @@
 // Expert iteration (docs/learning.md, "Expert iteration"): searched self-play, then the policy
 // fitted to the search's root visits and the value network to the rewards that followed.
 #include <fmt/core.h>
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <atomic>
@@ -12,6 +13,7 @@
 #include "kessler/learn/trainer.hpp"
 #include "kessler/plan/episode.hpp"
 #include "kessler/plan/policy_search.hpp"
+#include "kessler/util/dist.hpp"
 #include "kessler/util/progress.hpp"
 #include "kessler/util/thread_pool.hpp"
 
@@ -67,6 +69,33 @@ class SelfPlay : public Planner {
 };
 }  // namespace
 
+std::string Trainer::encode_episode(const ExpertEpisode& ep) {
+  nlohmann::json v = nlohmann::json::array();
+  for (const auto& dec : ep.visits) {
+    std::vector<int> flat;
+    for (const auto& [a, n] : dec) flat.insert(flat.end(), {a, n});
+    v.push_back(flat);
+  }
+  return nlohmann::json{{"s", ep.scenario}, {"h", ep.hazard}, {"a", ep.actions}, {"v", v}, {"n", ep.visited}}
+      .dump();
+}
+
+Trainer::ExpertEpisode Trainer::decode_episode(const std::string& text) {
+  const auto j = nlohmann::json::parse(text);
+  ExpertEpisode ep;
+  ep.scenario = j.at("s").get<std::uint64_t>();
+  ep.hazard = j.at("h").get<std::uint64_t>();
+  ep.actions = j.at("a").get<std::vector<int>>();
+  ep.visited = j.at("n").get<int>();
+  for (const auto& dec : j.at("v")) {
+    const auto flat = dec.get<std::vector<int>>();
+    std::vector<std::pair<int, int>> d;
+    for (std::size_t q = 0; q + 1 < flat.size(); q += 2) d.emplace_back(flat[q], flat[q + 1]);
+    ep.visits.push_back(std::move(d));
+  }
+  return ep;
+}
+
 ExpertStats Trainer::expert_round() {
   const auto& ex = m_config.expert;
   ExpertStats st;
@@ -85,50 +114,67 @@ ExpertStats Trainer::expert_round() {
   std::atomic<long> visited{0};
   std::mutex print;
   ProgressLine progress;
-  parallel_items(ex.episodes, threads, [&](int k, int w) {
-    if (!planners[w]) {
-      planners[w] = std::make_unique<SelfPlay>(expert_planner(m_config, policy), policy, ex.policy_play);
-      envs[w] = std::make_unique<Env>(m_config, m_catalogue);
-      envs[w]->set_recording(false);
-    }
-    Env& env = *envs[w];
-    SelfPlay& planner = *planners[w];
-    ExpertEpisode& ep = eps[k];
-    const std::uint64_t raw = base + static_cast<std::uint64_t>(k);
-    ep.scenario = raw % static_cast<std::uint64_t>(m_config.ppo.train_seeds);
-    ep.hazard = Env::default_hazard_seed(raw);
-    env.reset(ep.scenario, ep.hazard);
-    EpisodeHooks hooks;
-    hooks.before_step = [&](const Env&, int a) {
-      ep.actions.push_back(a);
-      ep.visits.push_back(planner.search().root_visits());
-    };
-    (void)play_episode(env, planner, derive_seed(raw, Stream::planner), hooks);
-    ep.visited = env.visited_count();
-    visited += ep.visited;
-    const int d = ++done;
-    if (m_opt.progress) {
-      const double el = seconds_since(t0);
-      std::lock_guard<std::mutex> lk(print);
-      progress.show(
-          fmt::format(
-              "expert round {}/{}: {}/{} searched episodes | {:.2f} debris | {:.0f} s, ETA {:.0f} s   ",
-              st.round, ex.rounds, d, ex.episodes, static_cast<double>(visited) / d, el,
-              el / d * (ex.episodes - d)),
-          d == ex.episodes);
-    }
-  });
+  // over MPI ranks the episodes are handed out by the root and come back serialised; the root
+  // fits the network and sends its weights to every rank
+  const bool ranks = m_ranks > 1;
+  auto show = [&] {
+    if (!m_opt.progress) return;
+    const int d = done.load();
+    const double el = seconds_since(t0);
+    std::lock_guard<std::mutex> lk(print);
+    progress.show(
+        fmt::format("expert round {}/{}: {}/{} searched episodes | {:.2f} debris | {:.0f} s, ETA {:.0f} s   ",
+                    st.round, ex.rounds, d, ex.episodes, static_cast<double>(visited) / d, el,
+                    el / d * (ex.episodes - d)),
+        d == ex.episodes);
+  };
+  dist::for_items(
+      ex.episodes, threads,
+      [&](int k, int w) -> std::string {
+        if (!planners[w]) {
+          planners[w] = std::make_unique<SelfPlay>(expert_planner(m_config, policy), policy, ex.policy_play);
+          envs[w] = std::make_unique<Env>(m_config, m_catalogue);
+          envs[w]->set_recording(false);
+        }
+        Env& env = *envs[w];
+        SelfPlay& planner = *planners[w];
+        ExpertEpisode ep;
+        const std::uint64_t raw = base + static_cast<std::uint64_t>(k);
+        ep.scenario = raw % static_cast<std::uint64_t>(m_config.ppo.train_seeds);
+        ep.hazard = Env::default_hazard_seed(raw);
+        env.reset(ep.scenario, ep.hazard);
+        EpisodeHooks hooks;
+        hooks.before_step = [&](const Env&, int a) {
+          ep.actions.push_back(a);
+          ep.visits.push_back(planner.search().root_visits());
+        };
+        (void)play_episode(env, planner, derive_seed(raw, Stream::planner), hooks);
+        ep.visited = env.visited_count();
+        if (ranks) return encode_episode(ep);
+        eps[k] = std::move(ep);
+        return {};
+      },
+      [&](int k, std::string&& text) {  // on the root
+        if (ranks) eps[k] = decode_episode(text);
+        visited += eps[k].visited;
+        ++done;
+        show();
+      });
   st.search_s = seconds_since(t0);
   st.episodes = ex.episodes;
   st.expert_debris = static_cast<double>(visited) / std::max(1, ex.episodes);
-  m_replay.push_back(std::move(eps));
-  while (static_cast<int>(m_replay.size()) > ex.replay_rounds) m_replay.erase(m_replay.begin());
   const auto t1 = Clock::now();
-  fit_expert(st);
+  if (m_rank == 0) {  // the root holds the episodes (every episode, on any rank count)
+    m_replay.push_back(std::move(eps));
+    while (static_cast<int>(m_replay.size()) > ex.replay_rounds) m_replay.erase(m_replay.begin());
+    fit_expert(st);
+  }
+  m_value_target = "return";
+  sync_weights();  // the root's fitted network on every rank
   st.fit_s = seconds_since(t1);
   ++m_expert_round;
   const auto t2 = Clock::now();
-  expert_validation(st);
+  if (m_rank == 0) expert_validation(st);
   st.eval_s = seconds_since(t2);
   return st;
 }

@@ -89,6 +89,11 @@ Trainer::Trainer(const TrainConfig& config, TrainOptions opt) : m_config(config)
   m_obs_stat.init(m_net->shape.obs_size);
   if (m_opt.resume) {
     load_checkpoint((dir / "checkpoint.kckpt").string());
+    // the checkpoint holds rank 0's generator; the other ranks continue on streams of their own
+    if (m_rank > 0)
+      m_rng.reseed(
+          derive_seed(m_opt.seed, Stream::trainer_sampler,
+                      (static_cast<std::uint64_t>(m_update) << 20) + static_cast<std::uint64_t>(m_rank)));
     ++m_env_generation;  // episodes in flight at the checkpoint are not saved; start fresh ones
   } else {
     if (fs::exists(dir / "checkpoint.kckpt"))
@@ -105,7 +110,8 @@ Trainer::Trainer(const TrainConfig& config, TrainOptions opt) : m_config(config)
 
 // Data-parallel training over MPI ranks (docs/cluster.md): each rank steps num_envs / ranks
 // environments and computes gradients on minibatch / ranks samples of each minibatch; the
-// gradients are averaged over the ranks before every optimiser step.
+// gradients are averaged over the ranks before every optimiser step. Expert iteration spreads its
+// searched episodes over the ranks; the root fits and sends its network to every rank.
 void Trainer::check_ranks() const {
   const auto& p = m_config.ppo;
   auto refuse = [&](const std::string& why) {
@@ -117,10 +123,6 @@ void Trainer::check_ranks() const {
     refuse(fmt::format("[ppo] minibatch ({}) must be a multiple of the number of ranks", p.minibatch));
   if (p.norm_obs)
     refuse("[ppo] norm_obs = true is not supported (each rank would keep its own observation statistics)");
-  if (m_config.expert.rounds > 0)
-    refuse(
-        "[expert] rounds run in one process; run expert iteration without mpirun (--threads for its "
-        "searches)");
 }
 
 std::vector<torch::Tensor> Trainer::parameters_in_order() const { return m_net->parameters(); }
@@ -811,7 +813,7 @@ TrainSummary Trainer::run() {
       // round 0: the network expert iteration starts from (the value error "before")
       ExpertStats st0;
       const auto t2 = Clock::now();
-      expert_validation(st0);
+      if (m_rank == 0) expert_validation(st0);
       st0.eval_s = seconds_since(t2);
       row(st0);
       if (m_opt.progress)

@@ -203,3 +203,23 @@ def test_a_killed_rank_stops_the_run_instead_of_hanging(kessler, tmp_path):
             proc.kill()
     assert proc.returncode != 0
     assert not (tmp_path / "e" / "episodes.csv").exists()  # nothing half-written
+
+
+def test_expert_iteration_over_two_ranks_is_the_single_process_run(kessler, tmp_path):
+    # the searched episodes are spread over the ranks; the root fits on all of them, so the
+    # rounds (and the policy) are those of one process
+    cfg = tmp_path / "expert.toml"
+    cfg.write_text('[scenario]\nsource = "synthetic"\nn_debris = 6\n[ppo]\nnetwork = "set"\nset_hidden = 8\n'
+                   "hidden = 16\neval_cases = 2\nnum_envs = 4\nn_steps = 64\nminibatch = 16\n"
+                   "[mcts]\nrl_simulations = 6\n"
+                   "[expert]\nrounds = 2\nepisodes = 6\nsimulations = 6\nminibatch = 16\nepochs = 2\n"
+                   "policy_play = 0.5\n")
+    args = ["train", "--config", str(cfg), "--threads", "1", "--quiet", "--seed", "4"]
+    run([kessler] + args + ["--out", str(tmp_path / "one")])
+    p = run(MPIRUN + ["2", kessler] + args + ["--out", str(tmp_path / "two")])
+    assert "expert iteration: 2 rounds" in p.stdout and "same weights" in p.stdout, p.stdout
+    times = ["time/search_s", "time/fit_s", "time/eval_s"]
+    assert table(tmp_path / "one" / "expert.csv", times) == table(tmp_path / "two" / "expert.csv", times)
+    # and PPO after the rounds runs data-parallel from the same network
+    p = run(MPIRUN + ["2", kessler] + args + ["--out", str(tmp_path / "two"), "--resume", "--steps", "128"])
+    assert "same weights" in p.stdout

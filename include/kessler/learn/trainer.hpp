@@ -137,6 +137,9 @@ class Trainer {
     std::vector<std::vector<std::pair<int, int>>> visits;  // per decision: (action, root visits)
     int visited = 0;
   };
+  // An episode as JSON text (the checkpoint's replay form), sent between MPI ranks.
+  static std::string encode_episode(const ExpertEpisode& ep);
+  static ExpertEpisode decode_episode(const std::string& text);
   void fit_expert(ExpertStats& st);
   void expert_validation(ExpertStats& st);
   Demonstrations collect_demonstrations();
