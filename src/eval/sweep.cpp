@@ -110,6 +110,7 @@ SweepGrid parse_sweep_grid(const std::string& text, const std::string& source) {
         for (const auto& v : *arr) vals.push_back(toml_text(v));
         g.keys.push_back(name);
         g.values.push_back(std::move(vals));
+        g.lines.push_back(line_of(gv));
       }
       have_grid = true;
     } else {
@@ -130,6 +131,7 @@ SweepGrid parse_sweep_grid(const std::string& text, const std::string& source) {
   for (size_t k = 0; k < order.size(); ++k) {
     sorted.keys[k] = g.keys[order[k]];
     sorted.values[k] = g.values[order[k]];
+    sorted.lines[k] = g.lines[order[k]];
   }
   return sorted;
 }
@@ -157,9 +159,13 @@ std::vector<SweepPoint> sweep_points(const SweepGrid& grid, const Config& base) 
       try {
         read_fields(text, grid.source, config_fields(pt.config), {});
       } catch (const ConfigError& e) {
-        // the message names the key; say which grid value it was
-        throw ConfigError(
-            fmt::format("{}: [grid] \"{}\" = {}: {}", grid.source, grid.keys[k], pt.values[k], e.what()));
+        // the message names the key (after its own "source:line: "); say which grid line and value
+        std::string why = e.what();
+        const auto at = why.find(": [");
+        if (at != std::string::npos) why = why.substr(at + 2);
+        throw ConfigError(fmt::format("{}:{}: [grid] \"{}\" = {}: {}", grid.source,
+                                      k < grid.lines.size() ? grid.lines[k] : 0, grid.keys[k], pt.values[k],
+                                      why));
       }
       desc.push_back(fmt::format("{} = {}", grid.keys[k], pt.values[k]));
     }

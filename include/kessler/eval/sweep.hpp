@@ -29,6 +29,7 @@ struct SweepGrid {
   std::string source;                            // the grid file, for messages
   std::vector<std::string> keys;                 // "section.key", in name order
   std::vector<std::vector<std::string>> values;  // per key, each value as TOML text
+  std::vector<int> lines;                        // per key, its line in the grid file
   std::vector<std::string> strategies;
   int cases = 100, trials = 10, first_case = 0;
 };
