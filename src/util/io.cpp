@@ -63,10 +63,20 @@ void write_atomic(const std::string& path, const std::string& text) {
   };
   if (!write_all(fd, text)) fail("write failed for '" + p.string() + "'");
   if (unnamed) {
-    // give it a name for the instant before the rename
+    // write errors the file system defers to close must show before the file replaces the old one
+    if (::fdatasync(fd) != 0) fail("write failed for '" + p.string() + "'");
+    // give it a name for the instant before the rename: the two calls follow each other directly
+    // (the file is closed after the rename), so a kill can leave the name only between them
     const std::string self = "/proc/self/fd/" + std::to_string(fd);
     if (::linkat(AT_FDCWD, self.c_str(), AT_FDCWD, tmp.c_str(), AT_SYMLINK_FOLLOW) != 0)
       fail("cannot link '" + tmp.string() + "'");
+    if (::rename(tmp.c_str(), p.c_str()) != 0)
+      fail("cannot rename '" + tmp.string() + "' to '" + p.string() + "'");
+    if (::close(fd) != 0) {
+      fd = -1;
+      fail("write failed for '" + p.string() + "'");
+    }
+    return;
   }
   if (::close(fd) != 0) {
     fd = -1;

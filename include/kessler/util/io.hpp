@@ -12,8 +12,9 @@ namespace kessler {
 
 // Writes text to path atomically: an unnamed temporary file in the same folder (O_TMPFILE, so a
 // killed process leaves nothing behind; where the file system lacks it, a temporary named after
-// the process and a counter), flushed, given a unique temporary name and renamed over path in
-// the same instant. Creates the parent folders. On failure path is left as it was.
+// the process and a counter), its data synced, given a unique temporary name and renamed over
+// path by the next system call (a kill can leave the name only between those two calls).
+// Creates the parent folders. On failure path is left as it was.
 void write_atomic(const std::string& path, const std::string& text);
 
 // A set of result files that replaces the results of a folder as a whole: the files are written
