@@ -1,5 +1,7 @@
 #include "kessler/learn/ppo.hpp"
+#include "kessler/util/dist.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -204,6 +206,15 @@ void compute_gae(int T, int N, const float* rewards, const float* values, const 
       next_adv = a;
     }
   }
+}
+
+torch::Tensor normalise_advantages_over_ranks(const torch::Tensor& adv) {
+  const auto a = adv.to(torch::kFloat64);
+  double x[3] = {a.sum().item<double>(), (a * a).sum().item<double>(), static_cast<double>(adv.numel())};
+  dist::allreduce_sum(x, 3);
+  const double n = x[2], mean = n > 0 ? x[0] / n : 0.0;
+  const double var = n > 1 ? std::max(0.0, (x[1] - n * mean * mean) / (n - 1)) : 0.0;
+  return (adv - static_cast<float>(mean)) / static_cast<float>(std::sqrt(var) + 1e-8);
 }
 
 PpoLoss ppo_loss(const torch::Tensor& new_logp, const torch::Tensor& old_logp, torch::Tensor adv,

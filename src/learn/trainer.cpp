@@ -314,6 +314,10 @@ void Trainer::update(Rollout& r, UpdateStats& st) {
   const auto b_logp = torch::from_blob(r.logp.data(), {B}, torch::kFloat32);
   const auto b_adv = torch::from_blob(r.adv.data(), {B}, torch::kFloat32);
   const auto b_ret = torch::from_blob(r.ret.data(), {B}, torch::kFloat32);
+  // over ranks the advantages are normalised over the whole minibatch (every rank's share) here,
+  // not in ppo_loss over this rank's share
+  PpoConfig ranks_ppo = p;
+  ranks_ppo.norm_adv = false;
   // this rank's share of each minibatch (B is this rank's share of the rollout)
   const int mb = std::min(p.minibatch, B * m_ranks) / m_ranks;
   std::vector<std::int64_t> perm(B);
@@ -332,8 +336,10 @@ void Trainer::update(Rollout& r, UpdateStats& st) {
       const auto lp = masked_log_softmax(logits, m);
       const auto new_logp = lp.gather(1, b_act.index_select(0, idx).unsqueeze(1)).squeeze(1);
       const auto ent = masked_entropy(lp, m);
-      auto L = ppo_loss(new_logp, b_logp.index_select(0, idx), b_adv.index_select(0, idx), v,
-                        b_ret.index_select(0, idx), ent, p);
+      auto adv = b_adv.index_select(0, idx);
+      if (m_ranks > 1 && p.norm_adv) adv = normalise_advantages_over_ranks(adv);
+      auto L = ppo_loss(new_logp, b_logp.index_select(0, idx), adv, v, b_ret.index_select(0, idx), ent,
+                        m_ranks > 1 ? ranks_ppo : p);
       m_optim->zero_grad();
       L.total.backward();
       if (m_ranks > 1) allreduce_gradients();

@@ -529,3 +529,14 @@ TEST(TrainConfig, PpoTableRoundTripsAndItsErrorsNameTheKey) {
   m = error("[learning]\nx = 1\n");
   EXPECT_NE(m.find("unknown section [learning]"), std::string::npos) << m;
 }
+
+TEST(PpoLoss, AdvantagesNormalisedOverRanksAreTorchsNormalisationInOneProcess) {
+  // reference: ppo_loss's own (adv - mean) / (std + 1e-8), torch's unbiased std
+  torch::manual_seed(3);
+  const auto adv = torch::randn({512}) * 3.0 + 1.5;
+  const auto ref = (adv - adv.mean()) / (adv.std() + 1e-8);
+  const auto got = learn::normalise_advantages_over_ranks(adv);
+  EXPECT_LT((got - ref).abs().max().item<double>(), 1e-5);
+  EXPECT_NEAR(got.mean().item<double>(), 0.0, 1e-5);
+  EXPECT_NEAR(got.std().item<double>(), 1.0, 1e-5);
+}

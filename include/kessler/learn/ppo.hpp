@@ -54,6 +54,10 @@ struct PpoLoss {
   torch::Tensor total, policy, value, entropy;  // scalars; total = policy + vf_coef value - ent_coef entropy
   double approx_kl = 0.0, clipfrac = 0.0;       // diagnostics (no gradient)
 };
+// (adv - mean) / (std + 1e-8) with the mean and the (n - 1) standard deviation over every MPI
+// rank's share of a minibatch (sums reduced over the ranks); in one process exactly what ppo_loss
+// does with norm_adv.
+[[nodiscard]] torch::Tensor normalise_advantages_over_ranks(const torch::Tensor& adv);
 // The clipped surrogate on a minibatch: new/old log-probabilities of the taken actions, advantages
 // (normalised here when norm_adv), new values, returns and per-sample entropies. The value loss
 // is the mean squared error to the returns.
