@@ -37,3 +37,22 @@ def test_different_hazard_seeds_are_refused(tmp_path):
     g.write_text(HEADER + "b,0,0,1000000,999,4\n")
     r = subprocess.run([sys.executable, str(ROOT / "scripts" / "paired.py"), f"{f}:a", f"{g}:b"], capture_output=True, text=True)
     assert r.returncode != 0 and "common random numbers" in r.stderr
+
+
+def test_per_case_ratios_by_hand(tmp_path):
+    f = tmp_path / "e.csv"
+    # per-case means: case 0 a 6 / b 4 (1.5), case 1 a 4 / b 4 (1.0), case 2 a 3 / b 3.5 (6/7)
+    write(f, [("a", 0, 0, 5), ("a", 0, 1, 7), ("b", 0, 0, 4), ("b", 0, 1, 4),
+              ("a", 1, 0, 4), ("a", 1, 1, 4), ("b", 1, 0, 3), ("b", 1, 1, 5),
+              ("a", 2, 0, 3), ("a", 2, 1, 3), ("b", 2, 0, 3), ("b", 2, 1, 4)])
+    _, a = paired.load(f"{f}:a")
+    _, b = paired.load(f"{f}:b")
+    r = paired.compare(a, b)
+    assert r["case_means"] == {0: (6.0, 4.0), 1: (4.0, 4.0), 2: (3.0, 3.5)}
+    # numpy's linear quantile of [6/7, 1, 1.5]: q25 halfway between 6/7 and 1
+    assert paired.quantile([1.5, 1.0, 6 / 7], 0.25) == pytest.approx((6 / 7 + 1) / 2)
+    out = subprocess.run([sys.executable, str(ROOT / "scripts" / "paired.py"), f"{f}:a", f"{f}:b", "--per-case"],
+                         capture_output=True, text=True, check=True).stdout
+    assert "min 0.857, q25 0.929, median 1.000, q75 1.250, max 1.500" in out
+    assert "cases >= 1.0: 2, >= 1.3: 1, >= 1.58: 0" in out
+    assert "case 2: 3.00 vs 3.50 ratio 0.857" in out
