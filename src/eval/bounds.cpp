@@ -72,20 +72,21 @@ std::vector<BoundResult> bound_cases(const Config& config, const BoundJob& job,
   int proven = 0;
   double gap = 0.0;
   const auto start = std::chrono::steady_clock::now();
-  // over MPI ranks: cases handed out by the root, rows sent back serialised (written by the root)
-  const bool ranks = dist::size() > 1;
+  // over MPI ranks: cases handed out by the root, the other ranks' rows sent back serialised
+  // (written by the root); the other ranks return an empty vector
+  const bool remote = !dist::is_root();
   dist::for_items(
       static_cast<int>(todo.size()), job.jobs,
       [&](int i, int) -> std::string {
         const int k = todo[i], c = job.first_case + k;
         BoundResult r = bound_case(config, cat, c, test_scenario_seed(c), job.options);
-        if (ranks) return bound_to_json(r).dump();
+        if (remote) return bound_to_json(r).dump();
         out[k] = std::move(r);
         return {};
       },
       [&](int i, std::string&& text) {
         const int k = todo[i];
-        if (ranks) out[k] = bound_from_json(nlohmann::json::parse(text));
+        if (!text.empty()) out[k] = bound_from_json(nlohmann::json::parse(text));  // empty: the root's own
         const BoundResult& r = out[k];
         ++finished;
         proven += r.proven ? 1 : 0;
@@ -102,13 +103,7 @@ std::vector<BoundResult> bound_cases(const Config& config, const BoundJob& job,
               finished == todo.size());
         }
       });
-  if (ranks) {  // every rank returns every row
-    nlohmann::json all = nlohmann::json::array();
-    if (dist::is_root())
-      for (const auto& r : out) all.push_back(bound_to_json(r));
-    const auto j = nlohmann::json::parse(dist::broadcast(dist::is_root() ? all.dump() : std::string()));
-    for (size_t k = 0; k < out.size(); ++k) out[k] = bound_from_json(j.at(k));
-  }
+  if (remote) out.clear();
   return out;
 }
 

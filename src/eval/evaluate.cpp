@@ -154,9 +154,10 @@ std::vector<EpisodeResult> evaluate(const Config& config, const std::vector<Eval
   const int nthreads = std::max(1, std::min<int>(opt.jobs, static_cast<int>(items.size())));
   std::vector<std::vector<std::unique_ptr<Planner>>> planners(nthreads);  // per worker, per job
   for (auto& p : planners) p.resize(jobs.size());
-  // Over MPI ranks the items are handed out by the root and their results sent back serialised;
-  // in one process they are stored directly. Either way out[k] is item k's result.
-  const bool ranks = dist::size() > 1;
+  // Over MPI ranks the items are handed out by the root and the other ranks' results sent back
+  // serialised; the root's own and a single process's are stored directly. On the root (or in one
+  // process) out[k] is item k's result; the other ranks return an empty vector.
+  const bool remote = !dist::is_root();
   dist::for_items(
       static_cast<int>(items.size()), nthreads,
       [&](int k, int worker) -> std::string {
@@ -164,21 +165,15 @@ std::vector<EpisodeResult> evaluate(const Config& config, const std::vector<Eval
         auto& pl = planners[worker][it.job];
         if (!pl) pl = make_planner(jobs[it.job].strategy, opt.params);
         EpisodeResult r = run_episode(prototype, *pl, jobs[it.job].strategy, it.c, it.trial);
-        if (ranks) return episode_to_json(r).dump();
+        if (remote) return episode_to_json(r).dump();
         out[k] = std::move(r);
         return {};
       },
-      [&](int k, std::string&& text) {
-        if (ranks) out[k] = episode_from_json(nlohmann::json::parse(text));
+      [&](int k, std::string&& text) {  // on the root; text is empty for its own items
+        if (!text.empty()) out[k] = episode_from_json(nlohmann::json::parse(text));
         report(++done);
       });
-  if (ranks) {  // every rank returns the whole evaluation
-    nlohmann::json all = nlohmann::json::array();
-    if (dist::is_root())
-      for (const auto& r : out) all.push_back(episode_to_json(r));
-    const auto j = nlohmann::json::parse(dist::broadcast(dist::is_root() ? all.dump() : std::string()));
-    for (size_t k = 0; k < out.size(); ++k) out[k] = episode_from_json(j.at(k));
-  }
+  if (remote) out.clear();
   return out;
 }
 

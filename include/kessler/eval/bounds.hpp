@@ -19,7 +19,8 @@ struct BoundJob {
 };
 
 // Bounds for cases first_case .. first_case + cases - 1, in case order. `done` is called (under a
-// lock, in completion order) with every finished case; `skip` names cases already known.
+// lock, in completion order, on the root) with every finished case; `known` holds cases already
+// done. Under MPI ranks the rows are returned on the root only (an empty vector elsewhere).
 [[nodiscard]] std::vector<BoundResult> bound_cases(const Config& config, const BoundJob& job,
                                                    const std::function<void(const BoundResult&)>& done = {},
                                                    const std::vector<BoundResult>& known = {});

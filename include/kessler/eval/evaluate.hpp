@@ -65,7 +65,8 @@ struct EvalOptions {
   StrategyParams params;
 };
 
-// All episodes, in (job, case, trial) order whatever the number of jobs.
+// All episodes, in (job, case, trial) order whatever the number of jobs. Under MPI ranks, on the
+// root only: the other ranks return an empty vector.
 [[nodiscard]] std::vector<EpisodeResult> evaluate(const Config& config, const std::vector<EvalJob>& jobs,
                                                   const EvalOptions& opt);
 
