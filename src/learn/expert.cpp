@@ -69,19 +69,17 @@ class SelfPlay : public Planner {
 };
 }  // namespace
 
-std::string Trainer::encode_episode(const ExpertEpisode& ep) {
+nlohmann::json Trainer::episode_json(const ExpertEpisode& ep) {
   nlohmann::json v = nlohmann::json::array();
   for (const auto& dec : ep.visits) {
     std::vector<int> flat;
     for (const auto& [a, n] : dec) flat.insert(flat.end(), {a, n});
     v.push_back(flat);
   }
-  return nlohmann::json{{"s", ep.scenario}, {"h", ep.hazard}, {"a", ep.actions}, {"v", v}, {"n", ep.visited}}
-      .dump();
+  return {{"s", ep.scenario}, {"h", ep.hazard}, {"a", ep.actions}, {"v", v}, {"n", ep.visited}};
 }
 
-Trainer::ExpertEpisode Trainer::decode_episode(const std::string& text) {
-  const auto j = nlohmann::json::parse(text);
+Trainer::ExpertEpisode Trainer::episode_from_json(const nlohmann::json& j) {
   ExpertEpisode ep;
   ep.scenario = j.at("s").get<std::uint64_t>();
   ep.hazard = j.at("h").get<std::uint64_t>();
@@ -89,10 +87,13 @@ Trainer::ExpertEpisode Trainer::decode_episode(const std::string& text) {
   ep.visited = j.at("n").get<int>();
   for (const auto& dec : j.at("v")) {
     const auto flat = dec.get<std::vector<int>>();
+    if (flat.size() % 2 != 0) throw std::invalid_argument("replay visits must be (action, visits) pairs");
     std::vector<std::pair<int, int>> d;
-    for (std::size_t q = 0; q + 1 < flat.size(); q += 2) d.emplace_back(flat[q], flat[q + 1]);
+    for (std::size_t q = 0; q < flat.size(); q += 2) d.emplace_back(flat[q], flat[q + 1]);
     ep.visits.push_back(std::move(d));
   }
+  if (ep.visits.size() != ep.actions.size())
+    throw std::invalid_argument("replay visits and actions differ in length");
   return ep;
 }
 
@@ -114,9 +115,9 @@ ExpertStats Trainer::expert_round() {
   std::atomic<long> visited{0};
   std::mutex print;
   ProgressLine progress;
-  // over MPI ranks the episodes are handed out by the root and come back serialised; the root
-  // fits the network and sends its weights to every rank
-  const bool ranks = m_ranks > 1;
+  // over MPI ranks the episodes are handed out by the root and the other ranks' come back
+  // serialised; the root fits the network and sends its weights to every rank
+  const bool remote = m_rank != 0;
   auto show = [&] {
     if (!m_opt.progress) return;
     const int d = done.load();
@@ -150,12 +151,12 @@ ExpertStats Trainer::expert_round() {
         };
         (void)play_episode(env, planner, derive_seed(raw, Stream::planner), hooks);
         ep.visited = env.visited_count();
-        if (ranks) return encode_episode(ep);
+        if (remote) return episode_json(ep).dump();
         eps[k] = std::move(ep);
         return {};
       },
-      [&](int k, std::string&& text) {  // on the root
-        if (ranks) eps[k] = decode_episode(text);
+      [&](int k, std::string&& text) {  // on the root; text is empty for its own episodes
+        if (!text.empty()) eps[k] = episode_from_json(nlohmann::json::parse(text));
         visited += eps[k].visited;
         ++done;
         show();

@@ -637,15 +637,7 @@ void Trainer::save_checkpoint(const std::string& path) const {
   nlohmann::json replay = nlohmann::json::array();
   for (const auto& round : m_replay) {
     nlohmann::json r = nlohmann::json::array();
-    for (const auto& ep : round) {
-      nlohmann::json v = nlohmann::json::array();
-      for (const auto& dec : ep.visits) {
-        std::vector<int> flat;
-        for (const auto& [a, n] : dec) flat.insert(flat.end(), {a, n});
-        v.push_back(flat);
-      }
-      r.push_back({{"s", ep.scenario}, {"h", ep.hazard}, {"a", ep.actions}, {"v", v}, {"n", ep.visited}});
-    }
+    for (const auto& ep : round) r.push_back(episode_json(ep));
     replay.push_back(r);
   }
   h["replay"] = replay;
@@ -699,24 +691,13 @@ void Trainer::load_checkpoint(const std::string& path) {
       std::vector<ExpertEpisode> round;
       for (const auto& e : r) {
         ExpertEpisode ep;
-        ep.scenario = e.at("s").get<std::uint64_t>();
-        ep.hazard = e.at("h").get<std::uint64_t>();
-        ep.actions = e.at("a").get<std::vector<int>>();
-        ep.visited = e.at("n").get<int>();
-        for (const auto& dec : e.at("v")) {
-          const auto flat = dec.get<std::vector<int>>();
-          if (flat.size() % 2 != 0) throw bad("header: replay visits must be (action, visits) pairs");
-          std::vector<std::pair<int, int>> d;
-          for (std::size_t q = 0; q < flat.size(); q += 2) {
-            if (flat[q] < 0 || flat[q] >= m_net->shape.n_actions || flat[q + 1] < 0)
-              throw bad(
-                  fmt::format("header: replay action {} / visits {} out of range", flat[q], flat[q + 1]));
-            d.emplace_back(flat[q], flat[q + 1]);
-          }
-          ep.visits.push_back(std::move(d));
-        }
-        if (ep.visits.size() != ep.actions.size())
-          throw bad("header: replay visits and actions differ in length");
+        try {
+          ep = episode_from_json(e);
+        } catch (const std::invalid_argument& ex) { throw bad(std::string("header: ") + ex.what()); }
+        for (const auto& dec : ep.visits)
+          for (const auto& [a, n] : dec)
+            if (a < 0 || a >= m_net->shape.n_actions || n < 0)
+              throw bad(fmt::format("header: replay action {} / visits {} out of range", a, n));
         for (int a : ep.actions)
           if (a < 0 || a >= m_net->shape.n_actions)
             throw bad(fmt::format("header: replay action {} out of range", a));

@@ -6,7 +6,10 @@
 #include <fstream>
 #include <sstream>
 
+#include <nlohmann/json.hpp>
+
 #include "kessler/learn/trainer.hpp"
+#include "kessler/util/framed_file.hpp"
 #include "kessler/plan/policy_search.hpp"
 
 using namespace kessler;
@@ -154,6 +157,56 @@ TEST(ExpertIteration, DeterministicAndResumesFromItsCheckpoint) {
     return out;
   };
   EXPECT_EQ(untimed(read(a + "/expert.csv")), untimed(read(r + "/expert.csv")));
+}
+
+// The replay is in the checkpoint's header, outside the payload's checksum: an edited replay is
+// refused naming the checkpoint and what is wrong, not trusted.
+TEST(ExpertIteration, AnEditedReplayInTheCheckpointIsRefused) {
+  const std::string dir = fresh_dir("edited-replay");
+  {
+    Trainer t(small(), options(dir));
+    t.on_expert_round = [](const ExpertStats& s) {
+      if (s.round == 1) throw std::runtime_error("interrupted");
+    };
+    EXPECT_THROW((void)t.run(), std::runtime_error);
+  }
+  const std::string path = dir + "/checkpoint.kckpt";
+  const std::string good = read(path);
+  const std::string magic = good.substr(0, good.find('\n'));
+  const auto [header, payload] = read_framed<CheckpointError>(path, magic, "checkpoint");
+  ASSERT_FALSE(header.at("replay").empty());
+  ASSERT_FALSE(header.at("replay")[0].empty());
+  auto refused = [&](const nlohmann::json& h, const std::string& what) {
+    write_framed(path, magic, h, payload);
+    TrainOptions o = options(dir);
+    o.resume = true;
+    try {
+      Trainer t(TrainConfig{}, o);
+      ADD_FAILURE() << "accepted a checkpoint with " << what;
+    } catch (const CheckpointError& e) {
+      const std::string m = e.what();
+      EXPECT_NE(m.find("checkpoint.kckpt"), std::string::npos) << m;
+      EXPECT_NE(m.find(what), std::string::npos) << m;
+    }
+  };
+  nlohmann::json h = header;
+  h["replay"][0][0]["a"][0] = 100000;
+  refused(h, "replay action 100000 out of range");
+  h = header;
+  h["replay"][0][0]["v"][0].push_back(3);  // an odd-length (action, visits) list
+  refused(h, "(action, visits) pairs");
+  h = header;
+  h["replay"][0][0]["v"].push_back(nlohmann::json::array());
+  refused(h, "visits and actions differ in length");
+  h = header;
+  h["replay"][0][0]["v"][0][1] = -2;  // negative visits
+  refused(h, "visits -2 out of range");
+  // the unedited header is accepted again
+  write_framed(path, magic, header, payload);
+  TrainOptions o = options(dir);
+  o.resume = true;
+  Trainer t(TrainConfig{}, o);
+  EXPECT_EQ(t.expert_rounds_done(), 1);
 }
 
 // Two threads search the same episodes as one (each episode has its own seeds).

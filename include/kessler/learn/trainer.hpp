@@ -12,6 +12,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json_fwd.hpp>
+
 #include "kessler/env/vector_env.hpp"
 #include "kessler/learn/ppo.hpp"
 
@@ -137,9 +139,10 @@ class Trainer {
     std::vector<std::vector<std::pair<int, int>>> visits;  // per decision: (action, root visits)
     int visited = 0;
   };
-  // An episode as JSON text (the checkpoint's replay form), sent between MPI ranks.
-  static std::string encode_episode(const ExpertEpisode& ep);
-  static ExpertEpisode decode_episode(const std::string& text);
+  // An episode in the checkpoint's replay form (JSON); as text it is sent between MPI ranks.
+  // episode_from_json checks the form only (std::invalid_argument); the loader checks the ranges.
+  static nlohmann::json episode_json(const ExpertEpisode& ep);
+  static ExpertEpisode episode_from_json(const nlohmann::json& j);
   void fit_expert(ExpertStats& st);
   void expert_validation(ExpertStats& st);
   Demonstrations collect_demonstrations();
