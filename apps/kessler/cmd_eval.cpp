@@ -159,6 +159,9 @@ int run_eval(const Config& cfg, std::vector<EvalJob> jobs, const EvalOptions& op
               fmt::format("- rl-mcts: {} simulations, leaf value {:g} x value network + {:g} x "
                           "rollout, widening {:g}\n",
                           m.rl_simulations, 1.0 - m.rl_value_mix, m.rl_value_mix, m.rl_widening));
+  if (opt.params.policy &&
+      std::any_of(jobs.begin(), jobs.end(), [](const EvalJob& j) { return needs_policy(j.strategy); }))
+    md.insert(md.size() - 1, fmt::format("- policy: {}\n", PolicyOptions::label(opt.params.policy_source)));
   md += summary_markdown(summary);
   std::vector<std::string> written = {"episodes.csv", "summary.csv", "summary.md", "missions.json"};
   if (!bounds_dir.empty()) {

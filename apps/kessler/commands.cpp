@@ -40,12 +40,25 @@ std::string& command_line() {
 void PolicyOptions::add(CLI::App* sub) {
   sub->add_option("--policy", file,
                   "Trained policy (.kpol) for the RL strategies [default: the bundled policy trained for the "
-                  "configuration: models/paper.kpol, or models/expert-tanker.kpol for the tanker preset]");
+                  "configuration: models/paper.kpol, or models/tanker.kpol for the tanker preset]");
   sub->add_flag("--rl-sample", sample,
                 "RL planners sample from the masked policy instead of taking its most likely action");
 }
 
-std::string PolicyOptions::bundled() { return kessler::data_path("../models/paper.kpol"); }
+namespace {
+// The bundled policies, one per preset it was trained for (models/README.md); the first is the
+// default and the one a configuration that none fits is compared with.
+constexpr const char* BUNDLED[] = {"paper.kpol", "tanker.kpol"};
+}  // namespace
+
+std::string PolicyOptions::bundled() { return kessler::data_path(std::string("../models/") + BUNDLED[0]); }
+
+std::string PolicyOptions::label(const std::string& path) {
+  for (const char* name : BUNDLED)
+    if (path == kessler::data_path(std::string("../models/") + name))
+      return fmt::format("models/{} (bundled)", name);
+  return path;
+}
 
 bool PolicyOptions::available() const { return std::filesystem::exists(file.empty() ? bundled() : file); }
 
@@ -53,20 +66,22 @@ void PolicyOptions::load_into(kessler::StrategyParams& p, const kessler::Config&
   std::string path = file.empty() ? bundled() : file;
   auto policy = std::make_shared<const kessler::MlpPolicy>(kessler::MlpPolicy::load(path));
   if (file.empty()) {
-    // the bundled policy trained for this configuration: paper.kpol, else expert-tanker.kpol
-    const std::string tanker = kessler::data_path("../models/expert-tanker.kpol");
+    // the bundled policy trained for this configuration: the first of BUNDLED that fits
     bool fits = true;
     try {
       policy->check_compatible(config, path);
     } catch (const kessler::PolicyError&) { fits = false; }
-    if (!fits && std::filesystem::exists(tanker)) {
-      auto other = std::make_shared<const kessler::MlpPolicy>(kessler::MlpPolicy::load(tanker));
+    for (std::size_t k = 1; !fits && k < std::size(BUNDLED); ++k) {
+      const std::string other_path = kessler::data_path(std::string("../models/") + BUNDLED[k]);
+      if (!std::filesystem::exists(other_path)) continue;
+      auto other = std::make_shared<const kessler::MlpPolicy>(kessler::MlpPolicy::load(other_path));
       try {
-        other->check_compatible(config, tanker);
+        other->check_compatible(config, other_path);
         policy = std::move(other);
-        path = tanker;
+        path = other_path;
+        fits = true;
       } catch (const kessler::PolicyError&) {
-        // neither fits: the error below names paper.kpol's first difference
+        // none fits: the error below names paper.kpol's first difference
       }
     }
   }

@@ -57,6 +57,8 @@ struct PolicyOptions {
   // Loads the policy into p and checks that it fits `config`; throws naming the file.
   void load_into(kessler::StrategyParams& p, const kessler::Config& config) const;
   [[nodiscard]] bool available() const;
+  // How a policy file is named in results: "models/NAME (bundled)" for a bundled one, else the path.
+  [[nodiscard]] static std::string label(const std::string& path);
 };
 
 // The planner options (--mcts-sims, --beam-width, ...): each sets one key of [mcts] or [beam] over
