@@ -12,6 +12,7 @@ and one line per case.
 """
 import csv
 import math
+import signal
 import sys
 from collections import defaultdict
 
@@ -90,4 +91,5 @@ def main(argv):
 
 
 if __name__ == "__main__":
+    signal.signal(signal.SIGPIPE, signal.SIG_DFL)  # quiet under `| head`
     main(sys.argv)
