@@ -162,3 +162,36 @@ TEST(DistSingleProcess, ForItemsRunsEveryItemOnceAndCollectsItsText) {
                    [](int, std::string&&) {}),
                std::runtime_error);
 }
+
+// split_csv_line inverts the rows' quoting: commas inside quotes, "" for a quote (RFC 4180).
+TEST(SweepGrid, CsvLinesSplitAsTheyAreWritten) {
+  EXPECT_EQ(split_csv_line(R"(1,"[700.0, 750.0]","""rollout""",beam,)"),
+            (std::vector<std::string>{"1", "[700.0, 750.0]", "\"rollout\"", "beam", ""}));
+  EXPECT_EQ(split_csv_line("a"), std::vector<std::string>{"a"});
+  // a string value is written quoted with its quotes doubled, and read back as its TOML text
+  const auto g =
+      parse_sweep_grid("strategies = [\"mcts\"]\n[grid]\n\"mcts.evaluator\" = [\"heuristic\"]\n", "g.toml");
+  const auto pts = sweep_points(g, preset("paper"));
+  ASSERT_EQ(pts.size(), 1u);
+  StrategySummary s;
+  s.strategy = "mcts";
+  s.avg = 9.25;
+  s.mean_refuels = 3.5;
+  s.mean_dv = 12.0;
+  const std::string row = sweep_csv_rows(pts[0], {s});
+  const auto f = split_csv_line(row.substr(0, row.size() - 1));
+  ASSERT_EQ(f.size(), 15u) << row;
+  EXPECT_EQ(f[1], pts[0].values[0]);
+  EXPECT_EQ(f[2], "mcts");
+  // the markdown table picks the key value, strategy, average, refuels and dv
+  const std::string md = sweep_markdown_table(g, sweep_csv_header(g) + row);
+  EXPECT_NE(md.find("| 0 | " + pts[0].values[0] + " | mcts | 9.2500 | 3.5000 | 12.0000 |"), std::string::npos)
+      << md;
+  try {
+    (void)sweep_markdown_table(g, sweep_csv_header(g) + "0,1,2\n");
+    ADD_FAILURE() << "a short row was accepted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("sweep.csv:2: expected 15 fields, found 3"), std::string::npos)
+        << e.what();
+  }
+}

@@ -161,33 +161,7 @@ int sweep_command(const SweepArgs& a) {
       a.grid, points.size(), fmt::join(grid.keys, ", "), fmt::join(grid.strategies, ", "), grid.cases,
       grid.trials, grid.first_case, a.config.file.empty() ? "preset " + a.config.preset : a.config.file, ran,
       wall, jobs_text(a.jobs), kept);
-  md += "| point | " + fmt::format("{}", fmt::join(grid.keys, " | ")) +
-        " | strategy | avg debris | refuels | dv [km/s] |\n|";
-  for (size_t k = 0; k < grid.keys.size() + 5; ++k) md += "---|";
-  md += "\n";
-  std::istringstream rows(read_text((dir / "sweep.csv").string()));
-  std::string line;
-  std::getline(rows, line);  // header
-  // the table from sweep.csv's columns: point, keys..., strategy, episodes, cases, avg, max, min,
-  // time, dv, collisions, refuels, ...
-  while (std::getline(rows, line)) {
-    std::vector<std::string> f;
-    std::string cur;
-    bool quoted = false;
-    for (char ch : line) {
-      if (ch == '"') quoted = !quoted;
-      else if (ch == ',' && !quoted) {
-        f.push_back(cur);
-        cur.clear();
-      } else cur += ch;
-    }
-    f.push_back(cur);
-    const size_t k = grid.keys.size();
-    if (f.size() < k + 14) continue;
-    md += "| " + f[0];
-    for (size_t q = 1; q <= k; ++q) md += " | " + f[q];
-    md += fmt::format(" | {} | {} | {} | {} |\n", f[k + 1], f[k + 4], f[k + 10], f[k + 8]);
-  }
+  md += sweep_markdown_table(grid, read_text((dir / "sweep.csv").string()));
   write_atomic((dir / "sweep.md").string(), md);
   fmt::print("{}wrote {}/sweep.csv, sweep.md, grid.toml, config.toml, points/\n", md, a.out);
   return 0;

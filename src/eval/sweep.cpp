@@ -200,4 +200,46 @@ std::string sweep_csv_rows(const SweepPoint& point, const std::vector<StrategySu
   return s;
 }
 
+std::vector<std::string> split_csv_line(const std::string& line) {
+  std::vector<std::string> f(1);
+  bool quoted = false;
+  for (std::size_t i = 0; i < line.size(); ++i) {
+    const char ch = line[i];
+    if (quoted && ch == '"' && i + 1 < line.size() && line[i + 1] == '"') {
+      f.back() += '"';  // "" inside a quoted field
+      ++i;
+    } else if (ch == '"') {
+      quoted = !quoted;
+    } else if (ch == ',' && !quoted) {
+      f.emplace_back();
+    } else {
+      f.back() += ch;
+    }
+  }
+  return f;
+}
+
+std::string sweep_markdown_table(const SweepGrid& grid, const std::string& csv) {
+  const std::size_t k = grid.keys.size();
+  std::string md = "| point | " + fmt::format("{}", fmt::join(grid.keys, " | ")) +
+                   " | strategy | avg debris | refuels | dv [km/s] |\n|";
+  for (std::size_t q = 0; q < k + 5; ++q) md += "---|";
+  md += "\n";
+  std::istringstream rows(csv);
+  std::string line;
+  std::getline(rows, line);  // the header
+  // columns: point, keys..., strategy, episodes, cases, avg, max, min, time, dv, collisions, refuels, ...
+  for (int line_no = 2; std::getline(rows, line); ++line_no) {
+    if (line.empty()) continue;
+    const auto f = split_csv_line(line);
+    if (f.size() != k + 14)
+      throw std::runtime_error(
+          fmt::format("sweep.csv:{}: expected {} fields, found {}", line_no, k + 14, f.size()));
+    md += "| " + f[0];
+    for (std::size_t q = 1; q <= k; ++q) md += " | " + f[q];
+    md += fmt::format(" | {} | {} | {} | {} |\n", f[k + 1], f[k + 4], f[k + 10], f[k + 8]);
+  }
+  return md;
+}
+
 }  // namespace kessler
