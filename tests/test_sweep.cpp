@@ -168,7 +168,7 @@ TEST(SweepGrid, CsvLinesSplitAsTheyAreWritten) {
   EXPECT_EQ(split_csv_line(R"(1,"[700.0, 750.0]","""rollout""",beam,)"),
             (std::vector<std::string>{"1", "[700.0, 750.0]", "\"rollout\"", "beam", ""}));
   EXPECT_EQ(split_csv_line("a"), std::vector<std::string>{"a"});
-  // a string value is written quoted with its quotes doubled, and read back as its TOML text
+  // a row written by sweep_csv_rows reads back field by field (a string value as its TOML text)
   const auto g =
       parse_sweep_grid("strategies = [\"mcts\"]\n[grid]\n\"mcts.evaluator\" = [\"heuristic\"]\n", "g.toml");
   const auto pts = sweep_points(g, preset("paper"));

@@ -49,14 +49,14 @@ namespace {
 // The bundled policies, one per preset it was trained for (models/README.md); the first is the
 // default and the one a configuration that none fits is compared with.
 constexpr const char* BUNDLED[] = {"paper.kpol", "tanker.kpol", "coplanar-depot.kpol"};
+std::string bundled_path(const char* name) { return kessler::data_path(std::string("../models/") + name); }
 }  // namespace
 
-std::string PolicyOptions::bundled() { return kessler::data_path(std::string("../models/") + BUNDLED[0]); }
+std::string PolicyOptions::bundled() { return bundled_path(BUNDLED[0]); }
 
 std::string PolicyOptions::label(const std::string& path) {
   for (const char* name : BUNDLED)
-    if (path == kessler::data_path(std::string("../models/") + name))
-      return fmt::format("models/{} (bundled)", name);
+    if (path == bundled_path(name)) return fmt::format("models/{} (bundled)", name);
   return path;
 }
 
@@ -72,7 +72,7 @@ void PolicyOptions::load_into(kessler::StrategyParams& p, const kessler::Config&
       policy->check_compatible(config, path);
     } catch (const kessler::PolicyError&) { fits = false; }
     for (std::size_t k = 1; !fits && k < std::size(BUNDLED); ++k) {
-      const std::string other_path = kessler::data_path(std::string("../models/") + BUNDLED[k]);
+      const std::string other_path = bundled_path(BUNDLED[k]);
       if (!std::filesystem::exists(other_path)) continue;
       auto other = std::make_shared<const kessler::MlpPolicy>(kessler::MlpPolicy::load(other_path));
       try {
