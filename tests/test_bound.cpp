@@ -232,6 +232,15 @@ TEST(Bounds, CsvRoundTripGapsAndBadInput) {
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("bounds.csv:3"), std::string::npos) << e.what();
   }
+  // a row with a field too few (the mission left out) is named with its field count
+  write_atomic(path, bounds_csv({a}, 60.0) + "4,1000004,9,greedy,9,1,12,1,3,1.0,1,1,1.0,60\n");
+  try {
+    (void)read_bounds_csv(path);
+    FAIL() << "a short row was accepted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("bounds.csv:3: expected 15 fields, found 14"), std::string::npos)
+        << e.what();
+  }
   BoundOptions o;
   o.time_limit_s = 0.0;
   EXPECT_THROW((void)bound_case(preset("paper"), catalogue(), 0, test_scenario_seed(0), o),

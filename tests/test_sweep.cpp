@@ -9,6 +9,7 @@
 
 #include "kessler/eval/sweep.hpp"
 #include "kessler/mission/config.hpp"
+#include "kessler/util/csv.hpp"
 #include "kessler/util/dist.hpp"
 
 using namespace kessler;
@@ -168,6 +169,12 @@ TEST(SweepGrid, CsvLinesSplitAsTheyAreWritten) {
   EXPECT_EQ(split_csv_line(R"(1,"[700.0, 750.0]","""rollout""",beam,)"),
             (std::vector<std::string>{"1", "[700.0, 750.0]", "\"rollout\"", "beam", ""}));
   EXPECT_EQ(split_csv_line("a"), std::vector<std::string>{"a"});
+  // csv_field quotes only what needs it; csv_quoted always; both read back unchanged
+  EXPECT_EQ(csv_field("beam"), "beam");
+  EXPECT_EQ(csv_field("a,\"b\""), R"("a,""b""")");
+  EXPECT_EQ(csv_quoted("DEBRIS_1 -> REFUEL"), R"("DEBRIS_1 -> REFUEL")");
+  EXPECT_EQ(split_csv_line(csv_field("x") + "," + csv_field("a,\"b\"") + "," + csv_quoted("y")),
+            (std::vector<std::string>{"x", "a,\"b\"", "y"}));
   // a row written by sweep_csv_rows reads back field by field (a string value as its TOML text)
   const auto g =
       parse_sweep_grid("strategies = [\"mcts\"]\n[grid]\n\"mcts.evaluator\" = [\"heuristic\"]\n", "g.toml");
@@ -188,10 +195,11 @@ TEST(SweepGrid, CsvLinesSplitAsTheyAreWritten) {
   EXPECT_NE(md.find("| 0 | " + pts[0].values[0] + " | mcts | 9.2500 | 3.5000 | 12.0000 |"), std::string::npos)
       << md;
   try {
-    (void)sweep_markdown_table(g, sweep_csv_header(g) + "0,1,2\n");
+    (void)sweep_markdown_table(g, sweep_csv_header(g) + "0,1,2\n", "runs/s/sweep.csv");
     ADD_FAILURE() << "a short row was accepted";
   } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("sweep.csv:2: expected 15 fields, found 3"), std::string::npos)
+    EXPECT_NE(std::string(e.what()).find("runs/s/sweep.csv:2: expected 15 fields, found 3"),
+              std::string::npos)
         << e.what();
   }
 }

@@ -119,6 +119,7 @@ int sweep_command(const SweepArgs& a) {
     for (size_t p = 0; p < points.size(); ++p)
       if (done[p]) csv += read_text(point_file(dir, static_cast<int>(p), ".csv"));
     write_atomic((dir / "sweep.csv").string(), csv);
+    return csv;
   };
   const auto t0 = std::chrono::steady_clock::now();
   size_t ran = 0;
@@ -153,7 +154,7 @@ int sweep_command(const SweepArgs& a) {
     }
   }
   if (!root) return 0;
-  write_table();
+  const std::string csv = write_table();
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::string md = fmt::format(
       "# Kessler sweep\n\n- grid {}: {} points ({}), strategies {}, {} cases x {} trials "
@@ -161,7 +162,7 @@ int sweep_command(const SweepArgs& a) {
       a.grid, points.size(), fmt::join(grid.keys, ", "), fmt::join(grid.strategies, ", "), grid.cases,
       grid.trials, grid.first_case, a.config.file.empty() ? "preset " + a.config.preset : a.config.file, ran,
       wall, jobs_text(a.jobs), kept);
-  md += sweep_markdown_table(grid, read_text((dir / "sweep.csv").string()));
+  md += sweep_markdown_table(grid, csv, (dir / "sweep.csv").string());
   write_atomic((dir / "sweep.md").string(), md);
   fmt::print("{}wrote {}/sweep.csv, sweep.md, grid.toml, config.toml, points/\n", md, a.out);
   return 0;

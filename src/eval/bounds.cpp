@@ -1,4 +1,5 @@
 #include "kessler/eval/bounds.hpp"
+#include "kessler/util/csv.hpp"
 #include "kessler/util/dist.hpp"
 #include "kessler/util/progress.hpp"
 #include "kessler/util/thread_pool.hpp"
@@ -116,10 +117,10 @@ const char* const HEADER =
 std::string bounds_csv(const std::vector<BoundResult>& rows, double time_limit_s) {
   std::string s = std::string(HEADER) + "\n";
   for (const auto& r : rows)
-    s += fmt::format("{},{},{},{},{},{},{},{},{},{:.3f},{},{},{:.1f},{},\"{}\"\n", r.test_case,
-                     r.scenario_seed, r.best_known, r.best_source, r.hazard_free_bound, r.proven ? 1 : 0,
-                     r.upper_bound, r.upper_bound_exact ? 1 : 0, r.upper_bound - r.best_known, r.seconds,
-                     r.nodes, r.relaxed_nodes, r.memory_bytes / 1048576.0, time_limit_s, r.mission);
+    s += fmt::format("{},{},{},{},{},{},{},{},{},{:.3f},{},{},{:.1f},{},{}\n", r.test_case, r.scenario_seed,
+                     r.best_known, r.best_source, r.hazard_free_bound, r.proven ? 1 : 0, r.upper_bound,
+                     r.upper_bound_exact ? 1 : 0, r.upper_bound - r.best_known, r.seconds, r.nodes,
+                     r.relaxed_nodes, r.memory_bytes / 1048576.0, time_limit_s, csv_quoted(r.mission));
   return s;
 }
 
@@ -134,16 +135,9 @@ std::vector<BoundResult> read_bounds_csv(const std::string& path, double* time_l
   while (std::getline(in, line)) {
     ++line_no;
     if (line.empty()) continue;
-    const auto q = line.find(",\"");
-    if (q == std::string::npos || line.back() != '"')
-      throw std::runtime_error(fmt::format("{}:{}: malformed row (no quoted mission)", path, line_no));
-    std::vector<std::string> f;
-    std::stringstream ss(line.substr(0, q));
-    std::string x;
-    while (std::getline(ss, x, ',')) f.push_back(x);
-    if (f.size() != 14)
-      throw std::runtime_error(
-          fmt::format("{}:{}: expected 15 fields, found {}", path, line_no, f.size() + 1));
+    const auto f = split_csv_line(line);
+    if (f.size() != 15)
+      throw std::runtime_error(fmt::format("{}:{}: expected 15 fields, found {}", path, line_no, f.size()));
     try {
       BoundResult r;
       std::size_t pos = 0;
@@ -165,7 +159,7 @@ std::vector<BoundResult> read_bounds_csv(const std::string& path, double* time_l
       r.relaxed_nodes = std::stoull(f[11]);
       r.memory_bytes = static_cast<std::size_t>(std::stod(f[12]) * 1048576.0);
       if (time_limit_s) *time_limit_s = std::stod(f[13]);
-      r.mission = line.substr(q + 2, line.size() - q - 3);
+      r.mission = f[14];
       if (r.upper_bound < r.best_known || r.hazard_free_bound < r.best_known)
         throw std::invalid_argument("a bound below the best known");
       rows.push_back(std::move(r));

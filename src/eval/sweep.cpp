@@ -7,6 +7,8 @@
 #include <sstream>
 #include <toml++/toml.h>
 
+#include "kessler/util/csv.hpp"
+
 namespace kessler {
 
 namespace {
@@ -36,14 +38,6 @@ int read_int(const toml::node& n, const std::string& source, const std::string& 
     throw ConfigError(
         fmt::format("{}:{}: '{}' must be an integer in [{}, {}]", source, line_of(n), key, lo, hi));
   return static_cast<int>(*v);
-}
-
-// A CSV field: quoted when it holds a comma or a quote (list values).
-std::string csv_field(const std::string& s) {
-  if (s.find_first_of(",\"") == std::string::npos) return s;
-  std::string q = "\"";
-  for (char c : s) q += c == '"' ? std::string("\"\"") : std::string(1, c);
-  return q + "\"";
 }
 
 }  // namespace
@@ -200,26 +194,7 @@ std::string sweep_csv_rows(const SweepPoint& point, const std::vector<StrategySu
   return s;
 }
 
-std::vector<std::string> split_csv_line(const std::string& line) {
-  std::vector<std::string> f(1);
-  bool quoted = false;
-  for (std::size_t i = 0; i < line.size(); ++i) {
-    const char ch = line[i];
-    if (quoted && ch == '"' && i + 1 < line.size() && line[i + 1] == '"') {
-      f.back() += '"';  // "" inside a quoted field
-      ++i;
-    } else if (ch == '"') {
-      quoted = !quoted;
-    } else if (ch == ',' && !quoted) {
-      f.emplace_back();
-    } else {
-      f.back() += ch;
-    }
-  }
-  return f;
-}
-
-std::string sweep_markdown_table(const SweepGrid& grid, const std::string& csv) {
+std::string sweep_markdown_table(const SweepGrid& grid, const std::string& csv, const std::string& source) {
   const std::size_t k = grid.keys.size();
   std::string md = "| point | " + fmt::format("{}", fmt::join(grid.keys, " | ")) +
                    " | strategy | avg debris | refuels | dv [km/s] |\n|";
@@ -234,7 +209,7 @@ std::string sweep_markdown_table(const SweepGrid& grid, const std::string& csv) 
     const auto f = split_csv_line(line);
     if (f.size() != k + 14)
       throw std::runtime_error(
-          fmt::format("sweep.csv:{}: expected {} fields, found {}", line_no, k + 14, f.size()));
+          fmt::format("{}:{}: expected {} fields, found {}", source, line_no, k + 14, f.size()));
     md += "| " + f[0];
     for (std::size_t q = 1; q <= k; ++q) md += " | " + f[q];
     md += fmt::format(" | {} | {} | {} | {} |\n", f[k + 1], f[k + 4], f[k + 10], f[k + 8]);

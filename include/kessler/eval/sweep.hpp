@@ -55,11 +55,10 @@ struct SweepPoint {
 [[nodiscard]] std::string sweep_csv_header(const SweepGrid& grid);
 [[nodiscard]] std::string sweep_csv_rows(const SweepPoint& point,
                                          const std::vector<StrategySummary>& summary);
-// The fields of one line of sweep.csv (a quoted field may hold commas, "" is a quote), the
-// inverse of how the rows are written.
-[[nodiscard]] std::vector<std::string> split_csv_line(const std::string& line);
-// sweep.md's table from sweep.csv's text: one row per (point, strategy) with the key values, the
-// average debris, refuels and total dv; throws std::runtime_error naming a malformed line.
-[[nodiscard]] std::string sweep_markdown_table(const SweepGrid& grid, const std::string& csv);
+// sweep.md's table from sweep.csv's text (read with split_csv_line, util/csv.hpp): one row per
+// (point, strategy) with the key values, the average debris, refuels and total dv; throws
+// std::runtime_error naming `source` and the line of a malformed row.
+[[nodiscard]] std::string sweep_markdown_table(const SweepGrid& grid, const std::string& csv,
+                                               const std::string& source = "sweep.csv");
 
 }  // namespace kessler
