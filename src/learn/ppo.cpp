@@ -1,6 +1,8 @@
 #include "kessler/learn/ppo.hpp"
 #include "kessler/util/dist.hpp"
 
+#include <fmt/core.h>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -148,6 +150,51 @@ void export_weights(ActorCritic& net, MlpPolicy& out) {
     copy(linears(net->pi), out.policy_layers());
   }
   copy(linears(net->vf), out.value_layers());
+}
+
+void import_weights(const MlpPolicy& policy, ActorCritic& net, const std::string& source) {
+  torch::NoGradGuard ng;
+  const MlpPolicy& pol = policy;
+  auto set = [&](const Eigen::MatrixXf& w, const Eigen::VectorXf* b, torch::nn::Linear& lin,
+                 const char* what) {
+    if (lin->weight.size(0) != w.rows() || lin->weight.size(1) != w.cols())
+      throw PolicyError(fmt::format("{}: layer {} is {} x {} in the file, {} x {} in this network", source,
+                                    what, w.rows(), w.cols(), lin->weight.size(0), lin->weight.size(1)));
+    const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> rm = w;
+    lin->weight.copy_(torch::from_blob(const_cast<float*>(rm.data()), {w.rows(), w.cols()}, torch::kFloat32)
+                          .to(lin->weight.dtype()));
+    if (b) {
+      if (!lin->bias.defined() || lin->bias.size(0) != b->size())
+        throw PolicyError(fmt::format("{}: the bias of layer {} differs in size", source, what));
+      lin->bias.copy_(torch::from_blob(const_cast<float*>(b->data()), {b->size()}, torch::kFloat32)
+                          .to(lin->bias.dtype()));
+    }
+  };
+  auto copy = [&](std::vector<torch::nn::Linear> lins, const std::vector<MlpPolicy::Layer>& layers,
+                  const char* which) {
+    if (lins.size() != layers.size())
+      throw PolicyError(fmt::format("{}: the {} network has {} layers in the file, {} here", source, which,
+                                    layers.size(), lins.size()));
+    for (std::size_t k = 0; k < lins.size(); ++k)
+      set(layers[k].w, &layers[k].b, lins[k], fmt::format("{} {}", which, k).c_str());
+  };
+  if (net->shape.network == "set") {
+    const auto& L = pol.policy_layers();
+    if (L.size() != 5) throw PolicyError(fmt::format("{}: not a set network (5 policy layers)", source));
+    const int G = net->shape.global_size;
+    if (L[0].w.cols() <= G)
+      throw PolicyError(fmt::format("{}: the first layer has {} inputs, fewer than the {} global entries",
+                                    source, L[0].w.cols(), G));
+    set(L[0].w.leftCols(G), &L[0].b, net->s1, "set 0 (global part)");
+    set(L[0].w.rightCols(L[0].w.cols() - G), nullptr, net->s1f, "set 0 (debris part)");
+    set(L[1].w, &L[1].b, net->s2, "set 1");
+    set(L[2].w, &L[2].b, net->s3, "set 2");
+    set(L[3].w, &L[3].b, net->sr1, "refuel 0");
+    set(L[4].w, &L[4].b, net->sr, "refuel 1");
+  } else {
+    copy(linears(net->pi), pol.policy_layers(), "policy");
+  }
+  if (policy.has_value()) copy(linears(net->vf), pol.value_layers(), "value");
 }
 
 torch::Tensor masked_log_softmax(const torch::Tensor& logits, const torch::Tensor& mask) {

@@ -87,6 +87,7 @@ Trainer::Trainer(const TrainConfig& config, TrainOptions opt) : m_config(config)
   m_optim = std::make_unique<torch::optim::Adam>(m_net->parameters(),
                                                  torch::optim::AdamOptions(p.learning_rate).eps(p.adam_eps));
   m_obs_stat.init(m_net->shape.obs_size);
+  if (!m_opt.resume && !p.init_policy.empty()) init_from_policy(p.init_policy);
   if (m_opt.resume) {
     load_checkpoint((dir / "checkpoint.kckpt").string());
     // the checkpoint holds rank 0's generator; the other ranks continue on streams of their own
@@ -563,6 +564,41 @@ void Trainer::fit_demonstrations(Demonstrations& d, CloneStats& cs) {
   }
   if (m_opt.progress) fmt::print(stderr, "\n");
   m_cloned = true;
+}
+
+// A warm start: the weights (and observation statistics) of a trained policy of the same network
+// and mission configuration. A policy without a value network leaves the fresh value network.
+void Trainer::init_from_policy(const std::string& path) {
+  const MlpPolicy pol = MlpPolicy::load(path);
+  pol.check_compatible(m_config, path);
+  const PolicyInfo& a = pol.info();
+  const PolicyInfo& b = m_net->shape;
+  auto differ = [&](const char* what, const std::string& file, const std::string& here) {
+    throw PolicyError(
+        fmt::format("[ppo] init_policy = \"{}\": its {} is {}, this run's {}", path, what, file, here));
+  };
+  if (a.network != b.network) differ("network", a.network, b.network);
+  if (a.network == "set" && a.set_hidden != b.set_hidden)
+    differ("set_hidden", std::to_string(a.set_hidden), std::to_string(b.set_hidden));
+  if (a.network != "set" && (a.hidden != b.hidden || a.layers != b.layers))
+    differ("MLP shape", fmt::format("{} x {}", a.layers, a.hidden),
+           fmt::format("{} x {}", b.layers, b.hidden));
+  if (a.hidden != b.hidden || a.layers != b.layers)
+    differ("value network", fmt::format("{} x {}", a.layers, a.hidden),
+           fmt::format("{} x {}", b.layers, b.hidden));
+  if (a.norm_obs != b.norm_obs)
+    differ("norm_obs", a.norm_obs ? "true" : "false", b.norm_obs ? "true" : "false");
+  import_weights(pol, m_net, path);
+  if (a.norm_obs) {  // the statistics as if from the observations of the policy's training
+    for (int j = 0; j < b.obs_size; ++j) {
+      m_obs_stat.mean[j] = pol.obs_mean()[j];
+      m_obs_stat.var[j] = pol.obs_var()[j];
+    }
+    m_obs_stat.count = std::max(1e-4, static_cast<double>(a.trained_steps));
+  }
+  if (m_opt.progress)
+    fmt::print(stderr, "initial weights from {} ({} steps, value {})\n", path, a.trained_steps,
+               a.value_target);
 }
 
 MlpPolicy Trainer::export_policy() const {

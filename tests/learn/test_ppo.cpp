@@ -264,6 +264,42 @@ TEST(Export, EigenInferenceMatchesTheTorchNetwork) {
   }
 }
 
+// import_weights inverts export_weights (both networks): a second network filled from the policy
+// exports to the same floats; a policy of another shape is refused, naming the layer.
+TEST(Export, ImportIsTheInverseOfExport) {
+  TrainConfig c = tiny();
+  for (const std::string net_name : {"mlp", "set"}) {
+    c.ppo.network = net_name;
+    const PolicyInfo shape = network_shape(c);
+    ActorCritic a(shape, true), b(shape, false);
+    {
+      torch::NoGradGuard ng;
+      for (auto& p : a->parameters()) p.copy_(torch::randn_like(p) * 0.3);
+    }
+    MlpPolicy pa(shape), pb(shape);
+    export_weights(a, pa);
+    import_weights(pa, b, "a.kpol");
+    export_weights(b, pb);
+    ASSERT_EQ(pa.policy_layers().size(), pb.policy_layers().size());
+    for (std::size_t k = 0; k < pa.policy_layers().size(); ++k) {
+      EXPECT_EQ(pa.policy_layers()[k].w, pb.policy_layers()[k].w) << net_name << " layer " << k;
+      EXPECT_EQ(pa.policy_layers()[k].b, pb.policy_layers()[k].b) << net_name << " layer " << k;
+    }
+    for (std::size_t k = 0; k < pa.value_layers().size(); ++k)
+      EXPECT_EQ(pa.value_layers()[k].w, pb.value_layers()[k].w) << net_name << " value " << k;
+    TrainConfig wide = c;
+    wide.ppo.hidden = 48;
+    wide.ppo.set_hidden = 16;
+    ActorCritic other(network_shape(wide), false);
+    try {
+      import_weights(pa, other, "a.kpol");
+      ADD_FAILURE() << net_name << ": a policy of another shape was imported";
+    } catch (const PolicyError& e) {
+      EXPECT_NE(std::string(e.what()).find("a.kpol: "), std::string::npos) << e.what();
+    }
+  }
+}
+
 TEST(Export, SetNetworkIsEquivariantToDebrisOrder) {
   // Swapping two debris blocks of the observation swaps their Visit and CA logits and leaves the
   // Refuel logit unchanged.
@@ -300,6 +336,53 @@ TEST(Trainer, OneThreadRunsAreBitIdentical) {
   const auto a = run(fresh_dir("det-a")), b = run(fresh_dir("det-b"));
   EXPECT_EQ(a.first, b.first);
   EXPECT_EQ(a.second, b.second);
+}
+
+// [ppo] init_policy: a new run starts from the file's weights (its first exported policy, before
+// any update, is that file's network); a file of another network or mission is refused by name.
+TEST(Trainer, InitPolicyStartsFromTheFilesWeightsAndRefusesAnotherShape) {
+  const std::string first = fresh_dir("init-first");
+  {
+    Trainer t(tiny(), options(first, 256));
+    (void)t.run();
+  }
+  const std::string file = first + "/policy.kpol";
+  const MlpPolicy src = MlpPolicy::load(file);
+  TrainConfig c = tiny();
+  c.ppo.init_policy = file;
+  {
+    Trainer t(c, options(fresh_dir("init-second"), 0));
+    const MlpPolicy got = t.export_policy();
+    for (std::size_t k = 0; k < src.policy_layers().size(); ++k)
+      EXPECT_EQ(got.policy_layers()[k].w, src.policy_layers()[k].w) << "layer " << k;
+    for (std::size_t k = 0; k < src.value_layers().size(); ++k)
+      EXPECT_EQ(got.value_layers()[k].b, src.value_layers()[k].b) << "value " << k;
+  }
+  // and it trains on from there
+  {
+    Trainer t(c, options(fresh_dir("init-train"), 128));
+    (void)t.run();
+  }
+  TrainConfig set = c;
+  set.ppo.network = "set";
+  try {
+    Trainer t(set, options(fresh_dir("init-set"), 0));
+    ADD_FAILURE() << "an MLP policy initialised a set network";
+  } catch (const PolicyError& e) {
+    EXPECT_NE(std::string(e.what()).find("its network is mlp, this run's set"), std::string::npos)
+        << e.what();
+  }
+  TrainConfig more = c;
+  more.scenario.n_debris = 4;
+  EXPECT_THROW(Trainer(more, options(fresh_dir("init-n"), 0)), PolicyError);
+  TrainConfig missing = tiny();
+  missing.ppo.init_policy = first + "/none.kpol";
+  try {
+    Trainer t(missing, options(fresh_dir("init-missing"), 0));
+    ADD_FAILURE() << "a missing init policy was accepted";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("none.kpol"), std::string::npos) << e.what();
+  }
 }
 
 TEST(Trainer, WritesProgressWithTheStableMetricNames) {

@@ -38,6 +38,7 @@ struct PpoConfig {
   std::string bc_teacher = "greedy-greedy";  // the planner cloned: "greedy-greedy" or "beam"
   int bc_epochs = 10;                        // passes over the demonstrations
   double bc_learning_rate = 1e-3;            // Adam step size of the cloning phase
+  std::string init_policy;                   // start from this .kpol's weights ("": fresh initialisation)
   int checkpoint_every = 50;                 // updates between checkpoints
   int eval_every = 50;                       // updates between validation evaluations (0: off)
   int eval_cases = 20;                       // validation scenarios (seeds 2,000,000 + case)
@@ -55,8 +56,8 @@ struct ExpertConfig {
   double value_mix = 0.5;             // leaf value of the policy-guided search: (1 - x) network + x rollout
   int explore_steps = 8;              // decisions drawn from the visit counts at the start of an episode
   double policy_play = 0.0;  // share of self-play decisions that play the network's own choice (DAgger)
-  int replay_rounds = 2;              // rounds whose episodes each fit uses (the latest ones)
-  int epochs = 8;                     // passes over the replayed samples per round
+  int replay_rounds = 2;     // rounds whose episodes each fit uses (the latest ones)
+  int epochs = 8;            // passes over the replayed samples per round
   int minibatch = 256;
   double learning_rate = 1e-3;  // Adam step size of the fits
   double value_weight = 1.0;    // value loss weight (mean squared error in visits)

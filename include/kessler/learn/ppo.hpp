@@ -33,6 +33,9 @@ TORCH_MODULE(ActorCritic);
                                        std::shared_ptr<const Catalogue> catalogue = nullptr);
 // Copies the network's weights into an inference policy of the same shape.
 void export_weights(ActorCritic& net, MlpPolicy& out);
+// The inverse: the network's weights from a policy of the same shape (the value network too when
+// the policy has one); throws PolicyError naming `source` and the first layer that differs.
+void import_weights(const MlpPolicy& policy, ActorCritic& net, const std::string& source);
 
 // Masked categorical: invalid logits are set to -inf before the softmax. mask is bool [B, A].
 [[nodiscard]] torch::Tensor masked_log_softmax(const torch::Tensor& logits, const torch::Tensor& mask);

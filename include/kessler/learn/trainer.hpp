@@ -102,6 +102,7 @@ class Trainer {
   void save_checkpoint(const std::string& path) const;  // atomic
   void load_checkpoint(const std::string& path);
   [[nodiscard]] MlpPolicy export_policy() const;
+  void init_from_policy(const std::string& path);
   // Mean debris visited by the greedy policy (rl-rl) on `cases` validation scenarios.
   [[nodiscard]] double validate(int cases) const;
   // The same for greedy-greedy (the baseline printed at the start of a run).

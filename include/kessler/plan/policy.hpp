@@ -72,6 +72,10 @@ class MlpPolicy {
   // "mlp": hidden layers then the head; "set": W1, W2, W3 (3 x set_hidden), W_r, w_r (the refuel head)
   std::vector<Layer>& policy_layers() { return m_pi; }
   std::vector<Layer>& value_layers() { return m_vf; }
+  [[nodiscard]] const std::vector<Layer>& policy_layers() const { return m_pi; }
+  [[nodiscard]] const std::vector<Layer>& value_layers() const { return m_vf; }
+  [[nodiscard]] const Eigen::VectorXf& obs_mean() const { return m_mean; }
+  [[nodiscard]] const Eigen::VectorXf& obs_var() const { return m_var; }
   Eigen::VectorXf& obs_mean() { return m_mean; }
   Eigen::VectorXf& obs_var() { return m_var; }
   static constexpr float OBS_CLIP = 10.0f;  // normalised observations are clipped to +-this
