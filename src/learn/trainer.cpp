@@ -580,11 +580,8 @@ void Trainer::init_from_policy(const std::string& path) {
   if (a.network != b.network) differ("network", a.network, b.network);
   if (a.network == "set" && a.set_hidden != b.set_hidden)
     differ("set_hidden", std::to_string(a.set_hidden), std::to_string(b.set_hidden));
-  if (a.network != "set" && (a.hidden != b.hidden || a.layers != b.layers))
-    differ("MLP shape", fmt::format("{} x {}", a.layers, a.hidden),
-           fmt::format("{} x {}", b.layers, b.hidden));
-  if (a.hidden != b.hidden || a.layers != b.layers)
-    differ("value network", fmt::format("{} x {}", a.layers, a.hidden),
+  if (a.hidden != b.hidden || a.layers != b.layers)  // the value network's (and the MLP policy's) shape
+    differ(a.network == "set" ? "value network" : "MLP shape", fmt::format("{} x {}", a.layers, a.hidden),
            fmt::format("{} x {}", b.layers, b.hidden));
   if (a.norm_obs != b.norm_obs)
     differ("norm_obs", a.norm_obs ? "true" : "false", b.norm_obs ? "true" : "false");
