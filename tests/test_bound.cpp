@@ -7,6 +7,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 
 #include "kessler/astro/elements.hpp"
 #include "kessler/eval/bounds.hpp"
@@ -123,6 +124,78 @@ TEST(Bounds, LegBoundsAreBelowEveryDirectAndDetourLegTheModelFlies) {
     const TransferPlan p = plan_transfer(sc.debris[j].orbit, sc.depots[0], t, c);
     if (p.feasible && t + p.duration <= c.t_max()) { EXPECT_GE(p.dv, direct.dv(j, direct.depot_node(0), t)); }
   }
+}
+
+// Reference: Kruskal's algorithm written here (every edge sorted, union-find), against the
+// minimum spanning forest that forests() finds with Prim's algorithm; and the in-leg minima kept
+// per node against the bound computed from scratch, for the children a search makes.
+TEST(Bounds, ForestsEqualKruskalAndCachedInLegsChangeNoBound) {
+  const Config c = preset("paper");
+  Env env(c, catalogue());
+  env.reset(test_scenario_seed(5), 1);
+  const LegBounds lb(env.scenario(), c, true);
+  const int n = env.n_debris();
+  Rng rng(17);
+  auto kruskal = [&](const std::vector<int>& nodes, int b, bool by_dv) {
+    struct E {
+      double w;
+      int a, b;
+    };
+    std::vector<E> edges;
+    for (std::size_t x = 0; x < nodes.size(); ++x)
+      for (std::size_t y = x + 1; y < nodes.size(); ++y) {
+        const int p = nodes[x], q = nodes[y];
+        const double w = by_dv ? std::min(lb.dv_at(p, q, b), lb.dv_at(q, p, b))
+                               : std::min(lb.duration_at(p, q, b), lb.duration_at(q, p, b));
+        if (w < INFINITY) edges.push_back({w, static_cast<int>(x), static_cast<int>(y)});
+      }
+    std::sort(edges.begin(), edges.end(), [](const E& l, const E& r) { return l.w < r.w; });
+    std::vector<int> parent(nodes.size());
+    for (std::size_t i = 0; i < parent.size(); ++i) parent[i] = static_cast<int>(i);
+    std::function<int(int)> find = [&](int x) { return parent[x] == x ? x : parent[x] = find(parent[x]); };
+    std::vector<double> prefix(1, 0.0);
+    for (const E& e : edges)
+      if (find(e.a) != find(e.b)) {
+        parent[find(e.a)] = find(e.b);
+        prefix.push_back(prefix.back() + e.w);
+      }
+    return prefix;
+  };
+  int compared = 0;
+  for (int trial = 0; trial < 60; ++trial) {
+    RelaxedState s;
+    s.time = rng.uniform() * 0.8 * c.t_max();
+    s.fuel = c.dv_max() * rng.uniform();
+    s.eligible = rng.uniform() < 0.5;
+    for (int j = 0; j < n; ++j)
+      if (rng.uniform() < 0.6) s.unvisited.push_back(j);
+    if (s.unvisited.size() < 3) continue;
+    s.node = rng.uniform() < 0.2 ? lb.depot_node(0) : s.unvisited[0];
+    const Forests f = forests(lb, s.unvisited, s.time);
+    const auto kd = kruskal(s.unvisited, lb.bucket(s.time), true);
+    const auto kt = kruskal(s.unvisited, lb.bucket(s.time), false);
+    ASSERT_EQ(f.dv.size(), kd.size());
+    ASSERT_EQ(f.duration.size(), kt.size());
+    for (std::size_t k = 0; k < kd.size(); ++k) {
+      ASSERT_NEAR(f.dv[k], kd[k], 1e-12 * (1.0 + kd[k]));
+      ASSERT_NEAR(f.duration[k], kt[k], 1e-9 * (1.0 + kt[k]));
+    }
+    // every child of s: a visit of one of its debris (or a refuel, nothing removed) a little later
+    const InLegs in = in_legs(lb, s.unvisited, lb.bucket(s.time));
+    for (int removed : {-1, s.unvisited[1], s.unvisited.back()}) {
+      RelaxedState k = s;
+      k.time = s.time + 3600.0 * rng.uniform() * (rng.uniform() < 0.3 ? 30.0 : 1.0);
+      k.fuel = s.fuel * rng.uniform();
+      if (removed >= 0) {
+        k.node = removed;
+        k.unvisited.erase(std::find(k.unvisited.begin(), k.unvisited.end(), removed));
+      }
+      ASSERT_EQ(remaining_visits_bound(lb, k, c, f, &in, removed), remaining_visits_bound(lb, k, c, f))
+          << "trial " << trial << " removed " << removed;
+      ++compared;
+    }
+  }
+  EXPECT_GT(compared, 100);
 }
 
 // The exact search proves the optimum of small hazard-free cases; the exhaustive enumeration above

@@ -5,7 +5,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <functional>
+#include <deque>
 #include <limits>
 #include <stdexcept>
 #include <unordered_map>
@@ -149,50 +149,48 @@ void LegBounds::fill_pair(int from, int to, const CircularOrbit& A, const Circul
 // ---------------------------------------------------------------- the relaxation's bound
 
 namespace {
-// The k cheapest edges of a forest over `nodes` (Kruskal's order), as prefix sums: by the greedy
-// property of the graphic matroid, no forest of k edges weighs less, and the legs between the
-// visits of a mission's tank segments form a forest (paths on distinct debris).
-std::vector<double> forest_prefix(const std::vector<int>& nodes, int limit,
-                                  const std::function<double(int, int)>& weight) {
-  struct E {
-    double w;
-    int a, b;
-  };
-  std::vector<E> edges;
+// The k cheapest edges of a forest over `nodes`, as prefix sums: by the greedy property of the
+// graphic matroid (Kruskal's order) no forest of k edges weighs less, and the legs between the
+// visits of a mission's tank segments form a forest (paths on distinct debris). Kruskal's k-th
+// edge is the k-th lightest edge of a minimum spanning forest, whose weights are unique as a
+// multiset; Prim's algorithm on the dense graph finds one in O(n^2) without sorting the edges.
+template <class Weight>
+std::vector<double> forest_prefix(const std::vector<int>& nodes, const Weight& weight) {
   const int n = static_cast<int>(nodes.size());
-  edges.reserve(static_cast<std::size_t>(n) * (n - 1) / 2);
-  for (int x = 0; x < n; ++x)
-    for (int y = x + 1; y < n; ++y) {
-      const double w = weight(nodes[x], nodes[y]);
-      if (w < INF) edges.push_back({w, x, y});
+  std::vector<double> key(n, INF), mst;
+  std::vector<char> in(n, 0);
+  mst.reserve(n);
+  for (int root = 0; root < n; ++root) {  // one tree per component of finite edges
+    if (in[root]) continue;
+    in[root] = 1;
+    int last = root;
+    while (true) {
+      int next = -1;
+      for (int y = 0; y < n; ++y) {
+        if (in[y]) continue;
+        key[y] = std::min(key[y], weight(nodes[last], nodes[y]));
+        if (key[y] < INF && (next < 0 || key[y] < key[next])) next = y;
+      }
+      if (next < 0) break;
+      in[next] = 1;
+      mst.push_back(key[next]);
+      last = next;
     }
-  std::sort(edges.begin(), edges.end(), [](const E& a, const E& b) { return a.w < b.w; });
-  std::vector<int> parent(n);
-  for (int i = 0; i < n; ++i) parent[i] = i;
-  auto find = [&](int x) {
-    while (parent[x] != x) x = parent[x] = parent[parent[x]];
-    return x;
-  };
-  std::vector<double> p(1, 0.0);
-  for (const E& e : edges) {
-    if (static_cast<int>(p.size()) > limit) break;
-    const int ra = find(e.a), rb = find(e.b);
-    if (ra == rb) continue;
-    parent[ra] = rb;
-    p.push_back(p.back() + e.w);
   }
+  std::sort(mst.begin(), mst.end());
+  std::vector<double> p(1, 0.0);
+  p.reserve(mst.size() + 1);
+  for (double w : mst) p.push_back(p.back() + w);
   return p;  // p[k] for k < p.size(); a larger forest does not exist
 }
 }  // namespace
 
 Forests forests(const LegBounds& lb, const std::vector<int>& nodes, double time) {
   const int b = lb.bucket(time);
-  const int limit = static_cast<int>(nodes.size());
   Forests f;
-  f.dv = forest_prefix(nodes, limit,
-                       [&](int p, int q) { return std::min(lb.dv_at(p, q, b), lb.dv_at(q, p, b)); });
+  f.dv = forest_prefix(nodes, [&](int p, int q) { return std::min(lb.dv_at(p, q, b), lb.dv_at(q, p, b)); });
   f.duration = forest_prefix(
-      nodes, limit, [&](int p, int q) { return std::min(lb.duration_at(p, q, b), lb.duration_at(q, p, b)); });
+      nodes, [&](int p, int q) { return std::min(lb.duration_at(p, q, b), lb.duration_at(q, p, b)); });
   return f;
 }
 
@@ -200,9 +198,43 @@ int remaining_visits_bound(const LegBounds& lb, const RelaxedState& s, const Con
   return remaining_visits_bound(lb, s, c, forests(lb, s.unvisited, s.time));
 }
 
+InLegs in_legs(const LegBounds& lb, const std::vector<int>& nodes, int bucket) {
+  InLegs in;
+  in.bucket = bucket;
+  const std::size_t n = static_cast<std::size_t>(lb.n_debris());
+  in.dv1.assign(n, INF);
+  in.dv2.assign(n, INF);
+  in.t1.assign(n, INF);
+  in.t2.assign(n, INF);
+  in.dv_arg.assign(n, -1);
+  in.t_arg.assign(n, -1);
+  auto keep = [](double w, int p, double& w1, int& a1, double& w2) {
+    if (w < w1) {
+      w2 = w1;
+      w1 = w;
+      a1 = p;
+    } else if (w < w2) {
+      w2 = w;
+    }
+  };
+  for (int p : nodes)
+    for (int j : nodes)
+      if (p != j) {
+        keep(lb.dv_at(p, j, bucket), p, in.dv1[j], in.dv_arg[j], in.dv2[j]);
+        keep(lb.duration_at(p, j, bucket), p, in.t1[j], in.t_arg[j], in.t2[j]);
+      }
+  return in;
+}
+
 int remaining_visits_bound(const LegBounds& lb, const RelaxedState& s, const Config& c,
                            const Forests& forests) {
+  return remaining_visits_bound(lb, s, c, forests, nullptr, -1);
+}
+
+int remaining_visits_bound(const LegBounds& lb, const RelaxedState& s, const Config& c,
+                           const Forests& forests, const InLegs* in, int removed) {
   const int b = lb.bucket(s.time);
+  if (in && in->bucket != b) in = nullptr;
   const bool tanker = tanker_mode(c);
   const int n_depots = lb.nodes() - lb.n_debris();
   const double t_left = c.t_max() - s.time, F = c.dv_max();
@@ -218,11 +250,16 @@ int remaining_visits_bound(const LegBounds& lb, const RelaxedState& s, const Con
   };
   for (int j : s.unvisited) {
     double d = lb.dv_at(s.node, j, b), t = lb.duration_at(s.node, j, b);
-    for (int p : s.unvisited)
-      if (p != j) {
-        d = std::min(d, lb.dv_at(p, j, b));
-        t = std::min(t, lb.duration_at(p, j, b));
-      }
+    if (in) {  // the least over the parent's other debris, without the one just removed
+      d = std::min(d, in->dv_arg[j] != removed ? in->dv1[j] : in->dv2[j]);
+      t = std::min(t, in->t_arg[j] != removed ? in->t1[j] : in->t2[j]);
+    } else {
+      for (int p : s.unvisited)
+        if (p != j) {
+          d = std::min(d, lb.dv_at(p, j, b));
+          t = std::min(t, lb.duration_at(p, j, b));
+        }
+    }
     if (!(d <= F + 1e-9) || !(t <= t_left + TIME_SLACK)) continue;  // no tank or time left reaches it
     in_dv.push_back(d);
     in_dur.push_back(t);
@@ -301,6 +338,23 @@ int remaining_visits_bound(const LegBounds& lb, const RelaxedState& s, const Con
 namespace {
 
 using Clock = std::chrono::steady_clock;
+
+// A node's in-leg minima (in_legs), one per bucket its children reach, computed when first asked.
+class InLegCache {
+ public:
+  InLegCache(const LegBounds& lb, const std::vector<int>& nodes) : m_lb(lb), m_nodes(nodes) {}
+  const InLegs* at(double time) {
+    const int b = m_lb.bucket(time);
+    for (const auto& e : m_list)
+      if (e.bucket == b) return &e;
+    return &m_list.emplace_back(in_legs(m_lb, m_nodes, b));
+  }
+
+ private:
+  const LegBounds& m_lb;
+  const std::vector<int>& m_nodes;
+  std::deque<InLegs> m_list;
+};
 
 struct Deadline {
   Clock::time_point at;
@@ -388,8 +442,10 @@ class RelaxedSearch {
     std::vector<Child> kids;
     const double t_max = m_c.t_max();
     const Forests fo = forests(m_lb, s.unvisited, s.time);  // valid for every child (a subset, later)
+    InLegCache in(m_lb, s.unvisited);
     auto consider = [&](RelaxedState&& k, int gained, double dv) {
-      const int b = visits + gained + remaining_visits_bound(m_lb, k, m_c, fo);
+      const int removed = gained ? k.node : -1;
+      const int b = visits + gained + remaining_visits_bound(m_lb, k, m_c, fo, in.at(k.time), removed);
       if (b >= m_target) kids.push_back({b, dv, std::move(k)});
     };
     for (int j : s.unvisited) {
@@ -482,20 +538,21 @@ class ExactSearch {
       const ActionSpace as = env.actions();
       const int v = env.visited_count();
       const Forests fo = forests(m_lb, here.unvisited, here.time);  // valid for every child
+      InLegCache in(m_lb, here.unvisited);
       for (int j : here.unvisited) {
         if (!env.affordable(as.visit(j))) continue;
         const TransferCost tc = env.transfer_cost(j);
         RelaxedState k{j, env.time() + tc.duration, env.fuel() - tc.dv, true, {}};
         for (int x : here.unvisited)
           if (x != j) k.unvisited.push_back(x);
-        const int b = v + 1 + remaining_visits_bound(m_lb, k, m_c, fo);
+        const int b = v + 1 + remaining_visits_bound(m_lb, k, m_c, fo, in.at(k.time), j);
         if (b >= m_target) kids.push_back({b, tc.dv, as.visit(j)});
       }
       if (env.refuel_eligible() && env.affordable(as.refuel())) {
         const TransferCost tc = env.action_cost(as.refuel());
         const int node = env.tanker() ? here.node : m_lb.depot_node(env.nearest_depot().depot);
         RelaxedState k{node, env.time() + tc.duration, m_c.dv_max(), false, here.unvisited};
-        const int b = v + remaining_visits_bound(m_lb, k, m_c, fo);
+        const int b = v + remaining_visits_bound(m_lb, k, m_c, fo, in.at(k.time), -1);
         if (b >= m_target) kids.push_back({b, tc.dv, as.refuel()});
       }
     }

@@ -41,8 +41,9 @@ class LegBounds {
   [[nodiscard]] std::size_t memory_bytes() const { return (m_dv.size() + m_dur.size()) * sizeof(double); }
 
  private:
+  // bucket-major: a search reads one bucket's legs out of a node (or into many) together
   [[nodiscard]] std::size_t index(int from, int to, int b) const {
-    return (static_cast<std::size_t>(from) * m_nodes + to) * m_buckets + b;
+    return (static_cast<std::size_t>(b) * m_nodes + from) * m_nodes + to;
   }
   void fill_pair(int from, int to, const CircularOrbit& a, const CircularOrbit& b, const Config& c);
   int m_n = 0, m_nodes = 0, m_buckets = 1;
@@ -75,6 +76,20 @@ struct Forests {
 [[nodiscard]] Forests forests(const LegBounds& lb, const std::vector<int>& nodes, double time);
 [[nodiscard]] int remaining_visits_bound(const LegBounds& lb, const RelaxedState& s, const Config& config,
                                          const Forests& forests);
+// Per debris j of `nodes`, the two least leg bounds into j from the other debris of `nodes` at
+// one bucket (and which debris gives the least), by dv and by duration: a search computes them
+// once per node, and for a child that leaves `nodes` less one debris (or all of them) the in-leg
+// minima are the least or, when the least came from the removed debris, the second least.
+struct InLegs {
+  int bucket = -1;
+  std::vector<double> dv1, dv2, t1, t2;
+  std::vector<int> dv_arg, t_arg;
+};
+[[nodiscard]] InLegs in_legs(const LegBounds& lb, const std::vector<int>& nodes, int bucket);
+// The same bound for a child of the state whose unvisited debris gave `in`, with `removed` taken out
+// (-1: none); identical to the bound without `in` (which is ignored for another bucket).
+[[nodiscard]] int remaining_visits_bound(const LegBounds& lb, const RelaxedState& s, const Config& config,
+                                         const Forests& forests, const InLegs* in, int removed);
 
 struct BoundOptions {
   double time_limit_s = 60.0;                   // wall time for the whole case
