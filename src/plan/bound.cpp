@@ -201,27 +201,13 @@ int remaining_visits_bound(const LegBounds& lb, const RelaxedState& s, const Con
 InLegs in_legs(const LegBounds& lb, const std::vector<int>& nodes, int bucket) {
   InLegs in;
   in.bucket = bucket;
-  const std::size_t n = static_cast<std::size_t>(lb.n_debris());
-  in.dv1.assign(n, INF);
-  in.dv2.assign(n, INF);
-  in.t1.assign(n, INF);
-  in.t2.assign(n, INF);
-  in.dv_arg.assign(n, -1);
-  in.t_arg.assign(n, -1);
-  auto keep = [](double w, int p, double& w1, int& a1, double& w2) {
-    if (w < w1) {
-      w2 = w1;
-      w1 = w;
-      a1 = p;
-    } else if (w < w2) {
-      w2 = w;
-    }
-  };
+  in.dv.resize(static_cast<std::size_t>(lb.n_debris()));
+  in.duration.resize(in.dv.size());
   for (int p : nodes)
     for (int j : nodes)
       if (p != j) {
-        keep(lb.dv_at(p, j, bucket), p, in.dv1[j], in.dv_arg[j], in.dv2[j]);
-        keep(lb.duration_at(p, j, bucket), p, in.t1[j], in.t_arg[j], in.t2[j]);
+        in.dv[j].keep(lb.dv_at(p, j, bucket), p);
+        in.duration[j].keep(lb.duration_at(p, j, bucket), p);
       }
   return in;
 }
@@ -251,8 +237,8 @@ int remaining_visits_bound(const LegBounds& lb, const RelaxedState& s, const Con
   for (int j : s.unvisited) {
     double d = lb.dv_at(s.node, j, b), t = lb.duration_at(s.node, j, b);
     if (in) {  // the least over the parent's other debris, without the one just removed
-      d = std::min(d, in->dv_arg[j] != removed ? in->dv1[j] : in->dv2[j]);
-      t = std::min(t, in->t_arg[j] != removed ? in->t1[j] : in->t2[j]);
+      d = std::min(d, in->dv[j].without(removed));
+      t = std::min(t, in->duration[j].without(removed));
     } else {
       for (int p : s.unvisited)
         if (p != j) {

@@ -5,6 +5,7 @@
 
 #include <chrono>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -81,9 +82,24 @@ struct Forests {
 // once per node, and for a child that leaves `nodes` less one debris (or all of them) the in-leg
 // minima are the least or, when the least came from the removed debris, the second least.
 struct InLegs {
+  // the two least weights into one debris and where the least comes from
+  struct Least2 {
+    double w1 = std::numeric_limits<double>::infinity(), w2 = std::numeric_limits<double>::infinity();
+    int arg = -1;
+    void keep(double w, int from) {
+      if (w < w1) {
+        w2 = w1;
+        w1 = w;
+        arg = from;
+      } else if (w < w2) {
+        w2 = w;
+      }
+    }
+    // the least with debris `removed` taken out (-1: none)
+    [[nodiscard]] double without(int removed) const { return arg != removed ? w1 : w2; }
+  };
   int bucket = -1;
-  std::vector<double> dv1, dv2, t1, t2;
-  std::vector<int> dv_arg, t_arg;
+  std::vector<Least2> dv, duration;  // by debris index
 };
 [[nodiscard]] InLegs in_legs(const LegBounds& lb, const std::vector<int>& nodes, int bucket);
 // The same bound for a child of the state whose unvisited debris gave `in`, with `removed` taken out
