@@ -263,6 +263,121 @@ TEST(Bounds, NoEpisodeOfAnyStrategyExceedsTheUpperBound) {
     }
 }
 
+// The most debris any action sequence of one trial visits (hazards on): every affordable action in
+// every state, the Visits that draw a hazard included (a hazard left pending and another action
+// chosen advances that debris's attempts, as a strategy that re-plans does). An independent
+// reference for the per-trial search, which chooses the attempts after the fact instead.
+int exhaustive_trial(const Env& env) {
+  int best = env.visited_count();
+  if (env.done()) return best;
+  for (int a = 0; a < env.n_actions(); ++a) {
+    if (!env.affordable(a)) continue;
+    Env next = env;
+    next.step(a);
+    best = std::max(best, exhaustive_trial(next));
+  }
+  return best;
+}
+
+// On small cases with hazards (probability raised so that detours matter), per trial: the search's
+// best sequence replays to what it claims, is at most the exhaustive optimum, and its bound is at
+// least that optimum; when proven, all three agree.
+TEST(Bounds, TrialSearchEqualsExhaustiveEnumerationWithHazards) {
+  BoundOptions o;
+  o.time_limit_s = 30.0;
+  int trials = 0, proven = 0, above_hazard_free = 0, with_detour = 0;
+  for (const char* name : {"paper", "tanker"})
+    for (int n : {4, 5})
+      for (int k = 0; k < 2; ++k) {
+        Config c = small(name, n);
+        c.hazard.probability = 0.5;
+        const std::uint64_t seed = test_scenario_seed(300 + k);
+        const std::vector<std::uint64_t> hs = {11, 12, 13};
+        const auto res = bound_trials(c, catalogue(), 300 + k, seed, hs, o);
+        ASSERT_EQ(res.size(), hs.size());
+        const int hazard_free_truth = exhaustive(hazard_free(c, seed));
+        for (std::size_t t = 0; t < hs.size(); ++t) {
+          SCOPED_TRACE(fmt::format("{} n={} case {} hazard seed {}", name, n, 300 + k, hs[t]));
+          Env env(c, catalogue());
+          env.reset(seed, hs[t]);
+          env.set_recording(false);
+          const int truth = exhaustive_trial(env);
+          const auto& r = res[t];
+          std::string mission;
+          EXPECT_EQ(replay_trial(c, catalogue(), seed, hs[t], r.best_actions, &mission), r.best_known);
+          EXPECT_EQ(mission, r.mission);
+          EXPECT_LE(r.best_known, truth);
+          EXPECT_GE(r.upper_bound, truth);
+          EXPECT_TRUE(r.proven) << r.best_known << " " << r.upper_bound << " " << truth << " " << r.mission;
+          if (r.proven) EXPECT_EQ(r.best_known, truth);
+          ++trials;
+          proven += r.proven;
+          above_hazard_free += truth > hazard_free_truth;
+          with_detour += mission.find("CA_") != std::string::npos;
+        }
+      }
+  fmt::print("{} trials, {} proven, {} above the hazard-free optimum, {} best missions with a detour\n",
+             trials, proven, above_hazard_free, with_detour);
+  EXPECT_GT(with_detour, 0);  // the detours are searched, not only the direct legs
+}
+
+// No episode of any strategy exceeds its trial's bound, and trials.csv round-trips.
+TEST(Bounds, NoEpisodeExceedsItsTrialBoundAndTrialsCsvRoundTrips) {
+  for (const char* name : {"paper", "tanker"}) {
+    Config c = small(name, 8);
+    c.mcts.simulations = 40;
+    EvalOptions eo;
+    eo.jobs = 2;
+    eo.progress = false;
+    eo.params.mcts = c.mcts;
+    eo.params.beam = c.beam;
+    std::vector<EvalJob> jobs;
+    for (const char* s : {"greedy-greedy", "mcts", "beam", "random"}) jobs.push_back({s, 3, 3, 0});
+    const auto episodes = evaluate(c, jobs, eo);
+    BoundJob bj;
+    bj.cases = 3;
+    bj.jobs = 2;
+    bj.progress = false;
+    bj.options.time_limit_s = 9.0;
+    const auto rows = bound_cases_trials(c, bj, 3);
+    ASSERT_EQ(rows.size(), 9U);
+    const auto gaps = trial_gaps(episodes, rows);
+    ASSERT_EQ(gaps.size(), 4U);
+    for (const auto& g : gaps) {
+      EXPECT_EQ(g.episodes, 9) << g.strategy;
+      EXPECT_EQ(g.above_bound, 0) << name << " " << g.strategy;
+      EXPECT_GE(g.upper_bound, g.avg);
+    }
+    for (const auto& r : rows)
+      EXPECT_EQ(replay_trial(c, catalogue(), r.scenario_seed, r.hazard_seed, r.best_actions), r.best_known);
+    const auto dir = std::filesystem::temp_directory_path() / "kessler_trials_test";
+    std::filesystem::create_directories(dir);
+    const std::string path = (dir / "trials.csv").string();
+    write_atomic(path, trials_csv(rows, 9.0));
+    double limit = 0;
+    const auto back = read_trials_csv(path, &limit);
+    EXPECT_EQ(limit, 9.0);
+    ASSERT_EQ(back.size(), rows.size());
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      EXPECT_EQ(back[i].best_actions, rows[i].best_actions);
+      EXPECT_EQ(back[i].mission, rows[i].mission);
+      EXPECT_EQ(back[i].upper_bound, rows[i].upper_bound);
+      EXPECT_EQ(back[i].hazard_seed, rows[i].hazard_seed);
+    }
+    {
+      std::ofstream out(path, std::ios::app);
+      out << "5,0,1,2,9,8,0,-1,1.0,1,9,0 1,\"DEBRIS_0\"\n";  // a bound below the best known
+    }
+    try {
+      (void)read_trials_csv(path);
+      FAIL() << "a malformed trials.csv row was accepted";
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find(fmt::format("{}:{}", path, rows.size() + 2)), std::string::npos)
+          << e.what();
+    }
+  }
+}
+
 TEST(Bounds, CsvRoundTripGapsAndBadInput) {
   BoundResult a;
   a.test_case = 3;

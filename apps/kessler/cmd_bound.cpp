@@ -19,18 +19,21 @@ struct BoundArgs {
   std::string out = "results/bounds";
   int cases = 100, first_case = 0, jobs = 2;
   double time_limit = 60.0;
+  int trials = 0;  // > 0: per-trial bounds (trials.csv) instead of the case bounds
   bool quiet = false;
 };
 
 // The files kessler bound writes; a folder holding anything else holds other results.
 bool ours(const fs::path& p) {
   const std::string n = p.filename().string();
-  return n == "bounds.csv" || n == "bounds.md" || n == "config.toml" || n.rfind("bounds.csv.", 0) == 0;
+  return n == "bounds.csv" || n == "bounds.md" || n == "config.toml" || n.rfind("bounds.csv.", 0) == 0 ||
+         n == "trials.csv" || n == "trials.md" || n.rfind("trials.csv.", 0) == 0;
 }
 
 // Rows of an earlier run of the same configuration and time limit in `dir` (kept), after checking
 // that the folder holds nothing else.
-std::vector<BoundResult> earlier_rows(const std::string& dir, const std::string& config_text, double limit) {
+std::vector<BoundResult> earlier_rows(const std::string& dir, const std::string& config_text, double limit,
+                                      bool read = true) {
   std::vector<BoundResult> rows;
   if (!fs::exists(dir)) return rows;
   if (!fs::is_directory(dir)) throw std::runtime_error(fmt::format("--out: '{}' is not a folder", dir));
@@ -40,11 +43,12 @@ std::vector<BoundResult> earlier_rows(const std::string& dir, const std::string&
           fmt::format("--out: '{}' holds other results ({}); choose an empty or new folder", dir,
                       e.path().filename().string()));
   const fs::path csv = fs::path(dir) / "bounds.csv", cfg = fs::path(dir) / "config.toml";
-  if (!fs::exists(csv)) return rows;
-  if (!fs::exists(cfg) || read_config_file(cfg.string()) != config_text)
+  const bool any = fs::exists(csv) || fs::exists(fs::path(dir) / "trials.csv");
+  if (any && (!fs::exists(cfg) || read_config_file(cfg.string()) != config_text))
     throw std::runtime_error(fmt::format(
         "--out: '{}' holds bounds of another configuration (its config.toml differs); choose another folder",
         dir));
+  if (!read || !fs::exists(csv)) return rows;
   double old_limit = 0.0;
   rows = read_bounds_csv(csv.string(), &old_limit);
   if (!rows.empty() && old_limit != limit) {
@@ -55,9 +59,68 @@ std::vector<BoundResult> earlier_rows(const std::string& dir, const std::string&
   return rows;
 }
 
+// kessler bound --trials N: the per-trial bounds of trials 0 .. N - 1 of every case; the missions of a
+// bounds.csv in the same folder (the same configuration) start the searches.
+int trials_command(const BoundArgs& a, const Config& cfg, const std::string& config_text) {
+  BoundJob job;
+  job.cases = a.cases;
+  job.first_case = a.first_case;
+  job.jobs = a.jobs;
+  job.progress = !a.quiet;
+  job.options.time_limit_s = a.time_limit;
+  std::vector<BoundResult> hazard_free;
+  std::vector<TrialBoundResult> known;
+  if (fs::exists(a.out)) {
+    (void)earlier_rows(a.out, config_text, a.time_limit, false);  // the folder's checks
+    const fs::path b = fs::path(a.out) / "bounds.csv", t = fs::path(a.out) / "trials.csv";
+    if (fs::exists(b)) hazard_free = read_bounds_csv(b.string());
+    if (fs::exists(t)) {
+      double old_limit = 0.0;
+      known = read_trials_csv(t.string(), &old_limit);
+      if (!known.empty() && old_limit != a.time_limit) {
+        fmt::print(stderr, "kessler bound: {} has rows for --time-limit {}; recomputing all trials\n",
+                   t.string(), old_limit);
+        known.clear();
+      }
+    }
+  }
+  dist::barrier();
+  const bool root = dist::is_root();
+  if (root) {
+    if (!known.empty())
+      fmt::print(stderr, "kessler bound: keeping {} finished trials of {}\n", known.size(), a.out);
+    if (!hazard_free.empty())
+      fmt::print(stderr, "kessler bound: starting from the {} missions of {}/bounds.csv\n",
+                 hazard_free.size(), a.out);
+    fs::create_directories(a.out);
+    write_atomic((fs::path(a.out) / "config.toml").string(), config_text);
+  }
+  std::vector<TrialBoundResult> rows = known;
+  auto save = [&](const std::vector<TrialBoundResult>& rs) {
+    rows.insert(rows.end(), rs.begin(), rs.end());
+    std::sort(rows.begin(), rows.end(), [](const TrialBoundResult& x, const TrialBoundResult& y) {
+      return std::pair(x.test_case, x.trial) < std::pair(y.test_case, y.trial);
+    });
+    write_atomic((fs::path(a.out) / "trials.csv").string(), trials_csv(rows, a.time_limit));
+  };
+  const auto res = bound_cases_trials(cfg, job, a.trials, save, known, hazard_free);
+  if (!root) return 0;
+  write_atomic((fs::path(a.out) / "trials.csv").string(), trials_csv(res, a.time_limit));
+  std::string md = fmt::format(
+      "# Kessler bounds per trial\n\n- {}: cases {} .. {}, trials 0 .. {} (the evaluation's hazard seeds), "
+      "time limit {} s per case (all its trials), {}\n\n",
+      a.config.file.empty() ? "preset " + a.config.preset : a.config.file, a.first_case,
+      a.first_case + a.cases - 1, a.trials - 1, a.time_limit, jobs_text(a.jobs));
+  md += trials_markdown(res);
+  write_atomic((fs::path(a.out) / "trials.md").string(), md);
+  fmt::print("{}wrote {}/trials.csv, trials.md, config.toml\n", md, a.out);
+  return 0;
+}
+
 int bound_command(const BoundArgs& a) {
   const Config cfg = a.config.resolve();
   const std::string config_text = config_to_toml(cfg, true);
+  if (a.trials > 0) return trials_command(a, cfg, config_text);
   BoundJob job;
   job.cases = a.cases;
   job.first_case = a.first_case;
@@ -113,6 +176,10 @@ void add_bound(CLI::App& app) {
       ->check(CLI::Range(1, 256));
   sub->add_option("--out", a->out, "Output folder (bounds.csv, bounds.md, config.toml)")
       ->capture_default_str();
+  sub->add_option("--trials", a->trials,
+                  "Per-trial bounds of the evaluation's trials 0 .. N - 1 (trials.csv; --time-limit is per "
+                  "case, all its trials together)")
+      ->check(CLI::Range(1, 1000));
   sub->add_flag("--quiet", a->quiet, "No progress bar");
   registry().push_back({sub, [a] { return bound_command(*a); }});
 }

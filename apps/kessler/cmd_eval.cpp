@@ -78,8 +78,8 @@ nlohmann::json mission_json(const Env& env, const EpisodeResult& r) {
 // The files an evaluation writes, and the figures kessler report draws from them: replaced as a
 // set (an old gaps.csv or figure does not survive a new evaluation).
 bool is_eval_result(const std::string& name) {
-  static const char* files[] = {"episodes.csv",  "summary.csv", "summary.md",
-                                "missions.json", "gaps.csv",    "bounds.csv"};
+  static const char* files[] = {"episodes.csv", "summary.csv", "summary.md", "missions.json",
+                                "gaps.csv",     "bounds.csv",  "trials.csv", "trial-gaps.csv"};
   for (const char* f : files)
     if (name == f) return true;
   return name.size() > 4 && name.compare(name.size() - 4, 4, ".png") == 0;
@@ -106,13 +106,18 @@ void check_writable(const std::string& out_dir, bool force) {
 
 // The bounds of `dir` (kessler bound) for the evaluation's cases, checked before any work: the same
 // mission configuration and every case present.
+// A trials.csv beside it (kessler bound --trials) is read too (`trials`); its rows bound the
+// evaluation's episodes of those trials.
 std::vector<BoundResult> load_bounds(const std::string& dir, const Config& cfg,
-                                     const std::vector<EvalJob>& jobs, double& time_limit) {
+                                     const std::vector<EvalJob>& jobs, double& time_limit,
+                                     std::vector<TrialBoundResult>& trials, double& trial_limit) {
   namespace fs = std::filesystem;
   const fs::path csv = fs::path(dir) / "bounds.csv", conf = fs::path(dir) / "config.toml";
+  const fs::path tcsv = fs::path(dir) / "trials.csv";
   if (!fs::is_regular_file(csv))
     throw std::runtime_error(
         fmt::format("--bounds: no bounds.csv in '{}' (run kessler bound --out {})", dir, dir));
+  if (fs::is_regular_file(tcsv)) trials = read_trials_csv(tcsv.string(), &trial_limit);
   if (!fs::is_regular_file(conf))
     throw std::runtime_error(
         fmt::format("--bounds: no config.toml in '{}' (not a kessler bound folder)", dir));
@@ -133,9 +138,11 @@ int run_eval(const Config& cfg, std::vector<EvalJob> jobs, const EvalOptions& op
              bool print_table, bool force, const std::string& bounds_dir = "") {
   const bool root = dist::is_root();  // under MPI every rank evaluates, the root alone writes
   if (root) check_writable(out_dir, force);
-  double bound_limit = 0.0;
-  const auto bounds =
-      bounds_dir.empty() ? std::vector<BoundResult>{} : load_bounds(bounds_dir, cfg, jobs, bound_limit);
+  double bound_limit = 0.0, trial_limit = 0.0;
+  std::vector<TrialBoundResult> trials;
+  const auto bounds = bounds_dir.empty()
+                          ? std::vector<BoundResult>{}
+                          : load_bounds(bounds_dir, cfg, jobs, bound_limit, trials, trial_limit);
   const auto t0 = std::chrono::steady_clock::now();
   auto results = evaluate(cfg, jobs, opt);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -179,6 +186,26 @@ int run_eval(const Config& cfg, std::vector<EvalJob> jobs, const EvalOptions& op
     set.add("bounds.csv", bounds_csv(used, bound_limit));
     written.push_back("gaps.csv");
     written.push_back("bounds.csv");
+    const auto tg = trial_gaps(results, trials);
+    if (!tg.empty()) {
+      md += fmt::format(
+          "\n## Per trial: gap to the trial's best known sequence and to its bound (trials.csv, {} s per "
+          "case)\n\n",
+          trial_limit);
+      md += trial_gaps_markdown(tg);
+      std::string tcsv =
+          "strategy,episodes,avg_debris,best_known,upper_bound,gap_best,gap_bound,above_best\n";
+      for (const auto& g : tg)
+        tcsv += fmt::format("{},{},{:.4f},{:.4f},{:.4f},{:.4f},{:.4f},{}\n", g.strategy, g.episodes, g.avg,
+                            g.best_known, g.upper_bound, g.best_known - g.avg, g.upper_bound - g.avg,
+                            g.above_best);
+      set.add("trial-gaps.csv", tcsv);
+      written.push_back("trial-gaps.csv");
+      for (const auto& g : tg)
+        if (g.above_bound > 0)
+          throw std::logic_error(fmt::format("{}: {} episodes above their trial's proven bound (a bug)",
+                                             g.strategy, g.above_bound));
+    }
     for (const auto& g : gaps)
       if (g.above_bound_cases > 0)
         throw std::logic_error(

@@ -304,9 +304,22 @@ int Env::n_valid() const {
   return static_cast<int>(std::count(m.begin(), m.end(), 1));
 }
 
-Rng Env::hazard_stream(int j) const {
+Rng Env::hazard_stream(int j) const { return hazard_stream(j, m_attempts[j]); }
+
+Rng Env::hazard_stream(int j, int attempt) const {
   return Rng(derive_seed(m_hazard_seed ^ (0x9E37ULL * static_cast<std::uint64_t>(j + 1)), Stream::hazard_draw,
-                         m_attempts[j]));
+                         static_cast<std::uint64_t>(attempt)));
+}
+
+bool Env::hazard_on_attempt(int j, int attempt) const {
+  if (attempt < 0 || attempt > 65535) throw std::out_of_range("Env::hazard_on_attempt: attempt out of range");
+  Rng rng = hazard_stream(j, attempt);
+  return rng.uniform() < m_config.hazard.probability;
+}
+
+void Env::set_attempts(int j, int attempt) {
+  if (attempt < 0 || attempt > 65535) throw std::out_of_range("Env::set_attempts: attempt out of range");
+  m_attempts.at(static_cast<std::size_t>(j)) = static_cast<std::uint16_t>(attempt);
 }
 
 void Env::draw_hazard(int j) {

@@ -5,6 +5,7 @@
 #include "kessler/util/thread_pool.hpp"
 
 #include <fmt/core.h>
+#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
@@ -106,6 +107,236 @@ std::vector<BoundResult> bound_cases(const Config& config, const BoundJob& job,
       });
   if (remote) out.clear();
   return out;
+}
+
+namespace {
+nlohmann::json trial_to_json(const TrialBoundResult& r) {
+  return {{"c", r.test_case},   {"t", r.trial},        {"ss", r.scenario_seed}, {"hs", r.hazard_seed},
+          {"bk", r.best_known}, {"a", r.best_actions}, {"m", r.mission},        {"ub", r.upper_bound},
+          {"p", r.proven},      {"sec", r.seconds},    {"n", r.nodes}};
+}
+
+TrialBoundResult trial_from_json(const nlohmann::json& j) {
+  TrialBoundResult r;
+  r.test_case = j.at("c").get<int>();
+  r.trial = j.at("t").get<int>();
+  r.scenario_seed = j.at("ss").get<std::uint64_t>();
+  r.hazard_seed = j.at("hs").get<std::uint64_t>();
+  r.best_known = j.at("bk").get<int>();
+  r.best_actions = j.at("a").get<std::vector<int>>();
+  r.mission = j.at("m").get<std::string>();
+  r.upper_bound = j.at("ub").get<int>();
+  r.proven = j.at("p").get<bool>();
+  r.seconds = j.at("sec").get<double>();
+  r.nodes = j.at("n").get<std::uint64_t>();
+  return r;
+}
+}  // namespace
+
+std::vector<TrialBoundResult> bound_cases_trials(
+    const Config& config, const BoundJob& job, int trials,
+    const std::function<void(const std::vector<TrialBoundResult>&)>& done,
+    const std::vector<TrialBoundResult>& known, const std::vector<BoundResult>& hazard_free) {
+  if (job.cases < 1) throw std::invalid_argument("bound: --cases must be at least 1");
+  if (job.first_case < 0) throw std::invalid_argument("bound: --first-case must be at least 0");
+  if (trials < 1) throw std::invalid_argument("bound: --trials must be at least 1");
+  if (!(job.options.time_limit_s > 0.0))
+    throw std::invalid_argument(
+        fmt::format("bound: --time-limit must be positive (got {} s)", job.options.time_limit_s));
+  const auto cat = load_catalogue(config);
+  std::vector<std::vector<TrialBoundResult>> out(job.cases);
+  std::vector<int> todo;
+  for (int k = 0; k < job.cases; ++k) {
+    const int c = job.first_case + k;
+    for (int t = 0; t < trials; ++t) {
+      const auto it = std::find_if(known.begin(), known.end(), [&](const TrialBoundResult& r) {
+        return r.test_case == c && r.trial == t && r.hazard_seed == test_hazard_seed(c, t);
+      });
+      if (it == known.end()) break;
+      out[k].push_back(*it);
+    }
+    if (static_cast<int>(out[k].size()) < trials) {
+      out[k].clear();
+      todo.push_back(k);
+    }
+  }
+  ProgressLine progress;
+  std::size_t finished = 0;
+  int proven = 0, rows = 0;
+  double gap = 0.0;
+  const auto start = std::chrono::steady_clock::now();
+  const bool remote = !dist::is_root();
+  dist::for_items(
+      static_cast<int>(todo.size()), job.jobs,
+      [&](int i, int) -> std::string {
+        const int k = todo[i], c = job.first_case + k;
+        std::vector<std::uint64_t> seeds;
+        for (int t = 0; t < trials; ++t) seeds.push_back(test_hazard_seed(c, t));
+        const auto hf = std::find_if(hazard_free.begin(), hazard_free.end(), [&](const BoundResult& r) {
+          return r.test_case == c && r.scenario_seed == test_scenario_seed(c);
+        });
+        auto res = bound_trials(config, cat, c, test_scenario_seed(c), seeds, job.options,
+                                hf != hazard_free.end() ? &*hf : nullptr);
+        if (remote) {
+          nlohmann::json a = nlohmann::json::array();
+          for (const auto& r : res) a.push_back(trial_to_json(r));
+          return a.dump();
+        }
+        out[k] = std::move(res);
+        return {};
+      },
+      [&](int i, std::string&& text) {
+        const int k = todo[i];
+        if (!text.empty()) {
+          out[k].clear();
+          for (const auto& j : nlohmann::json::parse(text)) out[k].push_back(trial_from_json(j));
+        }
+        ++finished;
+        for (const auto& r : out[k]) {
+          ++rows;
+          proven += r.proven ? 1 : 0;
+          gap += r.upper_bound - r.best_known;
+        }
+        if (done) done(out[k]);
+        if (job.progress && dist::is_root()) {
+          const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+          const int width = 30, filled = static_cast<int>(width * finished / todo.size());
+          progress.show(fmt::format("[{}{}] {}/{} cases  trials proven {}/{}  mean bound - best {:.2f}  "
+                                    "{:.0f}s elapsed  ETA {:.0f}s ",
+                                    std::string(filled, '#'), std::string(width - filled, '.'), finished,
+                                    todo.size(), proven, rows, gap / std::max(1, rows), el,
+                                    el / finished * (todo.size() - finished)),
+                        finished == todo.size());
+        }
+      });
+  std::vector<TrialBoundResult> flat;
+  if (remote) return flat;
+  for (auto& v : out)
+    for (auto& r : v) flat.push_back(std::move(r));
+  return flat;
+}
+
+namespace {
+const char* const TRIALS_HEADER =
+    "case,trial,scenario_seed,hazard_seed,best_known,upper_bound,proven,gap,seconds,nodes,time_limit_s,"
+    "actions,mission";
+}
+
+std::string trials_csv(const std::vector<TrialBoundResult>& rows, double time_limit_s) {
+  std::string s = std::string(TRIALS_HEADER) + "\n";
+  for (const auto& r : rows)
+    s += fmt::format("{},{},{},{},{},{},{},{},{:.3f},{},{},{},{}\n", r.test_case, r.trial, r.scenario_seed,
+                     r.hazard_seed, r.best_known, r.upper_bound, r.proven ? 1 : 0,
+                     r.upper_bound - r.best_known, r.seconds, r.nodes, time_limit_s,
+                     fmt::join(r.best_actions, " "), csv_quoted(r.mission));
+  return s;
+}
+
+std::vector<TrialBoundResult> read_trials_csv(const std::string& path, double* time_limit_s) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(fmt::format("{}: cannot read the trial bounds file", path));
+  std::string line;
+  if (!std::getline(in, line) || line != TRIALS_HEADER)
+    throw std::runtime_error(fmt::format("{}:1: not a trials.csv of kessler bound (header differs)", path));
+  std::vector<TrialBoundResult> rows;
+  int line_no = 1;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (line.empty()) continue;
+    const auto f = split_csv_line(line);
+    if (f.size() != 13)
+      throw std::runtime_error(fmt::format("{}:{}: expected 13 fields, found {}", path, line_no, f.size()));
+    try {
+      TrialBoundResult r;
+      std::size_t pos = 0;
+      auto to_int = [&](const std::string& s) {
+        const int v = std::stoi(s, &pos);
+        if (pos != s.size()) throw std::invalid_argument(s);
+        return v;
+      };
+      r.test_case = to_int(f[0]);
+      r.trial = to_int(f[1]);
+      r.scenario_seed = std::stoull(f[2]);
+      r.hazard_seed = std::stoull(f[3]);
+      r.best_known = to_int(f[4]);
+      r.upper_bound = to_int(f[5]);
+      r.proven = to_int(f[6]) != 0;
+      r.seconds = std::stod(f[8]);
+      r.nodes = std::stoull(f[9]);
+      if (time_limit_s) *time_limit_s = std::stod(f[10]);
+      std::istringstream acts(f[11]);
+      std::string a;
+      while (acts >> a) r.best_actions.push_back(to_int(a));
+      r.mission = f[12];
+      if (r.upper_bound < r.best_known) throw std::invalid_argument("a bound below the best known");
+      if (r.proven != (r.upper_bound == r.best_known)) throw std::invalid_argument("proven disagrees");
+      rows.push_back(std::move(r));
+    } catch (const std::exception& e) {
+      throw std::runtime_error(fmt::format("{}:{}: malformed row ({})", path, line_no, e.what()));
+    }
+  }
+  return rows;
+}
+
+std::string trials_markdown(const std::vector<TrialBoundResult>& rows) {
+  double best = 0, ub = 0, secs = 0;
+  int proven = 0, gap_max = 0;
+  std::map<int, int> cases;
+  for (const auto& r : rows) {
+    best += r.best_known;
+    ub += r.upper_bound;
+    secs += r.seconds;
+    proven += r.proven;
+    gap_max = std::max(gap_max, r.upper_bound - r.best_known);
+    ++cases[r.test_case];
+  }
+  const double n = std::max<std::size_t>(1, rows.size());
+  return fmt::format(
+      "| cases | trials | best known (per trial) | bound (per trial) | proven | bound - best | largest gap | "
+      "seconds per case |\n|---|---|---|---|---|---|---|---|\n"
+      "| {} | {} | {:.2f} | {:.2f} | {} | {:.2f} | {} | {:.1f} |\n",
+      cases.size(), rows.size(), best / n, ub / n, proven, (ub - best) / n, gap_max,
+      secs / std::max<std::size_t>(1, cases.size()));
+}
+
+std::vector<TrialGap> trial_gaps(const std::vector<EpisodeResult>& episodes,
+                                 const std::vector<TrialBoundResult>& trials) {
+  std::map<std::pair<int, int>, const TrialBoundResult*> by;
+  for (const auto& t : trials) by[{t.test_case, t.trial}] = &t;
+  std::vector<TrialGap> out;
+  for (const auto& e : episodes) {
+    const auto it = by.find({e.test_case, e.trial});
+    if (it == by.end() || it->second->hazard_seed != e.hazard_seed) continue;
+    auto g =
+        std::find_if(out.begin(), out.end(), [&](const TrialGap& x) { return x.strategy == e.strategy; });
+    if (g == out.end()) {
+      out.push_back({e.strategy});
+      g = out.end() - 1;
+    }
+    ++g->episodes;
+    g->avg += e.debris_visited;
+    g->best_known += it->second->best_known;
+    g->upper_bound += it->second->upper_bound;
+    g->above_best += e.debris_visited > it->second->best_known;
+    g->above_bound += e.debris_visited > it->second->upper_bound;
+  }
+  for (auto& g : out) {
+    g.avg /= g.episodes;
+    g.best_known /= g.episodes;
+    g.upper_bound /= g.episodes;
+  }
+  return out;
+}
+
+std::string trial_gaps_markdown(const std::vector<TrialGap>& gaps) {
+  std::string s =
+      "| strategy | episodes | avg debris | best known (trial) | gap to best known | bound (trial) | gap to "
+      "bound | episodes above the best known |\n|---|---|---|---|---|---|---|---|\n";
+  for (const auto& g : gaps)
+    s += fmt::format("| {} | {} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {:.2f} | {} |\n", g.strategy,
+                     g.episodes, g.avg, g.best_known, g.best_known - g.avg, g.upper_bound,
+                     g.upper_bound - g.avg, g.above_best);
+  return s;
 }
 
 namespace {

@@ -64,8 +64,25 @@ LegBounds::LegBounds(const Scenario& sc, const Config& c, bool with_detours, int
       if (a != b && (a < m_n || b < m_n)) fill_pair(a, b, orbit(a), orbit(b), c);
 }
 
+LegBounds::LegBounds(const LegBounds& direct, const LegBounds& any, const std::vector<char>& detour_into)
+    : LegBounds(direct) {
+  if (any.m_nodes != m_nodes || any.m_buckets != m_buckets || !any.m_detours ||
+      detour_into.size() != static_cast<std::size_t>(m_n))
+    throw std::invalid_argument("LegBounds: the direct and detour tables do not match");
+  m_detours = true;
+  for (int b = 0; b < m_buckets; ++b)
+    for (int from = 0; from < m_nodes; ++from)
+      for (int to = 0; to < m_n; ++to)
+        if (detour_into[to]) {
+          const std::size_t i = index(from, to, b);
+          m_dv[i] = any.m_dv[i];
+          m_dur[i] = any.m_dur[i];
+        }
+}
+
 int LegBounds::bucket(double t) const {
   if (!(t > 0.0)) return 0;
+  if (!(t < m_t_max)) return m_buckets - 1;  // an infinite time too
   return std::min(m_buckets - 1, static_cast<int>(t / m_width));
 }
 
@@ -565,6 +582,166 @@ class ExactSearch {
   std::vector<int> m_path;
 };
 
+// ---------------------------------------------------------------- one trial, searched
+
+// A move of the per-trial search: Visit(debris) flown at attempt `attempt`, direct (action =
+// Visit) when that attempt draws no hazard, else the detour `action` (CA_Above / CA_Below) of the
+// hazard it draws; or Refuel (debris -1).
+struct TrialMove {
+  int action = 0, debris = -1, attempt = 0;
+};
+
+// The first attempt of each debris's Visit that draws no hazard (capped: a search deeper than the
+// cap never needs more).
+std::vector<int> first_clear_attempts(const Env& env, int cap) {
+  std::vector<int> h(env.n_debris(), cap);
+  for (int j = 0; j < env.n_debris(); ++j)
+    for (int k = 0; k < cap; ++k)
+      if (!env.hazard_on_attempt(j, k)) {
+        h[j] = k;
+        break;
+      }
+  return h;
+}
+
+// Steps one move: the attempts of its debris set to the move's, then Visit (and the detour).
+void step_move(Env& env, const TrialMove& m) {
+  if (m.debris < 0) {
+    env.step(m.action);
+    return;
+  }
+  env.set_attempts(m.debris, m.attempt);
+  env.step(env.actions().visit(m.debris));
+  if (m.action != env.actions().visit(m.debris)) env.step(m.action);
+}
+
+// The real action sequence of a list of moves: before decision i, each debris whose later move is
+// flown at an attempt above the ones it has made is tried once more (its Visit draws a hazard and
+// is left pending), either at the earliest decisions (`late` false) or at the latest ones.
+std::vector<int> trial_actions(const Env& start, const std::vector<TrialMove>& moves, bool late) {
+  const ActionSpace as = start.actions();
+  std::vector<int> need(start.n_debris(), 0), when(start.n_debris(), -1), made(start.n_debris(), 0), out;
+  for (std::size_t i = 0; i < moves.size(); ++i)
+    if (moves[i].debris >= 0) {
+      need[moves[i].debris] = moves[i].attempt;
+      when[moves[i].debris] = static_cast<int>(i);
+    }
+  for (std::size_t i = 0; i < moves.size(); ++i) {
+    for (int j = 0; j < start.n_debris(); ++j) {
+      if (when[j] <= static_cast<int>(i) || made[j] >= need[j]) continue;
+      // late: only in the need[j] decisions just before its move
+      if (late && static_cast<int>(i) < when[j] - (need[j] - made[j])) continue;
+      out.push_back(as.visit(j));
+      ++made[j];
+    }
+    const TrialMove& m = moves[i];
+    out.push_back(m.debris < 0 ? m.action : as.visit(m.debris));
+    if (m.debris >= 0 && m.action != as.visit(m.debris)) out.push_back(m.action);
+  }
+  return out;
+}
+
+// Depth-first search of one trial for `target` visits: at decision s (s maneuvers flown) debris j
+// can be visited direct if its first hazard-free attempt h_j is at most s (its earlier attempts,
+// which all draw a hazard, spent at earlier decisions), or by either detour of the hazard that
+// attempt k < h_j draws, k <= s. Children are pruned with the relaxation over the trial's tables
+// (detour legs into the debris that have a hazard to fly around, direct legs elsewhere), which
+// hold from the exact state.
+class TrialSearch {
+ public:
+  TrialSearch(const LegBounds& lb, const Config& c, const Deadline& dl, std::vector<int> first_clear)
+      : m_lb(lb), m_c(c), m_dl(dl), m_h(std::move(first_clear)) {}
+  int search(const Env& root, int target, std::vector<TrialMove>& moves) {
+    m_target = target;
+    m_path.clear();
+    m_stack.assign(1, root);
+    const int r = dfs(0);
+    if (r == 1) moves = m_path;
+    return r;
+  }
+  [[nodiscard]] std::uint64_t nodes() const { return m_nodes; }
+
+ private:
+  struct Child {
+    int bound;
+    double dv;
+    TrialMove move;
+  };
+  int dfs(std::size_t level) {
+    if (m_stack[level].visited_count() >= m_target) return 1;
+    if (m_stack[level].done() || m_dl.passed()) return m_dl.hit ? -1 : 0;
+    ++m_nodes;
+    std::vector<Child> kids;
+    {
+      const Env& env = m_stack[level];
+      const int s = static_cast<int>(level);  // maneuvers flown: one per move
+      const RelaxedState here = relaxed_state(env, m_lb);
+      const ActionSpace as = env.actions();
+      const int v = env.visited_count();
+      const Forests fo = forests(m_lb, here.unvisited, here.time);
+      InLegCache in(m_lb, here.unvisited);
+      auto bound_after = [&](int j, double time, double fuel) {
+        RelaxedState k{j, time, fuel, true, {}};
+        for (int x : here.unvisited)
+          if (x != j) k.unvisited.push_back(x);
+        return v + 1 + remaining_visits_bound(m_lb, k, m_c, fo, in.at(k.time), j);
+      };
+      for (int j : here.unvisited) {
+        if (m_h[j] <= s && env.affordable(as.visit(j))) {
+          const TransferCost tc = env.transfer_cost(j);
+          const int b = bound_after(j, env.time() + tc.duration, env.fuel() - tc.dv);
+          if (b >= m_target) kids.push_back({b, tc.dv, {as.visit(j), j, m_h[j]}});
+        }
+        if (m_h[j] == 0) continue;
+        // a detour costs at least its leg bounds: most are cut before the model flies them
+        const double lo_dv = m_lb.dv(here.node, j, env.time()),
+                     lo_t = m_lb.duration(here.node, j, env.time());
+        if (!(lo_dv <= env.fuel()) || !(env.time() + lo_t <= m_c.t_max())) continue;
+        if (bound_after(j, env.time() + lo_t, env.fuel() - lo_dv) < m_target) continue;
+        for (int k = 0; k < m_h[j] && k <= s; ++k) {
+          Env h = env;
+          h.set_attempts(j, k);
+          (void)h.step(as.visit(j));
+          for (int ca : {as.ca_above(j), as.ca_below(j)}) {
+            if (h.done() || !h.affordable(ca)) continue;
+            const TransferCost tc = h.action_cost(ca);
+            const int b = bound_after(j, env.time() + tc.duration, env.fuel() - tc.dv);
+            if (b >= m_target) kids.push_back({b, tc.dv, {ca, j, k}});
+          }
+        }
+      }
+      if (env.refuel_eligible() && env.affordable(as.refuel())) {
+        const TransferCost tc = env.action_cost(as.refuel());
+        const int node = env.tanker() ? here.node : m_lb.depot_node(env.nearest_depot().depot);
+        RelaxedState k{node, env.time() + tc.duration, m_c.dv_max(), false, here.unvisited};
+        const int b = v + remaining_visits_bound(m_lb, k, m_c, fo, in.at(k.time), -1);
+        if (b >= m_target) kids.push_back({b, tc.dv, {as.refuel(), -1, 0}});
+      }
+    }
+    std::sort(kids.begin(), kids.end(), [](const Child& a, const Child& b) {
+      return a.bound != b.bound ? a.bound > b.bound : a.dv < b.dv;
+    });
+    if (m_stack.size() <= level + 1) m_stack.push_back(m_stack[level]);
+    for (const auto& k : kids) {
+      m_stack[level + 1] = m_stack[level];
+      step_move(m_stack[level + 1], k.move);
+      m_path.push_back(k.move);
+      const int r = dfs(level + 1);
+      if (r != 0) return r;
+      m_path.pop_back();
+    }
+    return 0;
+  }
+  const LegBounds& m_lb;
+  const Config& m_c;
+  const Deadline& m_dl;
+  std::vector<int> m_h;
+  int m_target = 0;
+  std::uint64_t m_nodes = 0;
+  std::vector<Env> m_stack;
+  std::vector<TrialMove> m_path;
+};
+
 Env hazard_free_start(const Config& config, std::shared_ptr<const Catalogue> catalogue, std::uint64_t seed) {
   Env env(config, std::move(catalogue));
   env.reset(seed, Env::default_hazard_seed(seed));
@@ -598,6 +775,142 @@ int replay_hazard_free(const Config& config, std::shared_ptr<const Catalogue> ca
   }
   if (mission) *mission = env.log().mission_string();
   return env.visited_count();
+}
+
+int replay_trial(const Config& config, std::shared_ptr<const Catalogue> catalogue,
+                 std::uint64_t scenario_seed, std::uint64_t hazard_seed, const std::vector<int>& actions,
+                 std::string* mission) {
+  Env env(config, std::move(catalogue));
+  env.reset(scenario_seed, hazard_seed);
+  for (int a : actions) {
+    if (env.done() || !env.valid(a))
+      throw std::logic_error(fmt::format("replay: action {} is not valid at step {}", a, env.steps()));
+    const StepResult r = env.step(a);
+    if (r.reward < 0.0)
+      throw std::logic_error(
+          fmt::format("replay: action {} ended the mission ({})", a, reason_name(r.reason)));
+  }
+  if (mission) *mission = env.log().mission_string();
+  return env.visited_count();
+}
+
+std::vector<TrialBoundResult> bound_trials(const Config& config, std::shared_ptr<const Catalogue> catalogue,
+                                           int test_case, std::uint64_t seed,
+                                           const std::vector<std::uint64_t>& hazard_seeds,
+                                           const BoundOptions& o, const BoundResult* case_bounds) {
+  if (!(o.time_limit_s > 0.0))
+    throw std::invalid_argument(
+        fmt::format("bound: the time limit must be positive (got {})", o.time_limit_s));
+  const auto t0 = Clock::now();
+  auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
+  const Env hf = hazard_free_start(config, catalogue, seed);
+  if (hf.n_debris() > 128)
+    throw std::invalid_argument(
+        fmt::format("bound: at most 128 debris per scenario (scenario.n_debris = {})", hf.n_debris()));
+  const LegBounds direct(hf.scenario(), config, false, o.buckets);
+  const LegBounds any(hf.scenario(), config, true, o.buckets);
+  const int cap = config.env.max_steps;
+  std::vector<TrialBoundResult> out;
+  for (std::size_t t = 0; t < hazard_seeds.size(); ++t) {
+    const auto t1 = Clock::now();
+    const double share = (o.time_limit_s - since(t0)) / static_cast<double>(hazard_seeds.size() - t);
+    TrialBoundResult res;
+    res.test_case = test_case;
+    res.trial = static_cast<int>(t);
+    res.scenario_seed = seed;
+    res.hazard_seed = hazard_seeds[t];
+    Env root(config, catalogue);
+    root.reset(seed, hazard_seeds[t]);
+    root.set_recording(false);
+    const std::vector<int> h = first_clear_attempts(root, std::min(cap, 64));
+    std::vector<char> detour_into(root.n_debris(), 0);
+    for (int j = 0; j < root.n_debris(); ++j) detour_into[j] = h[j] > 0;
+    const LegBounds lb(direct, any, detour_into);
+    // a first mission: the longest prefix of the hazard-free one whose visits are flown direct
+    // (greedy-greedy's episode of the trial when that is longer)
+    auto accept = [&](const std::vector<int>& actions) {
+      try {
+        std::string m;
+        const int v = replay_trial(config, catalogue, seed, hazard_seeds[t], actions, &m);
+        if (v > res.best_known || res.best_actions.empty()) {
+          res.best_known = v;
+          res.best_actions = actions;
+          res.mission = m;
+        }
+        return true;
+      } catch (const std::logic_error&) {
+        return false;  // a hazard left pending for a later attempt met the leg flown
+      }
+    };
+    {
+      Env g = root;
+      g.set_recording(true);
+      Mode greedy("greedy-greedy", std::make_unique<GreedySequence>(), std::make_unique<GreedyCA>());
+      play_episode(g, greedy, 0);
+      std::vector<int> acts;
+      for (const auto& e : g.log().trace)
+        if (e.reward >= 0.0) acts.push_back(e.action);
+      (void)accept(acts);
+    }
+    if (case_bounds) {
+      std::vector<TrialMove> moves;
+      for (int a : case_bounds->best_actions) {
+        const int i = static_cast<int>(moves.size());
+        if (a == root.actions().refuel()) moves.push_back({a, -1, 0});
+        else if (a < root.n_debris() && h[a] <= i) moves.push_back({a, a, h[a]});
+        else break;
+      }
+      for (bool late : {true, false})
+        if (accept(trial_actions(root, moves, late))) break;
+    }
+    const RelaxedState rs = relaxed_state(root, lb);
+    int ub = std::max(res.best_known, remaining_visits_bound(lb, rs, config));
+    if (case_bounds) ub = std::max(res.best_known, std::min(ub, case_bounds->upper_bound));
+    std::uint64_t nodes = 0;
+    // Upward first (most of the time goes to refuting best + 1, which proves the best optimal):
+    // each target found raises the best known; then, if time ran out before a refutation, downward
+    // from the relaxation's bound with the rest of the share (the anytime bound).
+    auto search_at = [&](int target, double until_s) {
+      const Deadline dl{t1 +
+                        std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(until_s))};
+      TrialSearch ts(lb, config, dl, h);
+      std::vector<TrialMove> moves;
+      const int r = ts.search(root, target, moves);
+      nodes += ts.nodes();
+      if (r == 1) {
+        bool ok = false;
+        for (bool late : {true, false})
+          if ((ok = accept(trial_actions(root, moves, late)))) break;
+        if (!ok) {
+          fmt::print(stderr, "bound: case {} trial {}: a {}-visit sequence did not replay\n", test_case, t,
+                     target);
+          return -2;
+        }
+      }
+      return r;
+    };
+    bool timed_out = false;
+    while (res.best_known < ub) {
+      const int r = search_at(res.best_known + 1, 0.7 * share);
+      if (r == 0) ub = res.best_known;  // refuted: the best known is optimal
+      if (r != 1) {
+        timed_out = r == -1;
+        break;  // refuted, out of time, or a sequence that did not replay (best + 1 not refuted)
+      }
+    }
+    if (timed_out)
+      while (ub > res.best_known + 1) {
+        const int r = search_at(ub, share);
+        if (r != 0) break;  // found (then the best known is ub: proven), out of time, or not replayed
+        --ub;
+      }
+    res.upper_bound = ub;
+    res.proven = ub == res.best_known;
+    res.nodes = nodes;
+    res.seconds = since(t1);
+    out.push_back(std::move(res));
+  }
+  return out;
 }
 
 BoundResult bound_case(const Config& config, std::shared_ptr<const Catalogue> catalogue, int test_case,

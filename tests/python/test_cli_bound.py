@@ -46,6 +46,42 @@ def test_bound_rows_eval_gaps_and_report(kessler_bin, tmp_path):
     assert "keeping 3 finished cases" in p.stderr
 
 
+def test_bound_trials_rows_eval_and_resume(kessler_bin, tmp_path):
+    cfg = small_config(tmp_path)
+    out = tmp_path / "b"
+    # the case bounds first: their missions start the per-trial searches, their bounds cap them
+    run([kessler_bin, "bound", "--config", cfg, "--cases", "2", "--first-case", "120", "--time-limit", "5",
+         "--quiet", "--out", str(out)])
+    p = run([kessler_bin, "bound", "--config", cfg, "--cases", "2", "--first-case", "120", "--trials", "3",
+             "--time-limit", "6", "--jobs", "2", "--quiet", "--out", str(out)])
+    assert "starting from the 2 missions" in p.stderr
+    cases = {int(r["case"]): r for r in csv.DictReader(open(out / "bounds.csv"))}
+    rows = list(csv.DictReader(open(out / "trials.csv")))
+    assert [(int(r["case"]), int(r["trial"])) for r in rows] == [(c, t) for c in (120, 121) for t in range(3)]
+    for r in rows:
+        assert int(cases[int(r["case"])]["upper_bound"]) >= int(r["upper_bound"]) >= int(r["best_known"]) >= 1
+        assert r["proven"] == str(int(r["upper_bound"] == r["best_known"]))
+        assert r["actions"] and r["mission"].startswith(("DEBRIS_", "CA_"))
+    assert "bounds per trial" in (out / "trials.md").read_text()
+    ev = tmp_path / "e"
+    run([kessler_bin, "eval", "--config", cfg, "--strategies", "greedy-greedy,mcts", "--cases", "2",
+         "--first-case", "120", "--trials", "4", "--mcts-sims", "30", "--quiet", "--bounds", str(out),
+         "--out", str(ev)])
+    assert "Per trial: gap" in (ev / "summary.md").read_text()
+    tg = {r["strategy"]: r for r in csv.DictReader(open(ev / "trial-gaps.csv"))}
+    assert set(tg) == {"greedy-greedy", "mcts"}
+    for r in tg.values():
+        assert int(r["episodes"]) == 6  # trial 3 has no row
+        assert float(r["gap_bound"]) >= 0.0
+    # a rerun keeps the finished trials
+    p = run([kessler_bin, "bound", "--config", cfg, "--cases", "2", "--first-case", "120", "--trials", "3",
+             "--time-limit", "6", "--quiet", "--out", str(out)])
+    assert "keeping 6 finished trials" in p.stderr
+    p = run([kessler_bin, "bound", "--config", cfg, "--cases", "1", "--trials", "0", "--quiet", "--out",
+             str(tmp_path / "z")], ok=False)
+    assert p.returncode != 0 and "--trials" in p.stderr + p.stdout
+
+
 def test_bound_bad_input_is_refused(kessler_bin, tmp_path):
     cfg = small_config(tmp_path)
     other = tmp_path / "other"

@@ -172,6 +172,14 @@ class Env {
   // Replaces the hazard stream (a planner's clone must not see the real future draws).
   void reseed_hazards(std::uint64_t hazard_seed) { m_hazard_seed = hazard_seed; }
   [[nodiscard]] std::uint64_t hazard_seed() const { return m_hazard_seed; }
+  // Hazard draws are per debris and attempt: attempt k of Visit(j) (k earlier Visit(j) without a
+  // pending hazard on j) draws a hazard or not from the hazard seed alone, for every strategy.
+  [[nodiscard]] int attempts(int j) const { return m_attempts[j]; }
+  [[nodiscard]] bool hazard_on_attempt(int j, int attempt) const;
+  // Sets the attempts already made of Visit(j), as a history that tried j `attempt` times (each
+  // drew a hazard, then another action was executed) would leave them: for the per-trial bound
+  // search (docs/bounds.md), which chooses that history after the fact.
+  void set_attempts(int j, int attempt);
   [[nodiscard]] const CircularOrbit& servicer_orbit() const { return m_orbit; }
   // Where the servicer is: the debris whose orbit it is on, or -1 - d on depot d.
   [[nodiscard]] int location() const { return m_orbit_debris >= 0 ? m_orbit_debris : -1 - m_orbit_depot; }
@@ -199,6 +207,7 @@ class Env {
   void compute_mask() const;
   // Stream of draw number m_attempts[j] of Visit(j): Bernoulli draw first, then the zone.
   [[nodiscard]] Rng hazard_stream(int j) const;
+  [[nodiscard]] Rng hazard_stream(int j, int attempt) const;
   void draw_hazard(int j);
   void clear_hazards();
   void finish(StepResult& r, Reason why, double reward);

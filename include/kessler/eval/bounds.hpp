@@ -25,6 +25,33 @@ struct BoundJob {
                                                    const std::function<void(const BoundResult&)>& done = {},
                                                    const std::vector<BoundResult>& known = {});
 
+// kessler bound --trials N: per-trial bounds (bound_trials) for trials 0 .. N - 1 of every case, with
+// the evaluation's hazard seeds; job.options.time_limit_s is per case (all its trials together).
+// `hazard_free` (optional) holds bounds.csv rows whose missions start the searches; `known` holds
+// trials already done (a case is kept when all its N trials are). `done` gets each case's trials.
+[[nodiscard]] std::vector<TrialBoundResult> bound_cases_trials(
+    const Config& config, const BoundJob& job, int trials,
+    const std::function<void(const std::vector<TrialBoundResult>&)>& done = {},
+    const std::vector<TrialBoundResult>& known = {}, const std::vector<BoundResult>& hazard_free = {});
+[[nodiscard]] std::string trials_csv(const std::vector<TrialBoundResult>& rows, double time_limit_s);
+// Reads trials.csv; errors name the file and line.
+[[nodiscard]] std::vector<TrialBoundResult> read_trials_csv(const std::string& path,
+                                                            double* time_limit_s = nullptr);
+[[nodiscard]] std::string trials_markdown(const std::vector<TrialBoundResult>& rows);
+
+// Per strategy, over its episodes whose trial has a row: the episode's debris against the trial's
+// best known and bound.
+struct TrialGap {
+  std::string strategy;
+  int episodes = 0;
+  double avg = 0, best_known = 0, upper_bound = 0;  // means over the episodes
+  int above_best = 0;                               // episodes that beat their trial's best known
+  int above_bound = 0;                              // episodes above their trial's bound (a bug if ever > 0)
+};
+[[nodiscard]] std::vector<TrialGap> trial_gaps(const std::vector<EpisodeResult>& episodes,
+                                               const std::vector<TrialBoundResult>& trials);
+[[nodiscard]] std::string trial_gaps_markdown(const std::vector<TrialGap>& gaps);
+
 [[nodiscard]] std::string bounds_csv(const std::vector<BoundResult>& rows, double time_limit_s);
 // Reads bounds.csv; errors name the file and line.
 [[nodiscard]] std::vector<BoundResult> read_bounds_csv(const std::string& path,

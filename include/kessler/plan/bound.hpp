@@ -26,6 +26,9 @@ namespace kessler {
 class LegBounds {
  public:
   LegBounds(const Scenario& scenario, const Config& config, bool with_detours, int buckets = 28);
+  // A trial's tables: legs into the debris flagged in `detour_into` from `any` (direct or detour),
+  // every other leg from `direct` (two tables of one scenario and configuration).
+  LegBounds(const LegBounds& direct, const LegBounds& any, const std::vector<char>& detour_into);
   [[nodiscard]] int nodes() const { return m_nodes; }
   [[nodiscard]] int n_debris() const { return m_n; }
   [[nodiscard]] int depot_node(int d) const { return m_n + d; }
@@ -134,6 +137,41 @@ struct BoundResult {
 // Bounds for test case `test_case` (scenario seed scenario_seed) of `config`.
 [[nodiscard]] BoundResult bound_case(const Config& config, std::shared_ptr<const Catalogue> catalogue,
                                      int test_case, std::uint64_t scenario_seed, const BoundOptions& options);
+
+// One trial: a test case flown with one hazard seed. Hazard draws are fixed per debris and attempt
+// by the seed (Env::hazard_on_attempt), whatever the strategy, so every episode of the trial is an
+// action sequence of one deterministic environment, and the most debris any action sequence of it
+// visits bounds every strategy on that trial. The search follows exact time: a visit is flown
+// direct at the attempt that draws no hazard, or as a detour at an attempt that draws one, the
+// attempts before it spent at earlier decisions (docs/bounds.md, "Per trial").
+struct TrialBoundResult {
+  int test_case = 0, trial = 0;
+  std::uint64_t scenario_seed = 0, hazard_seed = 0;
+  int best_known = 0;             // debris of the best action sequence found, replayed in the trial
+  std::vector<int> best_actions;  // its actions, the Visits that only draw a hazard included
+  std::string mission;            // its mission string
+  int upper_bound = 0;            // proven: no action sequence of the trial visits more
+  bool proven = false;            // upper_bound == best_known
+  double seconds = 0.0;
+  std::uint64_t nodes = 0;
+};
+
+// Per-trial bounds for test case `test_case` and each of `hazard_seeds` (trials 0, 1, ...);
+// `options.time_limit_s` is the wall time for all of them together (each trial gets an equal
+// share of what is left). `case_bounds` (optional) is the case's bound_case row: its hazard-free
+// mission starts the searches and its upper bound, valid for every trial, caps each trial's.
+[[nodiscard]] std::vector<TrialBoundResult> bound_trials(const Config& config,
+                                                         std::shared_ptr<const Catalogue> catalogue,
+                                                         int test_case, std::uint64_t scenario_seed,
+                                                         const std::vector<std::uint64_t>& hazard_seeds,
+                                                         const BoundOptions& options,
+                                                         const BoundResult* case_bounds = nullptr);
+
+// Replays an action sequence in the trial (scenario seed, hazard seed); returns the debris visited
+// (throws std::logic_error if an action is masked or the episode ends on a failure).
+[[nodiscard]] int replay_trial(const Config& config, std::shared_ptr<const Catalogue> catalogue,
+                               std::uint64_t scenario_seed, std::uint64_t hazard_seed,
+                               const std::vector<int>& actions, std::string* mission = nullptr);
 
 // Replays a mission's actions in the hazard-free model from the start of the scenario; returns
 // the debris visited (throws std::logic_error if an action is masked or the episode ends on a
