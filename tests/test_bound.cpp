@@ -28,8 +28,11 @@ Config small(const std::string& name, int n) {
   return c;
 }
 
-// The most debris any hazard-free mission visits, by trying every affordable action in every
-// state (no bound, no ordering): an independent reference for the exact search.
+// The most debris any mission visits, by trying every affordable action in every state (no bound,
+// no ordering): an independent reference for the exact search. With hazards on it is the most any
+// action sequence of one trial visits, the Visits that draw a hazard included (a hazard left
+// pending and another action chosen advances that debris's attempts, as a strategy that re-plans
+// does): the reference for the per-trial search, which chooses the attempts after the fact.
 int exhaustive(const Env& env) {
   int best = env.visited_count();
   if (env.done()) return best;
@@ -40,6 +43,19 @@ int exhaustive(const Env& env) {
     best = std::max(best, exhaustive(next));
   }
   return best;
+}
+
+// A test evaluation (hazards on): greedy-greedy, MCTS (40 simulations), beam and random.
+std::vector<EpisodeResult> test_episodes(Config c, int cases, int trials) {
+  c.mcts.simulations = 40;
+  EvalOptions eo;
+  eo.jobs = 2;
+  eo.progress = false;
+  eo.params.mcts = c.mcts;
+  eo.params.beam = c.beam;
+  std::vector<EvalJob> jobs;
+  for (const char* s : {"greedy-greedy", "mcts", "beam", "random"}) jobs.push_back({s, cases, trials, 0});
+  return evaluate(c, jobs, eo);
 }
 
 Env hazard_free(const Config& c, std::uint64_t seed) {
@@ -236,17 +252,9 @@ TEST(Bounds, NoEpisodeOfAnyStrategyExceedsTheUpperBound) {
   o.beam_depth = 2;
   for (const char* name : {"paper", "tanker"})
     for (int n : {8, 50}) {
-      Config c = small(name, n);
-      c.mcts.simulations = 40;
-      EvalOptions eo;
-      eo.jobs = 2;
-      eo.progress = false;
-      eo.params.mcts = c.mcts;
-      eo.params.beam = c.beam;
+      const Config c = small(name, n);
       const int cases = n == 8 ? 4 : 2, trials = n == 8 ? 4 : 2;
-      std::vector<EvalJob> jobs;
-      for (const char* s : {"greedy-greedy", "mcts", "beam", "random"}) jobs.push_back({s, cases, trials, 0});
-      const auto episodes = evaluate(c, jobs, eo);
+      const auto episodes = test_episodes(c, cases, trials);
       BoundJob bj;
       bj.cases = cases;
       bj.jobs = 2;
@@ -261,22 +269,6 @@ TEST(Bounds, NoEpisodeOfAnyStrategyExceedsTheUpperBound) {
         ASSERT_GE(b.hazard_free_bound, b.best_known);
       }
     }
-}
-
-// The most debris any action sequence of one trial visits (hazards on): every affordable action in
-// every state, the Visits that draw a hazard included (a hazard left pending and another action
-// chosen advances that debris's attempts, as a strategy that re-plans does). An independent
-// reference for the per-trial search, which chooses the attempts after the fact instead.
-int exhaustive_trial(const Env& env) {
-  int best = env.visited_count();
-  if (env.done()) return best;
-  for (int a = 0; a < env.n_actions(); ++a) {
-    if (!env.affordable(a)) continue;
-    Env next = env;
-    next.step(a);
-    best = std::max(best, exhaustive_trial(next));
-  }
-  return best;
 }
 
 // On small cases with hazards (probability raised so that detours matter), per trial: the search's
@@ -301,7 +293,7 @@ TEST(Bounds, TrialSearchEqualsExhaustiveEnumerationWithHazards) {
           Env env(c, catalogue());
           env.reset(seed, hs[t]);
           env.set_recording(false);
-          const int truth = exhaustive_trial(env);
+          const int truth = exhaustive(env);
           const auto& r = res[t];
           std::string mission;
           EXPECT_EQ(replay_trial(c, catalogue(), seed, hs[t], r.best_actions, &mission), r.best_known);
@@ -324,16 +316,8 @@ TEST(Bounds, TrialSearchEqualsExhaustiveEnumerationWithHazards) {
 // No episode of any strategy exceeds its trial's bound, and trials.csv round-trips.
 TEST(Bounds, NoEpisodeExceedsItsTrialBoundAndTrialsCsvRoundTrips) {
   for (const char* name : {"paper", "tanker"}) {
-    Config c = small(name, 8);
-    c.mcts.simulations = 40;
-    EvalOptions eo;
-    eo.jobs = 2;
-    eo.progress = false;
-    eo.params.mcts = c.mcts;
-    eo.params.beam = c.beam;
-    std::vector<EvalJob> jobs;
-    for (const char* s : {"greedy-greedy", "mcts", "beam", "random"}) jobs.push_back({s, 3, 3, 0});
-    const auto episodes = evaluate(c, jobs, eo);
+    const Config c = small(name, 8);
+    const auto episodes = test_episodes(c, 3, 3);
     BoundJob bj;
     bj.cases = 3;
     bj.jobs = 2;

@@ -59,15 +59,20 @@ std::vector<BoundResult> earlier_rows(const std::string& dir, const std::string&
   return rows;
 }
 
-// kessler bound --trials N: the per-trial bounds of trials 0 .. N - 1 of every case; the missions of a
-// bounds.csv in the same folder (the same configuration) start the searches.
-int trials_command(const BoundArgs& a, const Config& cfg, const std::string& config_text) {
+BoundJob bound_job(const BoundArgs& a) {
   BoundJob job;
   job.cases = a.cases;
   job.first_case = a.first_case;
   job.jobs = a.jobs;
   job.progress = !a.quiet;
   job.options.time_limit_s = a.time_limit;
+  return job;
+}
+
+// kessler bound --trials N: the per-trial bounds of trials 0 .. N - 1 of every case; the missions of a
+// bounds.csv in the same folder (the same configuration) start the searches.
+int trials_command(const BoundArgs& a, const Config& cfg, const std::string& config_text) {
+  const BoundJob job = bound_job(a);
   std::vector<BoundResult> hazard_free;
   std::vector<TrialBoundResult> known;
   if (fs::exists(a.out)) {
@@ -121,12 +126,7 @@ int bound_command(const BoundArgs& a) {
   const Config cfg = a.config.resolve();
   const std::string config_text = config_to_toml(cfg, true);
   if (a.trials > 0) return trials_command(a, cfg, config_text);
-  BoundJob job;
-  job.cases = a.cases;
-  job.first_case = a.first_case;
-  job.jobs = a.jobs;
-  job.progress = !a.quiet;
-  job.options.time_limit_s = a.time_limit;
+  const BoundJob job = bound_job(a);
   // under MPI every rank reads the earlier rows (the same cases to do) before the root writes
   auto known = earlier_rows(a.out, config_text, a.time_limit);
   dist::barrier();

@@ -110,6 +110,42 @@ std::vector<BoundResult> bound_cases(const Config& config, const BoundJob& job,
 }
 
 namespace {
+int strict_int(const std::string& s) {
+  std::size_t pos = 0;
+  const int v = std::stoi(s, &pos);
+  if (pos != s.size()) throw std::invalid_argument(s);
+  return v;
+}
+
+// The rows of a CSV file kessler bound wrote: the header must be `header` and every row have
+// `fields` fields; `parse` turns one into a row (throwing on a bad value). Errors name the file
+// and line.
+template <class Row>
+std::vector<Row> read_rows(const std::string& path, const char* header, std::size_t fields, const char* what,
+                           const std::function<Row(const std::vector<std::string>&)>& parse) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(fmt::format("{}: cannot read the {} file", path, what));
+  std::string line;
+  if (!std::getline(in, line) || line != header)
+    throw std::runtime_error(fmt::format("{}:1: not a {} of kessler bound (header differs)", path, what));
+  std::vector<Row> rows;
+  int line_no = 1;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (line.empty()) continue;
+    const auto f = split_csv_line(line);
+    if (f.size() != fields)
+      throw std::runtime_error(
+          fmt::format("{}:{}: expected {} fields, found {}", path, line_no, fields, f.size()));
+    try {
+      rows.push_back(parse(f));
+    } catch (const std::exception& e) {
+      throw std::runtime_error(fmt::format("{}:{}: malformed row ({})", path, line_no, e.what()));
+    }
+  }
+  return rows;
+}
+
 nlohmann::json trial_to_json(const TrialBoundResult& r) {
   return {{"c", r.test_case},   {"t", r.trial},        {"ss", r.scenario_seed}, {"hs", r.hazard_seed},
           {"bk", r.best_known}, {"a", r.best_actions}, {"m", r.mission},        {"ub", r.upper_bound},
@@ -233,49 +269,29 @@ std::string trials_csv(const std::vector<TrialBoundResult>& rows, double time_li
 }
 
 std::vector<TrialBoundResult> read_trials_csv(const std::string& path, double* time_limit_s) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error(fmt::format("{}: cannot read the trial bounds file", path));
-  std::string line;
-  if (!std::getline(in, line) || line != TRIALS_HEADER)
-    throw std::runtime_error(fmt::format("{}:1: not a trials.csv of kessler bound (header differs)", path));
-  std::vector<TrialBoundResult> rows;
-  int line_no = 1;
-  while (std::getline(in, line)) {
-    ++line_no;
-    if (line.empty()) continue;
-    const auto f = split_csv_line(line);
-    if (f.size() != 13)
-      throw std::runtime_error(fmt::format("{}:{}: expected 13 fields, found {}", path, line_no, f.size()));
-    try {
-      TrialBoundResult r;
-      std::size_t pos = 0;
-      auto to_int = [&](const std::string& s) {
-        const int v = std::stoi(s, &pos);
-        if (pos != s.size()) throw std::invalid_argument(s);
-        return v;
-      };
-      r.test_case = to_int(f[0]);
-      r.trial = to_int(f[1]);
-      r.scenario_seed = std::stoull(f[2]);
-      r.hazard_seed = std::stoull(f[3]);
-      r.best_known = to_int(f[4]);
-      r.upper_bound = to_int(f[5]);
-      r.proven = to_int(f[6]) != 0;
-      r.seconds = std::stod(f[8]);
-      r.nodes = std::stoull(f[9]);
-      if (time_limit_s) *time_limit_s = std::stod(f[10]);
-      std::istringstream acts(f[11]);
-      std::string a;
-      while (acts >> a) r.best_actions.push_back(to_int(a));
-      r.mission = f[12];
-      if (r.upper_bound < r.best_known) throw std::invalid_argument("a bound below the best known");
-      if (r.proven != (r.upper_bound == r.best_known)) throw std::invalid_argument("proven disagrees");
-      rows.push_back(std::move(r));
-    } catch (const std::exception& e) {
-      throw std::runtime_error(fmt::format("{}:{}: malformed row ({})", path, line_no, e.what()));
-    }
-  }
-  return rows;
+  return read_rows<TrialBoundResult>(path, TRIALS_HEADER, 13, "trials.csv",
+                                     [&](const std::vector<std::string>& f) {
+                                       TrialBoundResult r;
+                                       r.test_case = strict_int(f[0]);
+                                       r.trial = strict_int(f[1]);
+                                       r.scenario_seed = std::stoull(f[2]);
+                                       r.hazard_seed = std::stoull(f[3]);
+                                       r.best_known = strict_int(f[4]);
+                                       r.upper_bound = strict_int(f[5]);
+                                       r.proven = strict_int(f[6]) != 0;
+                                       r.seconds = std::stod(f[8]);
+                                       r.nodes = std::stoull(f[9]);
+                                       if (time_limit_s) *time_limit_s = std::stod(f[10]);
+                                       std::istringstream acts(f[11]);
+                                       std::string a;
+                                       while (acts >> a) r.best_actions.push_back(strict_int(a));
+                                       r.mission = f[12];
+                                       if (r.upper_bound < r.best_known)
+                                         throw std::invalid_argument("a bound below the best known");
+                                       if (r.proven != (r.upper_bound == r.best_known))
+                                         throw std::invalid_argument("proven disagrees");
+                                       return r;
+                                     });
 }
 
 std::string trials_markdown(const std::vector<TrialBoundResult>& rows) {
@@ -356,49 +372,26 @@ std::string bounds_csv(const std::vector<BoundResult>& rows, double time_limit_s
 }
 
 std::vector<BoundResult> read_bounds_csv(const std::string& path, double* time_limit_s) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error(fmt::format("{}: cannot read the bounds file", path));
-  std::string line;
-  if (!std::getline(in, line) || line != HEADER)
-    throw std::runtime_error(fmt::format("{}:1: not a bounds.csv of kessler bound (header differs)", path));
-  std::vector<BoundResult> rows;
-  int line_no = 1;
-  while (std::getline(in, line)) {
-    ++line_no;
-    if (line.empty()) continue;
-    const auto f = split_csv_line(line);
-    if (f.size() != 15)
-      throw std::runtime_error(fmt::format("{}:{}: expected 15 fields, found {}", path, line_no, f.size()));
-    try {
-      BoundResult r;
-      std::size_t pos = 0;
-      auto to_int = [&](const std::string& s) {
-        const int v = std::stoi(s, &pos);
-        if (pos != s.size()) throw std::invalid_argument(s);
-        return v;
-      };
-      r.test_case = to_int(f[0]);
-      r.scenario_seed = std::stoull(f[1]);
-      r.best_known = to_int(f[2]);
-      r.best_source = f[3];
-      r.hazard_free_bound = to_int(f[4]);
-      r.proven = to_int(f[5]) != 0;
-      r.upper_bound = to_int(f[6]);
-      r.upper_bound_exact = to_int(f[7]) != 0;
-      r.seconds = std::stod(f[9]);
-      r.nodes = std::stoull(f[10]);
-      r.relaxed_nodes = std::stoull(f[11]);
-      r.memory_bytes = static_cast<std::size_t>(std::stod(f[12]) * 1048576.0);
-      if (time_limit_s) *time_limit_s = std::stod(f[13]);
-      r.mission = f[14];
-      if (r.upper_bound < r.best_known || r.hazard_free_bound < r.best_known)
-        throw std::invalid_argument("a bound below the best known");
-      rows.push_back(std::move(r));
-    } catch (const std::exception& e) {
-      throw std::runtime_error(fmt::format("{}:{}: malformed row ({})", path, line_no, e.what()));
-    }
-  }
-  return rows;
+  return read_rows<BoundResult>(path, HEADER, 15, "bounds.csv", [&](const std::vector<std::string>& f) {
+    BoundResult r;
+    r.test_case = strict_int(f[0]);
+    r.scenario_seed = std::stoull(f[1]);
+    r.best_known = strict_int(f[2]);
+    r.best_source = f[3];
+    r.hazard_free_bound = strict_int(f[4]);
+    r.proven = strict_int(f[5]) != 0;
+    r.upper_bound = strict_int(f[6]);
+    r.upper_bound_exact = strict_int(f[7]) != 0;
+    r.seconds = std::stod(f[9]);
+    r.nodes = std::stoull(f[10]);
+    r.relaxed_nodes = std::stoull(f[11]);
+    r.memory_bytes = static_cast<std::size_t>(std::stod(f[12]) * 1048576.0);
+    if (time_limit_s) *time_limit_s = std::stod(f[13]);
+    r.mission = f[14];
+    if (r.upper_bound < r.best_known || r.hazard_free_bound < r.best_known)
+      throw std::invalid_argument("a bound below the best known");
+    return r;
+  });
 }
 
 std::string bounds_markdown(const std::vector<BoundResult>& rows) {

@@ -509,79 +509,6 @@ RelaxedState relaxed_state(const Env& env, const LegBounds& lb) {
   return s;
 }
 
-// Depth-first search of the real hazard-free environment for a mission of `target` visits;
-// children are the affordable actions whose visits plus the relaxation's bound reach the target.
-class ExactSearch {
- public:
-  ExactSearch(const LegBounds& lb, const Config& c, const Deadline& dl) : m_lb(lb), m_c(c), m_dl(dl) {}
-  int search(const Env& root, int target, std::vector<int>& actions) {
-    m_target = target;
-    m_path.clear();
-    m_stack.assign(1, root);
-    const int r = dfs(0);
-    if (r == 1) actions = m_path;
-    return r;
-  }
-  [[nodiscard]] std::uint64_t nodes() const { return m_nodes; }
-
- private:
-  struct Child {
-    int bound;
-    double dv;
-    int action;
-  };
-  int dfs(std::size_t level) {
-    if (m_stack[level].visited_count() >= m_target) return 1;
-    if (m_stack[level].done() || m_dl.passed()) return m_dl.hit ? -1 : 0;
-    ++m_nodes;
-    std::vector<Child> kids;
-    {
-      const Env& env = m_stack[level];
-      const RelaxedState here = relaxed_state(env, m_lb);
-      const ActionSpace as = env.actions();
-      const int v = env.visited_count();
-      const Forests fo = forests(m_lb, here.unvisited, here.time);  // valid for every child
-      InLegCache in(m_lb, here.unvisited);
-      for (int j : here.unvisited) {
-        if (!env.affordable(as.visit(j))) continue;
-        const TransferCost tc = env.transfer_cost(j);
-        RelaxedState k{j, env.time() + tc.duration, env.fuel() - tc.dv, true, {}};
-        for (int x : here.unvisited)
-          if (x != j) k.unvisited.push_back(x);
-        const int b = v + 1 + remaining_visits_bound(m_lb, k, m_c, fo, in.at(k.time), j);
-        if (b >= m_target) kids.push_back({b, tc.dv, as.visit(j)});
-      }
-      if (env.refuel_eligible() && env.affordable(as.refuel())) {
-        const TransferCost tc = env.action_cost(as.refuel());
-        const int node = env.tanker() ? here.node : m_lb.depot_node(env.nearest_depot().depot);
-        RelaxedState k{node, env.time() + tc.duration, m_c.dv_max(), false, here.unvisited};
-        const int b = v + remaining_visits_bound(m_lb, k, m_c, fo, in.at(k.time), -1);
-        if (b >= m_target) kids.push_back({b, tc.dv, as.refuel()});
-      }
-    }
-    std::sort(kids.begin(), kids.end(), [](const Child& a, const Child& b) {
-      return a.bound != b.bound ? a.bound > b.bound : a.dv < b.dv;
-    });
-    if (m_stack.size() <= level + 1) m_stack.push_back(m_stack[level]);
-    for (const auto& k : kids) {
-      m_stack[level + 1] = m_stack[level];
-      m_stack[level + 1].step(k.action);
-      m_path.push_back(k.action);
-      const int r = dfs(level + 1);
-      if (r != 0) return r;
-      m_path.pop_back();
-    }
-    return 0;
-  }
-  const LegBounds& m_lb;
-  const Config& m_c;
-  const Deadline& m_dl;
-  int m_target = 0;
-  std::uint64_t m_nodes = 0;
-  std::vector<Env> m_stack;
-  std::vector<int> m_path;
-};
-
 // ---------------------------------------------------------------- one trial, searched
 
 // A move of the per-trial search: Visit(debris) flown at attempt `attempt`, direct (action =
@@ -641,12 +568,13 @@ std::vector<int> trial_actions(const Env& start, const std::vector<TrialMove>& m
   return out;
 }
 
-// Depth-first search of one trial for `target` visits: at decision s (s maneuvers flown) debris j
-// can be visited direct if its first hazard-free attempt h_j is at most s (its earlier attempts,
-// which all draw a hazard, spent at earlier decisions), or by either detour of the hazard that
-// attempt k < h_j draws, k <= s. Children are pruned with the relaxation over the trial's tables
-// (detour legs into the debris that have a hazard to fly around, direct legs elsewhere), which
-// hold from the exact state.
+// Depth-first search of one trial for `target` visits (of the hazard-free model when no attempt
+// draws a hazard: then every visit is direct and the children are the affordable Visits and Refuel): at
+// decision s (s maneuvers flown) debris j can be visited direct if its first hazard-free attempt h_j is at
+// most s (its earlier attempts, which all draw a hazard, spent at earlier decisions), or by either detour of
+// the hazard that attempt k < h_j draws, k <= s. Children are pruned with the relaxation over the trial's
+// tables (detour legs into the debris that have a hazard to fly around, direct legs elsewhere), which hold
+// from the exact state.
 class TrialSearch {
  public:
   TrialSearch(const LegBounds& lb, const Config& c, const Deadline& dl, std::vector<int> first_clear)
@@ -762,9 +690,9 @@ std::pair<int, std::vector<int>> fly(const Env& start, Planner& planner) {
 
 }  // namespace
 
-int replay_hazard_free(const Config& config, std::shared_ptr<const Catalogue> catalogue, std::uint64_t seed,
-                       const std::vector<int>& actions, std::string* mission) {
-  Env env = hazard_free_start(config, std::move(catalogue), seed);
+namespace {
+// Steps `actions` from `env`; the debris visited (std::logic_error on a masked or failing action).
+int replay(Env env, const std::vector<int>& actions, std::string* mission) {
   for (int a : actions) {
     if (env.done() || !env.valid(a))
       throw std::logic_error(fmt::format("replay: action {} is not valid at step {}", a, env.steps()));
@@ -776,22 +704,19 @@ int replay_hazard_free(const Config& config, std::shared_ptr<const Catalogue> ca
   if (mission) *mission = env.log().mission_string();
   return env.visited_count();
 }
+}  // namespace
+
+int replay_hazard_free(const Config& config, std::shared_ptr<const Catalogue> catalogue, std::uint64_t seed,
+                       const std::vector<int>& actions, std::string* mission) {
+  return replay(hazard_free_start(config, std::move(catalogue), seed), actions, mission);
+}
 
 int replay_trial(const Config& config, std::shared_ptr<const Catalogue> catalogue,
                  std::uint64_t scenario_seed, std::uint64_t hazard_seed, const std::vector<int>& actions,
                  std::string* mission) {
   Env env(config, std::move(catalogue));
   env.reset(scenario_seed, hazard_seed);
-  for (int a : actions) {
-    if (env.done() || !env.valid(a))
-      throw std::logic_error(fmt::format("replay: action {} is not valid at step {}", a, env.steps()));
-    const StepResult r = env.step(a);
-    if (r.reward < 0.0)
-      throw std::logic_error(
-          fmt::format("replay: action {} ended the mission ({})", a, reason_name(r.reason)));
-  }
-  if (mission) *mission = env.log().mission_string();
-  return env.visited_count();
+  return replay(std::move(env), actions, mission);
 }
 
 std::vector<TrialBoundResult> bound_trials(const Config& config, std::shared_ptr<const Catalogue> catalogue,
@@ -955,14 +880,16 @@ BoundResult bound_case(const Config& config, std::shared_ptr<const Catalogue> ca
   int hf = remaining_visits_bound(direct, rs, config);
   {
     Deadline dl{t0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(0.6 * limit))};
-    ExactSearch ex(direct, config, dl);
+    // the trial search with no hazards: every visit direct (first hazard-free attempt 0)
+    TrialSearch ex(direct, config, dl, std::vector<int>(root.n_debris(), 0));
     while (hf > res.best_known) {
-      std::vector<int> acts;
-      const int r = ex.search(root, hf, acts);
+      std::vector<TrialMove> moves;
+      const int r = ex.search(root, hf, moves);
       if (r < 0) break;
       if (r == 1) {
         res.best_known = hf;
-        res.best_actions = acts;
+        res.best_actions.clear();
+        for (const auto& m : moves) res.best_actions.push_back(m.action);
         res.best_source = "search";
         break;
       }
