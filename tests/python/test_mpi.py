@@ -69,6 +69,14 @@ def test_two_rank_bound_writes_every_case_once(kessler, tmp_path):
     for r in rows:
         assert int(r["upper_bound"]) >= int(r["best_known"]) >= 1
     assert "2 ranks x 1 jobs" in (out / "bounds.md").read_text()
+    # per trial: every (case, trial) once, the rows sent from the other rank intact (their missions replay
+    # to the visits claimed, checked by kessler eval --bounds, which fails on an episode above its bound)
+    run(MPIRUN + ["2", kessler, "bound", "--cases", "4", "--first-case", "30", "--trials", "2", "--time-limit", "2",
+                  "--jobs", "1", "--quiet", "--out", str(out)])
+    trials = list(csv.DictReader(open(out / "trials.csv")))
+    assert [(int(r["case"]), int(r["trial"])) for r in trials] == [(c, t) for c in range(30, 34) for t in range(2)]
+    for r in trials:
+        assert int(r["upper_bound"]) >= int(r["best_known"]) >= 1 and r["actions"]
 
 
 GRID = """strategies = ["greedy-greedy", "beam"]
