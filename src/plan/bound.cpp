@@ -753,6 +753,7 @@ std::vector<TrialBoundResult> bound_trials(const Config& config, std::shared_ptr
     const LegBounds lb(direct, any, detour_into);
     // a first mission: the longest prefix of the hazard-free one whose visits are flown direct
     // (greedy-greedy's episode of the trial when that is longer)
+    std::string replay_error;
     auto accept = [&](const std::vector<int>& actions) {
       try {
         std::string m;
@@ -763,8 +764,9 @@ std::vector<TrialBoundResult> bound_trials(const Config& config, std::shared_ptr
           res.mission = m;
         }
         return true;
-      } catch (const std::logic_error&) {
-        return false;  // a hazard left pending for a later attempt met the leg flown
+      } catch (const std::logic_error& e) {
+        replay_error = e.what();  // a hazard left pending for a later attempt met the leg flown
+        return false;
       }
     };
     {
@@ -807,8 +809,8 @@ std::vector<TrialBoundResult> bound_trials(const Config& config, std::shared_ptr
         for (bool late : {true, false})
           if ((ok = accept(trial_actions(root, moves, late)))) break;
         if (!ok) {
-          fmt::print(stderr, "bound: case {} trial {}: a {}-visit sequence did not replay\n", test_case, t,
-                     target);
+          fmt::print(stderr, "bound: case {} trial {}: a {}-visit sequence did not replay ({})\n", test_case,
+                     t, target, replay_error);
           return -2;
         }
       }
