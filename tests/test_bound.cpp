@@ -301,7 +301,7 @@ TEST(Bounds, TrialSearchEqualsExhaustiveEnumerationWithHazards) {
           EXPECT_LE(r.best_known, truth);
           EXPECT_GE(r.upper_bound, truth);
           EXPECT_TRUE(r.proven) << r.best_known << " " << r.upper_bound << " " << truth << " " << r.mission;
-          if (r.proven) EXPECT_EQ(r.best_known, truth);
+          if (r.proven) { EXPECT_EQ(r.best_known, truth); }
           ++trials;
           proven += r.proven;
           above_hazard_free += truth > hazard_free_truth;
