@@ -677,14 +677,15 @@ Env hazard_free_start(const Config& config, std::shared_ptr<const Catalogue> cat
   return env;
 }
 
-// Flies a planner on the hazard-free model; the executed actions and the debris visited.
+// Flies a planner from `start`; the debris visited and its actions but a failing last one (with
+// hazards, the Visits that only drew a hazard included: replaying them draws the same).
 std::pair<int, std::vector<int>> fly(const Env& start, Planner& planner) {
   Env env = start;
   env.set_recording(true);
   play_episode(env, planner, 0);
   std::vector<int> actions;
   for (const auto& e : env.log().trace)
-    if (e.executed && e.reward >= 0.0) actions.push_back(e.action);
+    if (e.reward >= 0.0) actions.push_back(e.action);
   return {env.visited_count(), actions};
 }
 
@@ -770,14 +771,8 @@ std::vector<TrialBoundResult> bound_trials(const Config& config, std::shared_ptr
       }
     };
     {
-      Env g = root;
-      g.set_recording(true);
       Mode greedy("greedy-greedy", std::make_unique<GreedySequence>(), std::make_unique<GreedyCA>());
-      play_episode(g, greedy, 0);
-      std::vector<int> acts;
-      for (const auto& e : g.log().trace)
-        if (e.reward >= 0.0) acts.push_back(e.action);
-      (void)accept(acts);
+      (void)accept(fly(root, greedy).second);
     }
     if (case_bounds) {
       std::vector<TrialMove> moves;
