@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstring>
 
+#include "kessler/astro/maneuvers.hpp"
 #include "kessler/env/vector_env.hpp"
 #include "kessler/plan/planner.hpp"
 
@@ -347,6 +348,78 @@ TEST(Env, ObservationMarginEntriesFollowTheirDefinition) {
           << j;
     }
     (void)e.step(g.choose(e));
+  }
+}
+
+TEST(Env, LookaheadEntriesAreLowerBoundsOfTheLegsTheyName) {
+  // docs/observation.md, [env] observe_lookahead: per depot offset 3 the cheapest first leg after a
+  // refuel, per debris offsets 13-16 the way home, the fuel left after j and home, the cheapest
+  // onward leg and the fuel left after j, one more debris and home. Each leg is recomputed here
+  // from the orbit normals (the Hohmann transfer with plane change of MODEL.md section 3 over the
+  // angle between the planes, without wait or phasing) and checked to bound the transfers flown
+  // after the rendezvous (wait and phasing only add dv).
+  for (const char* refuel : {"depot", "tanker"}) {
+    Config c;
+    c.hazard.probability = 0.0;
+    c.env.observe_lookahead = true;
+    c.depot.refuel = refuel;
+    const bool tanker = c.depot.refuel == "tanker";
+    Env e(c, catalogue());
+    ASSERT_EQ(e.obs_global_size(), 13);
+    ASSERT_EQ(e.obs_per_debris_size(), 26);
+    ASSERT_EQ(e.obs_size(ObservationOptions{}), 9 + 3 + 50 * 22);  // a policy without the block
+    const double dvs = 2.0 * c.dv_max();
+    auto normal = [](const CircularOrbit& o) {
+      return astro::Vec3{std::sin(o.i) * std::sin(o.raan), -std::sin(o.i) * std::cos(o.raan), std::cos(o.i)};
+    };
+    auto leg = [&](const CircularOrbit& a, const CircularOrbit& b) {
+      const double ct = std::clamp(normal(a).dot(normal(b)), -1.0, 1.0);
+      return astro::hohmann_plane_change(a.a, b.a, std::acos(ct)).dv_total;
+    };
+    e.reset(5, 5);
+    GreedySequence g;
+    int checked = 0;
+    for (int step = 0; step < 3 && !e.done(); ++step) {
+      const auto o = e.observation();
+      const int G = 13, F = 26;
+      const CircularOrbit& depot = e.scenario().depots[0];
+      double first = INFINITY;
+      for (int k = 0; k < e.n_debris(); ++k)
+        if (!e.visited(k))
+          first = std::min(first, leg(tanker ? e.servicer_orbit() : depot, e.scenario().debris[k].orbit));
+      EXPECT_NEAR(o[12], std::clamp(first / dvs, 0.0, 1.0), 2e-6);
+      for (int j = 0; j < e.n_debris(); ++j) {
+        if (e.visited(j)) continue;
+        const CircularOrbit& oj = e.scenario().debris[j].orbit;
+        const double home = tanker ? 0.0 : leg(oj, depot);
+        double onward = INFINITY, onward_home = INFINITY;
+        for (int k = 0; k < e.n_debris(); ++k) {
+          if (k == j || e.visited(k)) continue;
+          const double d = leg(oj, e.scenario().debris[k].orbit);
+          onward = std::min(onward, d);
+          onward_home = std::min(onward_home, d + (tanker ? 0.0 : leg(e.scenario().debris[k].orbit, depot)));
+        }
+        const double after = e.fuel() - e.transfer_cost(j).dv;
+        const float* q = o.data() + G + F * j;
+        EXPECT_NEAR(q[13], std::clamp(home / dvs, 0.0, 1.0), 2e-6) << j;
+        EXPECT_NEAR(q[14], std::clamp((after - home) / c.dv_max(), -1.0, 1.0), 2e-6) << j;
+        EXPECT_NEAR(q[15], std::clamp(onward / dvs, 0.0, 1.0), 2e-6) << j;
+        EXPECT_NEAR(q[16], std::clamp((after - onward_home) / c.dv_max(), -1.0, 1.0), 2e-6) << j;
+        if (j % 7 != 0) continue;  // the bound property on a sample of the targets
+        Env at = e;
+        at.set_recording(false);
+        (void)at.step(j);
+        if (!at.visited(j)) continue;  // beyond the fuel or time left
+        if (!tanker) { EXPECT_GE(at.nearest_depot().cost.dv, home - 1e-9) << j; }
+        for (int k = 0; k < e.n_debris(); ++k)
+          if (!at.visited(k)) {
+            EXPECT_GE(at.transfer_cost(k).dv, onward - 1e-9) << j << " -> " << k;
+            ++checked;
+          }
+      }
+      (void)e.step(g.choose(e));
+    }
+    EXPECT_GT(checked, 100);
   }
 }
 

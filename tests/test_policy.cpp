@@ -164,6 +164,48 @@ TEST(Policy, MismatchingConfigurationIsAClearError) {
   EXPECT_NO_THROW(p.check_compatible(planners, "p.kpol"));
 }
 
+TEST(Policy, ObservationBlocksAreThePoliciesOwn) {
+  // A policy trained with the lookahead block ([env] observe_lookahead) drives an environment of
+  // the plain configuration: the planner observes with the policy's blocks, so its choices equal
+  // the best valid logit over the observation with the lookahead; the other way round too.
+  Config plain;
+  plain.hazard.probability = 0.4;
+  Config with = plain;
+  with.env.observe_lookahead = true;
+  for (const bool policy_looks : {true, false}) {
+    const Config& trained = policy_looks ? with : plain;
+    const Config& here = policy_looks ? plain : with;
+    auto pol = std::make_shared<const MlpPolicy>(random_policy(trained, false, 9));
+    EXPECT_EQ(pol->observation().lookahead, policy_looks);
+    EXPECT_NO_THROW(pol->check_compatible(here, "p.kpol"));
+    RlPlanner rl(pol, RlRole::all);
+    Env e(here, catalogue()), ref(trained, catalogue());
+    int decisions = 0;
+    for (std::uint64_t s = 0; s < 12; ++s) {
+      e.reset(s, s + 7);
+      ref.reset(s, s + 7);
+      while (!e.done()) {
+        const auto obs = ref.observation();
+        ASSERT_EQ(obs.size(), static_cast<std::size_t>(pol->info().obs_size));
+        std::vector<float> lg(e.n_actions());
+        pol->logits(obs.data(), lg.data());
+        int best = -1;
+        for (int a = 0; a < e.n_actions(); ++a)
+          if (e.valid(a) && (best < 0 || lg[a] > lg[best])) best = a;
+        ASSERT_EQ(rl.choose(e), best);
+        (void)e.step(best);
+        (void)ref.step(best);
+        ++decisions;
+      }
+    }
+    EXPECT_GT(decisions, 12);
+    // the mission model itself must still match
+    Config other = here;
+    other.hazard.probability = 0.5;
+    EXPECT_THROW(pol->check_compatible(other, "p.kpol"), PolicyError);
+  }
+}
+
 TEST(RlPlanner, GreedyActionIsTheBestValidLogitAndRolesAreRespected) {
   Config c;
   c.hazard.probability = 0.6;  // many pending hazards
@@ -185,9 +227,7 @@ TEST(RlPlanner, GreedyActionIsTheBestValidLogitAndRolesAreRespected) {
       EXPECT_TRUE(e.valid(a_seq));
       bool seq_option = false;
       for (int a = 0; a <= e.n_debris(); ++a) seq_option = seq_option || e.valid(a);
-      if (seq_option) {
-        EXPECT_LE(a_seq, e.n_debris());
-      }
+      if (seq_option) { EXPECT_LE(a_seq, e.n_debris()); }
       if (ca_decision_pending(e)) {
         ++ca_decisions;
         const int a_ca = ca.choose(e);

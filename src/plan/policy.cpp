@@ -32,7 +32,21 @@ std::vector<MlpPolicy::Layer> make_net(int in, int hidden, int layers, int out) 
 
 }  // namespace
 
-MlpPolicy::MlpPolicy(const PolicyInfo& info) : m_info(info) {
+namespace {
+// The observation blocks a recorded configuration selects (the defaults when it cannot be read:
+// the policy is then refused by check_compatible's comparison of the text).
+ObservationOptions recorded_observation(const std::string& config_toml) {
+  ObservationOptions o;
+  try {
+    const Config c = config_from_toml(config_toml, "policy (recorded configuration)");
+    o = {c.env.observe_transfers, c.env.observe_lookahead};
+  } catch (const std::exception&) {}
+  return o;
+}
+}  // namespace
+
+MlpPolicy::MlpPolicy(const PolicyInfo& info)
+    : m_info(info), m_observation(recorded_observation(info.config_toml)) {
   if (info.obs_size < 1 || info.n_actions < 1 || info.hidden < 1 || info.layers < 1)
     throw PolicyError(fmt::format("policy shape must be positive (obs {}, actions {}, hidden {}, layers {})",
                                   info.obs_size, info.n_actions, info.hidden, info.layers));
@@ -125,11 +139,15 @@ void MlpPolicy::check_compatible(const Config& config, const std::string& source
   if (m_info.observation_version != OBSERVATION_VERSION)
     fail(fmt::format("observation version {} (this build: {})", m_info.observation_version,
                      OBSERVATION_VERSION));
-  if (m_info.obs_size != probe.obs_size())
-    fail(fmt::format("observation size {} (this configuration: {})", m_info.obs_size, probe.obs_size()));
+  if (m_info.obs_size != probe.obs_size(m_observation))
+    fail(fmt::format("observation size {} (this configuration: {})", m_info.obs_size,
+                     probe.obs_size(m_observation)));
   if (m_info.n_actions != probe.n_actions())
     fail(fmt::format("{} actions (this configuration: {})", m_info.n_actions, probe.n_actions()));
-  const std::string here = config_to_toml(config, true);
+  Config as_observed = config;  // the observation blocks are the policy's
+  as_observed.env.observe_transfers = m_observation.transfers;
+  as_observed.env.observe_lookahead = m_observation.lookahead;
+  const std::string here = config_to_toml(as_observed, true);
   // The recorded configuration resolved by this build: a key added since the policy was written
   // takes its default, which is the model the policy was trained on.
   std::string recorded = m_info.config_toml;
@@ -276,11 +294,12 @@ RlPlanner::RlPlanner(std::shared_ptr<const MlpPolicy> policy, RlRole role, bool 
 }
 
 int RlPlanner::choose(const Env& env) {
-  if (env.obs_size() != m_policy->info().obs_size || env.n_actions() != m_policy->info().n_actions)
+  const ObservationOptions& seen = m_policy->observation();
+  if (env.obs_size(seen) != m_policy->info().obs_size || env.n_actions() != m_policy->info().n_actions)
     throw PolicyError(fmt::format("policy expects {} observations / {} actions, the environment has {} / {}",
-                                  m_policy->info().obs_size, m_policy->info().n_actions, env.obs_size(),
+                                  m_policy->info().obs_size, m_policy->info().n_actions, env.obs_size(seen),
                                   env.n_actions()));
-  env.observe(m_obs.data());
+  env.observe(m_obs.data(), seen);
   m_policy->logits(m_obs.data(), m_logits.data());
   const int n = env.n_debris();
   const auto& mask = env.action_mask();

@@ -21,7 +21,7 @@ PolicyEvaluator::PolicyEvaluator(std::shared_ptr<const MlpPolicy> policy, const 
 
 double PolicyEvaluator::network_value(const Env& env) {
   if (env.done()) return 0.0;
-  env.observe(m_obs.data());
+  env.observe(m_obs.data(), m_policy->observation());
   const double v = m_policy->value(m_obs.data());
   const double cap = std::max(0.0, env.config().reward.visit) * (env.n_debris() - env.visited_count());
   return std::isfinite(v) ? std::clamp(v, 0.0, cap) : 0.0;
@@ -35,7 +35,7 @@ double PolicyEvaluator::value(const Env& env, Rng& rng) {
 }
 
 bool PolicyEvaluator::prior(const Env& env, std::span<const int> actions, std::span<double> out) {
-  env.observe(m_obs.data());
+  env.observe(m_obs.data(), m_policy->observation());
   m_policy->logits(m_obs.data(), m_logits.data());
   float top = -std::numeric_limits<float>::infinity();
   for (int a : actions) top = std::max(top, m_logits[a]);

@@ -102,6 +102,14 @@ struct PendingHazard {
   Detour above, below;
 };
 
+// The optional blocks of an observation ([env] observe_transfers, observe_lookahead).
+struct ObservationOptions {
+  bool transfers = true;  // per debris: the direct transfer's dv, time and the margins after it
+  bool lookahead =
+      false;  // per debris: the way home and onward after it; per depot: the first leg after a refuel
+  bool operator==(const ObservationOptions&) const = default;
+};
+
 class Env {
  public:
   Env(const Config& config, std::shared_ptr<const Catalogue> catalogue);
@@ -118,10 +126,16 @@ class Env {
   [[nodiscard]] int n_debris() const { return static_cast<int>(m_scenario.debris.size()); }
   [[nodiscard]] int n_actions() const { return actions().size(); }
   [[nodiscard]] ActionSpace actions() const { return ActionSpace{n_debris()}; }
-  [[nodiscard]] int obs_size() const;
-  // The layout of docs/observation.md: global and per-depot entries first, then one block per debris.
-  [[nodiscard]] int obs_global_size() const;
-  [[nodiscard]] int obs_per_debris_size() const;
+  // The layout of docs/observation.md: global and per-depot entries first, then one block per
+  // debris. Without options the blocks that [env] selects; a policy observes with its own options
+  // (the ones it was trained with), which are not part of the mission model.
+  [[nodiscard]] ObservationOptions observation_options() const;
+  [[nodiscard]] int obs_size() const { return obs_size(observation_options()); }
+  [[nodiscard]] int obs_global_size() const { return obs_global_size(observation_options()); }
+  [[nodiscard]] int obs_per_debris_size() const { return obs_per_debris_size(observation_options()); }
+  [[nodiscard]] int obs_size(const ObservationOptions& o) const;
+  [[nodiscard]] int obs_global_size(const ObservationOptions& o) const;
+  [[nodiscard]] int obs_per_debris_size(const ObservationOptions& o) const;
   [[nodiscard]] Action decode(int action) const;
   [[nodiscard]] int encode(const Action& a) const;
   [[nodiscard]] std::string action_label(int action) const;
@@ -131,7 +145,8 @@ class Env {
   [[nodiscard]] bool valid(int action) const { return action_mask()[action] != 0; }
   [[nodiscard]] int n_valid() const;
   // Observation (OBSERVATION_VERSION, docs/observation.md), computed on request.
-  void observe(float* out) const;
+  void observe(float* out) const { observe(out, observation_options()); }
+  void observe(float* out, const ObservationOptions& o) const;
   [[nodiscard]] std::vector<float> observation() const;
 
   // The rendezvous plan to debris j from the current state (no hazard, no execution).
@@ -202,6 +217,11 @@ class Env {
   [[nodiscard]] TransferCost depot_cost_from(const CircularOrbit& from, int object, double t, int d) const;
   [[nodiscard]] TransferPlan depot_plan(int d) const;
   [[nodiscard]] TransferCost direct_cost(int j) const;
+  // Time-independent lower bounds (Hohmann with plane change, no wait or phasing) of the dv from
+  // debris j's orbit to debris k's and to the nearest depot (0 in tanker mode), for the lookahead.
+  [[nodiscard]] double leg_dv_bound(int j, int k) const;
+  [[nodiscard]] double home_dv_bound(int j) const;
+  [[nodiscard]] double depot_leg_dv_bound(int d, int k) const;
   void ensure_transfers() const;
   void ensure_depots() const;
   void compute_mask() const;

@@ -69,11 +69,12 @@ struct HazardConfig {
 };
 
 struct EnvConfig {
-  bool mask_infeasible = false;   // also mask actions beyond the fuel or time left
-  bool observe_transfers = true;  // per-debris direct transfer dv and time in the observation
-  int max_steps = 1000;           // truncation
-  bool checked = false;           // a masked action throws instead of ending the episode
-  bool enforce_mask = true;       // false: masked actions are executed (to study ignored hazards)
+  bool mask_infeasible = false;    // also mask actions beyond the fuel or time left
+  bool observe_transfers = true;   // per-debris direct transfer dv and time in the observation
+  bool observe_lookahead = false;  // per-debris way home and cheapest onward leg in the observation
+  int max_steps = 1000;            // truncation
+  bool checked = false;            // a masked action throws instead of ending the episode
+  bool enforce_mask = true;        // false: masked actions are executed (to study ignored hazards)
 };
 
 struct RewardConfig {

@@ -59,8 +59,12 @@ class MlpPolicy {
   void save(const std::string& path) const;
 
   // Throws PolicyError naming `source` when the policy cannot drive an environment of `config`:
-  // another observation version, size or action count, or another mission configuration.
+  // another observation version, size or action count, or another mission configuration. The
+  // observation's optional blocks ([env] observe_transfers, observe_lookahead) are the policy's
+  // own, not part of the mission: the planners observe with observation() whatever `config` says.
   void check_compatible(const Config& config, const std::string& source) const;
+  // The observation blocks the policy was trained with (from its recorded configuration).
+  [[nodiscard]] const ObservationOptions& observation() const { return m_observation; }
 
   // Logits for one observation (n_actions floats) and the value estimate.
   void logits(const float* obs, float* out) const;
@@ -86,6 +90,7 @@ class MlpPolicy {
   static float run(const std::vector<Layer>& net, Eigen::VectorXf& x, float* out);
   void set_logits(const Eigen::VectorXf& x, float* out) const;
   PolicyInfo m_info;
+  ObservationOptions m_observation;
   std::vector<Layer> m_pi, m_vf;
   Eigen::VectorXf m_mean, m_var;
 };
