@@ -36,6 +36,9 @@ constexpr const char* PROGRESS_HEADER =
 constexpr const char* EXPERT_HEADER =
     "round,episodes,samples,expert/debris_visited,losses/policy_ce,losses/value_mse,charts/agreement,"
     "eval/rl_rl,eval/rl_mcts,eval/value_mae,time/search_s,time/fit_s,time/eval_s";
+// One row per DAgger round: eval/rl_rl is the validation of the network that flew the round
+constexpr const char* DAGGER_HEADER =
+    "round,samples,dagger/debris_flown,eval/rl_rl,losses/policy_ce,charts/agreement,time/round_s";
 
 double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
@@ -445,7 +448,8 @@ struct Trainer::Demonstrations {
 
 // Demonstrations: the teacher on training scenarios (a seed stream of its own), collected in
 // parallel and merged in episode order, so the result does not depend on the thread count.
-Trainer::Demonstrations Trainer::collect_demonstrations() {
+Trainer::Demonstrations Trainer::collect_demonstrations(int episodes, std::uint64_t base,
+                                                        std::shared_ptr<const MlpPolicy> student) {
   const auto& p = m_config.ppo;
   const int O = m_net->shape.obs_size;
   struct Episode {
@@ -454,14 +458,14 @@ Trainer::Demonstrations Trainer::collect_demonstrations() {
     std::vector<std::int64_t> act;
     int visited = 0;
   };
-  std::vector<Episode> eps(p.bc_episodes);
+  std::vector<Episode> eps(episodes);
   const auto& cat = m_catalogue;
-  const std::uint64_t base = derive_seed(m_opt.seed, Stream::cloning);
   auto collect = [&](int b, int e) {
     Env env(m_config, cat);
     env.set_recording(false);
     StrategyParams sp;
     auto teacher = make_planner(p.bc_teacher, sp);
+    std::unique_ptr<RlPlanner> flier = student ? std::make_unique<RlPlanner>(student, RlRole::all) : nullptr;
     std::vector<float> o(O), rew;
     for (int k = b; k < e; ++k) {
       Episode& ep = eps[k];
@@ -474,10 +478,11 @@ Trainer::Demonstrations Trainer::collect_demonstrations() {
         ep.obs.insert(ep.obs.end(), o.begin(), o.end());
         const auto& m = now.action_mask();
         ep.mask.insert(ep.mask.end(), m.begin(), m.end());
-        ep.act.push_back(a);
+        ep.act.push_back(flier ? teacher->choose(now) : a);  // DAgger: the teacher's label
       };
       hooks.after_step = [&](const StepResult& r) { rew.push_back(static_cast<float>(r.reward)); };
-      (void)play_episode(env, *teacher, raw, hooks);
+      if (flier) teacher->begin_episode(derive_seed(raw, Stream::planner));
+      (void)play_episode(env, flier ? static_cast<Planner&>(*flier) : *teacher, raw, hooks);
       ep.ret.resize(rew.size());
       double run = 0.0;
       for (int t = static_cast<int>(rew.size()) - 1; t >= 0; --t)
@@ -485,11 +490,11 @@ Trainer::Demonstrations Trainer::collect_demonstrations() {
       ep.visited = env.visited_count();
     }
   };
-  if (m_opt.progress)
-    fmt::print(stderr, "collecting {} {} demonstration episodes on {} threads\n", p.bc_episodes, p.bc_teacher,
+  if (m_opt.progress && !student)
+    fmt::print(stderr, "collecting {} {} demonstration episodes on {} threads\n", episodes, p.bc_teacher,
                m_opt.threads);
   ThreadPool pool(std::max(1, m_opt.threads));
-  pool.parallel_for(p.bc_episodes, collect);
+  pool.parallel_for(episodes, collect);
   Demonstrations d;
   for (auto& ep : eps) {
     if (p.norm_obs) m_obs_stat.update(ep.obs.data(), static_cast<int>(ep.act.size()), O);
@@ -506,26 +511,59 @@ Trainer::Demonstrations Trainer::collect_demonstrations() {
 Trainer::CloneStats Trainer::clone_teacher() {
   const auto& p = m_config.ppo;
   CloneStats cs;
-  Demonstrations d = collect_demonstrations();
+  Demonstrations d = collect_demonstrations(p.bc_episodes, derive_seed(m_opt.seed, Stream::cloning), nullptr);
   const int B = static_cast<int>(d.acts.size());
   cs.episodes = p.bc_episodes;
   cs.samples = B;
   cs.demo_debris = d.debris / std::max(1, p.bc_episodes);
-  if (B > 0) fit_demonstrations(d, cs);
+  if (B > 0) fit_demonstrations(d, p.bc_epochs, cs);
   m_value_target = "discounted";
+  // DAgger: the network flies, the teacher labels the states it reaches; refit on every label so far
+  for (int round = 1; round <= p.bc_dagger_rounds; ++round) {
+    const auto t0 = Clock::now();
+    const double before =
+        p.eval_every > 0 ? validate(p.eval_cases) : std::numeric_limits<double>::quiet_NaN();
+    const auto student = std::make_shared<const MlpPolicy>(export_policy());
+    Demonstrations more = collect_demonstrations(
+        p.bc_dagger_episodes, derive_seed(m_opt.seed, Stream::cloning, static_cast<std::uint64_t>(round)),
+        student);
+    const double flown = more.debris / std::max(1, p.bc_dagger_episodes);
+    d.obs.insert(d.obs.end(), more.obs.begin(), more.obs.end());
+    d.masks.insert(d.masks.end(), more.masks.begin(), more.masks.end());
+    d.acts.insert(d.acts.end(), more.acts.begin(), more.acts.end());
+    d.rets.insert(d.rets.end(), more.rets.begin(), more.rets.end());
+    more = Demonstrations{};
+    fit_demonstrations(d, p.bc_dagger_epochs, cs);
+    cs.samples = static_cast<std::int64_t>(d.acts.size());
+    m_dagger_rows.push_back(fmt::format("{},{},{:.4f},{:.4f},{:.4f},{:.4f},{:.1f}", round, cs.samples, flown,
+                                        before, cs.loss, cs.accuracy, seconds_since(t0)));
+    if (m_opt.progress)
+      fmt::print(
+          stderr,
+          "DAgger round {}/{}: the network flew {:.2f} debris ({:.2f} on validation before), {} labels, "
+          "cross-entropy {:.4f}, {:.1f}% matched, {:.0f} s\n",
+          round, p.bc_dagger_rounds, flown, before, cs.samples, cs.loss, 100.0 * cs.accuracy,
+          seconds_since(t0));
+  }
   return cs;
 }
 
 // Policy cross-entropy with the masks and value regression to the returns, bc_epochs passes.
-void Trainer::fit_demonstrations(Demonstrations& d, CloneStats& cs) {
+void Trainer::fit_demonstrations(const Demonstrations& d, int epochs, CloneStats& cs) {
   const auto& p = m_config.ppo;
   const int O = m_net->shape.obs_size, A = m_net->shape.n_actions;
   const int B = static_cast<int>(d.acts.size());
-  auto& obs = d.obs;
-  auto& masks = d.masks;
-  auto& acts = d.acts;
-  auto& rets = d.rets;
-  if (p.norm_obs) m_obs_stat.normalise(obs.data(), obs.data(), B, O);
+  // from_blob needs mutable buffers; with normalisation the fit reads a normalised copy (the
+  // demonstrations stay raw for the DAgger rounds that refit on them)
+  auto& masks = const_cast<std::vector<std::uint8_t>&>(d.masks);
+  auto& acts = const_cast<std::vector<std::int64_t>&>(d.acts);
+  auto& rets = const_cast<std::vector<float>&>(d.rets);
+  std::vector<float> normalised;
+  if (p.norm_obs) {
+    normalised.resize(d.obs.size());
+    m_obs_stat.normalise(d.obs.data(), normalised.data(), B, O);
+  }
+  auto& obs = p.norm_obs ? normalised : const_cast<std::vector<float>&>(d.obs);
   const auto b_obs = torch::from_blob(obs.data(), {B, O}, torch::kFloat32);
   const auto b_mask = torch::from_blob(masks.data(), {B, A}, torch::kUInt8).to(torch::kBool);
   const auto b_act = torch::from_blob(acts.data(), {B}, torch::kInt64);
@@ -534,7 +572,7 @@ void Trainer::fit_demonstrations(Demonstrations& d, CloneStats& cs) {
   m_net->train();
   const int mb = std::min(p.minibatch, B);
   std::vector<std::int64_t> perm(B);
-  for (int epoch = 0; epoch < p.bc_epochs; ++epoch) {
+  for (int epoch = 0; epoch < epochs; ++epoch) {
     std::iota(perm.begin(), perm.end(), 0);
     for (int k = B - 1; k > 0; --k) std::swap(perm[k], perm[m_rng.below(static_cast<std::uint64_t>(k) + 1)]);
     double loss_sum = 0.0, hit = 0.0;
@@ -560,7 +598,7 @@ void Trainer::fit_demonstrations(Demonstrations& d, CloneStats& cs) {
     if (m_opt.progress)
       fmt::print(stderr,
                  "\rcloning {}: epoch {}/{} | cross-entropy {:.4f} | teacher actions matched {:.1f}%   ",
-                 p.bc_teacher, epoch + 1, p.bc_epochs, cs.loss, 100.0 * cs.accuracy);
+                 p.bc_teacher, epoch + 1, epochs, cs.loss, 100.0 * cs.accuracy);
   }
   if (m_opt.progress) fmt::print(stderr, "\n");
   m_cloned = true;
@@ -571,6 +609,13 @@ void Trainer::fit_demonstrations(Demonstrations& d, CloneStats& cs) {
 void Trainer::init_from_policy(const std::string& path) {
   const MlpPolicy pol = MlpPolicy::load(path);
   pol.check_compatible(m_config, path);
+  if (const Env probe(m_config); !(pol.observation() == probe.observation_options()))
+    throw PolicyError(
+        fmt::format("[ppo] init_policy = \"{}\": it observes with observe_transfers = {}, observe_lookahead "
+                    "= {}; this run "
+                    "with {}, {}",
+                    path, pol.observation().transfers, pol.observation().lookahead,
+                    probe.observation_options().transfers, probe.observation_options().lookahead));
   const PolicyInfo& a = pol.info();
   const PolicyInfo& b = m_net->shape;
   auto differ = [&](const char* what, const std::string& file, const std::string& here) {
@@ -667,6 +712,8 @@ void Trainer::save_checkpoint(const std::string& path) const {
   h["value_target"] = m_value_target;
   h["expert_round"] = m_expert_round;
   h["expert"] = m_expert_rows;
+  h["dagger"] = m_dagger_rows;
+  h["cloned"] = m_cloned;
   nlohmann::json replay = nlohmann::json::array();
   for (const auto& round : m_replay) {
     nlohmann::json r = nlohmann::json::array();
@@ -719,6 +766,8 @@ void Trainer::load_checkpoint(const std::string& path) {
       throw bad("header: value_target '" + m_value_target + "' is not one of: discounted, return");
     m_expert_round = h.value("expert_round", 0);
     m_expert_rows = h.value("expert", std::vector<std::string>{});
+    m_dagger_rows = h.value("dagger", std::vector<std::string>{});
+    m_cloned = h.value("cloned", false);
     m_replay.clear();
     for (const auto& r : h.value("replay", nlohmann::json::array())) {
       std::vector<ExpertEpisode> round;
@@ -778,6 +827,11 @@ void Trainer::write_progress() const {
     for (const auto& r : m_expert_rows) e += r + "\n";
     write_atomic((dir / "expert.csv").string(), e);
   }
+  if (!m_dagger_rows.empty()) {
+    std::string g = std::string(DAGGER_HEADER) + "\n";
+    for (const auto& r : m_dagger_rows) g += r + "\n";
+    write_atomic((dir / "dagger.csv").string(), g);
+  }
 }
 
 TrainSummary Trainer::run() {
@@ -796,7 +850,8 @@ TrainSummary Trainer::run() {
   if (m_opt.progress && p.eval_every > 0)
     fmt::print(stderr, "validation baseline (greedy-greedy, {} scenarios): {:.2f} debris\n", p.eval_cases,
                validate_greedy(p.eval_cases));
-  if (p.bc_episodes > 0 && m_step == 0 && !m_cloned && m_expert_rows.empty()) {
+  const bool clone_now = p.bc_episodes > 0 && m_step == 0 && !m_cloned && m_expert_rows.empty();
+  if (clone_now) {
     const auto tc = Clock::now();
     const auto cs = clone_teacher();
     sum.clone_s = seconds_since(tc);
@@ -819,6 +874,8 @@ TrainSummary Trainer::run() {
     export_policy().save((dir / "policy.kpol").string());
     write_progress();
   };
+  if (clone_now)
+    checkpoint();  // the cloned network (a run with --steps 0 ends here; --resume goes on to PPO)
   const auto& ex = m_config.expert;
   if (ex.rounds > 0 && m_expert_round < ex.rounds && m_step == 0) {
     const auto te = Clock::now();

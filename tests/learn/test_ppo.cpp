@@ -579,6 +579,65 @@ TEST(Cloning, TheClonedPolicyActsLikeGreedyOnNewScenarios) {
   EXPECT_GT(after, 0.8);
 }
 
+TEST(Cloning, DaggerRoundsAreDeterministicRecordedAndNotRepeatedOnResume) {
+  // [ppo] bc_dagger_rounds (Ross et al. 2011): after the cloning, rounds in which the network flies
+  // and greedy-greedy labels the states it reaches. The rounds' episodes are merged in episode
+  // order, so one and two threads give the same network; dagger.csv has a row per round whose
+  // label count grows by the decisions flown; the run's checkpoint after the cloning (--steps 0)
+  // records it, so --resume goes on to PPO without cloning again.
+  TrainConfig c = tiny();
+  c.scenario.n_debris = 6;
+  c.synthetic.raan_spread_deg = 2.0;
+  c.hazard.probability = 0.3;
+  c.ppo.network = "set";
+  c.ppo.set_hidden = 16;
+  c.ppo.bc_episodes = 60;
+  c.ppo.bc_epochs = 4;
+  c.ppo.bc_dagger_rounds = 2;
+  c.ppo.bc_dagger_episodes = 40;
+  c.ppo.bc_dagger_epochs = 3;
+  c.ppo.eval_every = 1;
+  c.ppo.eval_cases = 5;
+  auto train = [&](const std::string& dir, int threads) {
+    TrainOptions o = options(dir, 0);
+    o.threads = threads;
+    Trainer t(c, o);
+    (void)t.run();
+    return t.weights_checksum();
+  };
+  const std::string one = fresh_dir("dagger-1"), two = fresh_dir("dagger-2");
+  const auto w1 = train(one, 1), w2 = train(two, 2);
+  EXPECT_EQ(w1, w2);
+  std::istringstream rows(read(one + "/dagger.csv"));
+  std::string line;
+  std::getline(rows, line);
+  EXPECT_EQ(line,
+            "round,samples,dagger/debris_flown,eval/rl_rl,losses/policy_ce,charts/agreement,time/round_s");
+  std::vector<long> samples;
+  while (std::getline(rows, line)) samples.push_back(std::stol(line.substr(line.find(',') + 1)));
+  ASSERT_EQ(samples.size(), 2u);
+  EXPECT_GE(samples[1], samples[0] + 40);         // at least one labelled decision per episode flown
+  auto strip_time = [](const std::string& csv) {  // the rows without their time column
+    std::string out;
+    std::istringstream in(csv);
+    for (std::string l; std::getline(in, l);) out += l.substr(0, l.rfind(',')) + "\n";
+    return out;
+  };
+  EXPECT_EQ(strip_time(read(one + "/dagger.csv")), strip_time(read(two + "/dagger.csv")));
+  const std::string validation = read(one + "/validation.csv"), dagger = read(one + "/dagger.csv");
+  {
+    TrainOptions o = options(one, 64);
+    o.resume = true;
+    Trainer t(TrainConfig{}, o);
+    (void)t.run();
+    EXPECT_EQ(t.global_step(), 64);
+  }
+  EXPECT_EQ(read(one + "/dagger.csv"), dagger);
+  const std::string after = read(one + "/validation.csv");
+  EXPECT_EQ(after.substr(0, validation.size()), validation);  // the cloning's row, then PPO's only
+  EXPECT_EQ(after.find("\n0,0,", validation.size() - 1), std::string::npos);
+}
+
 TEST(TrainConfig, PpoTableRoundTripsAndItsErrorsNameTheKey) {
   TrainConfig c;
   c.ppo.hidden = 77;

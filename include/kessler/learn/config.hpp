@@ -38,10 +38,16 @@ struct PpoConfig {
   std::string bc_teacher = "greedy-greedy";  // the planner cloned: "greedy-greedy" or "beam"
   int bc_epochs = 10;                        // passes over the demonstrations
   double bc_learning_rate = 1e-3;            // Adam step size of the cloning phase
-  std::string init_policy;                   // start from this .kpol's weights ("": fresh initialisation)
-  int checkpoint_every = 50;                 // updates between checkpoints
-  int eval_every = 50;                       // updates between validation evaluations (0: off)
-  int eval_cases = 20;                       // validation scenarios (seeds 2,000,000 + case)
+  // DAgger after the cloning (Ross et al. 2011): rounds in which the network flies bc_dagger_episodes
+  // episodes, the teacher labels every state it reaches, and the network is refitted on all the
+  // labels so far for bc_dagger_epochs passes.
+  int bc_dagger_rounds = 0;
+  int bc_dagger_episodes = 2000;
+  int bc_dagger_epochs = 5;
+  std::string init_policy;    // start from this .kpol's weights ("": fresh initialisation)
+  int checkpoint_every = 50;  // updates between checkpoints
+  int eval_every = 50;        // updates between validation evaluations (0: off)
+  int eval_cases = 20;        // validation scenarios (seeds 2,000,000 + case)
 };
 
 // Expert iteration (docs/learning.md, "Expert iteration"): rounds of searched self-play on

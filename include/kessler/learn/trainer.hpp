@@ -97,6 +97,7 @@ class Trainer {
   // Behaviour cloning of the bc_teacher planner's demonstrations (policy cross-entropy with the
   // masks, value regression to the discounted returns) on training scenarios; run() calls it
   // first in a fresh run when bc_episodes > 0.
+  // With bc_dagger_rounds > 0 the DAgger rounds follow (one dagger.csv row each).
   CloneStats clone_teacher();
 
   void save_checkpoint(const std::string& path) const;  // atomic
@@ -146,8 +147,11 @@ class Trainer {
   static ExpertEpisode episode_from_json(const nlohmann::json& j);
   void fit_expert(ExpertStats& st);
   void expert_validation(ExpertStats& st);
-  Demonstrations collect_demonstrations();
-  void fit_demonstrations(Demonstrations& d, CloneStats& cs);
+  // `episodes` episodes on training scenarios from the seed `base` on: flown by the teacher, or by
+  // `student` with the teacher's choice in each state it reaches as the label (DAgger).
+  Demonstrations collect_demonstrations(int episodes, std::uint64_t base,
+                                        std::shared_ptr<const MlpPolicy> student);
+  void fit_demonstrations(const Demonstrations& d, int epochs, CloneStats& cs);
   void prepare_obs(const float* raw, float* out, int rows);
   void collect(Rollout& r, UpdateStats& st);
   void record_step(Rollout& r, int t);
@@ -172,7 +176,7 @@ class Trainer {
   int m_update = 0;
   std::uint64_t m_env_generation = 0;  // bumps on resume so restarted envs get fresh seeds
   bool m_cloned = false;
-  std::vector<std::string> m_progress_rows, m_validation_rows, m_expert_rows;
+  std::vector<std::string> m_progress_rows, m_validation_rows, m_expert_rows, m_dagger_rows;
   int m_expert_round = 0;
   std::vector<std::vector<ExpertEpisode>> m_replay;  // the latest replay_rounds rounds
   std::string m_value_target = "discounted";         // what the value network was last fitted to
