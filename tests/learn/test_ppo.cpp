@@ -375,6 +375,16 @@ TEST(Trainer, InitPolicyStartsFromTheFilesWeightsAndRefusesAnotherShape) {
   TrainConfig more = c;
   more.scenario.n_debris = 4;
   EXPECT_THROW(Trainer(more, options(fresh_dir("init-n"), 0)), PolicyError);
+  // the observation blocks: an evaluation may observe with the policy's, a training run may not
+  TrainConfig looks = c;
+  looks.env.observe_lookahead = true;
+  try {
+    Trainer t(looks, options(fresh_dir("init-lookahead"), 0));
+    ADD_FAILURE() << "a policy without the lookahead block initialised a run with it";
+  } catch (const PolicyError& e) {
+    EXPECT_NE(std::string(e.what()).find("observe_lookahead = false; this run with true"), std::string::npos)
+        << e.what();
+  }
   TrainConfig missing = tiny();
   missing.ppo.init_policy = first + "/none.kpol";
   try {
