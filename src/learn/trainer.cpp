@@ -856,11 +856,13 @@ TrainSummary Trainer::run() {
     const auto cs = clone_teacher();
     sum.clone_s = seconds_since(tc);
     if (m_opt.progress)
-      fmt::print(stderr,
-                 "cloned {} {} episodes ({} samples, {:.2f} debris each) in {:.1f} s: cross-entropy {:.4f}, "
-                 "{:.1f}% matched\n",
-                 cs.episodes, p.bc_teacher, cs.samples, cs.demo_debris, sum.clone_s, cs.loss,
-                 100.0 * cs.accuracy);
+      fmt::print(
+          stderr,
+          "cloned {} {} episodes ({:.2f} debris each){}: {} samples in {:.1f} s: cross-entropy {:.4f}, "
+          "{:.1f}% matched\n",
+          cs.episodes, p.bc_teacher, cs.demo_debris,
+          p.bc_dagger_rounds > 0 ? fmt::format(" and {} DAgger rounds", p.bc_dagger_rounds) : "", cs.samples,
+          sum.clone_s, cs.loss, 100.0 * cs.accuracy);
     if (p.eval_every > 0 && m_rank == 0) {
       sum.last_validation = validate(p.eval_cases);
       m_validation_rows.push_back(fmt::format("{},{},{:.4f}", m_step, m_update, sum.last_validation));

@@ -550,15 +550,20 @@ TEST(Learning, ReachesTheKnownOptimumOfASmallDeterministicScenario) {
   EXPECT_EQ(ret, optimum) << "random policy mean " << rnd_mean;
 }
 
-TEST(Cloning, TheClonedPolicyActsLikeGreedyOnNewScenarios) {
-  // Behaviour cloning of greedy-greedy: on scenarios it was not trained on, the cloned policy's
-  // most likely action is the greedy action in most states (before cloning it is at chance level).
+// The cloning tests' set-up: 6 synthetic debris in nearby planes, hazards on, a set network.
+TrainConfig cloning_config() {
   TrainConfig c = tiny();
   c.scenario.n_debris = 6;
   c.synthetic.raan_spread_deg = 2.0;
   c.hazard.probability = 0.3;
-  c.ppo.hidden = 32;
   c.ppo.network = "set";
+  return c;
+}
+
+TEST(Cloning, TheClonedPolicyActsLikeGreedyOnNewScenarios) {
+  // Behaviour cloning of greedy-greedy: on scenarios it was not trained on, the cloned policy's
+  // most likely action is the greedy action in most states (before cloning it is at chance level).
+  TrainConfig c = cloning_config();
   c.ppo.bc_episodes = 400;
   c.ppo.bc_epochs = 30;
   c.ppo.minibatch = 64;
@@ -595,11 +600,7 @@ TEST(Cloning, DaggerRoundsAreDeterministicRecordedAndNotRepeatedOnResume) {
   // order, so one and two threads give the same network; dagger.csv has a row per round whose
   // label count grows by the decisions flown; the run's checkpoint after the cloning (--steps 0)
   // records it, so --resume goes on to PPO without cloning again.
-  TrainConfig c = tiny();
-  c.scenario.n_debris = 6;
-  c.synthetic.raan_spread_deg = 2.0;
-  c.hazard.probability = 0.3;
-  c.ppo.network = "set";
+  TrainConfig c = cloning_config();
   c.ppo.set_hidden = 16;
   c.ppo.bc_episodes = 60;
   c.ppo.bc_epochs = 4;
