@@ -94,6 +94,11 @@ struct Register {
       const auto cat = load_catalogue(c);
       const int steps = quick ? 5000 : 40000;
       j["env_step_obs_per_s"] = env_steps_per_s(c, cat, true, steps);
+      Config looks = c;  // the same steps with the lookahead block (O(n^2) table look-ups)
+      looks.env.observe_lookahead = true;
+      j["env_step_obs_lookahead_per_s"] = env_steps_per_s(looks, cat, true, steps);
+      j["lookahead_obs_slowdown"] =
+          j["env_step_obs_per_s"].get<double>() / j["env_step_obs_lookahead_per_s"].get<double>();
       Config paper;
       j["env_step_noobs_per_s"] = env_steps_per_s(paper, cat, false, steps);
       const Scenario s = make_scenario(paper, *cat, 1);
