@@ -549,21 +549,21 @@ Trainer::CloneStats Trainer::clone_teacher() {
 }
 
 // Policy cross-entropy with the masks and value regression to the returns, bc_epochs passes.
-void Trainer::fit_demonstrations(const Demonstrations& d, int epochs, CloneStats& cs) {
+void Trainer::fit_demonstrations(Demonstrations& d, int epochs, CloneStats& cs) {
   const auto& p = m_config.ppo;
   const int O = m_net->shape.obs_size, A = m_net->shape.n_actions;
   const int B = static_cast<int>(d.acts.size());
-  // from_blob needs mutable buffers; with normalisation the fit reads a normalised copy (the
-  // demonstrations stay raw for the DAgger rounds that refit on them)
-  auto& masks = const_cast<std::vector<std::uint8_t>&>(d.masks);
-  auto& acts = const_cast<std::vector<std::int64_t>&>(d.acts);
-  auto& rets = const_cast<std::vector<float>&>(d.rets);
+  // with normalisation the fit reads a normalised copy: the demonstrations stay raw for the
+  // DAgger rounds that refit on them
+  auto& masks = d.masks;
+  auto& acts = d.acts;
+  auto& rets = d.rets;
   std::vector<float> normalised;
   if (p.norm_obs) {
     normalised.resize(d.obs.size());
     m_obs_stat.normalise(d.obs.data(), normalised.data(), B, O);
   }
-  auto& obs = p.norm_obs ? normalised : const_cast<std::vector<float>&>(d.obs);
+  auto& obs = p.norm_obs ? normalised : d.obs;
   const auto b_obs = torch::from_blob(obs.data(), {B, O}, torch::kFloat32);
   const auto b_mask = torch::from_blob(masks.data(), {B, A}, torch::kUInt8).to(torch::kBool);
   const auto b_act = torch::from_blob(acts.data(), {B}, torch::kInt64);

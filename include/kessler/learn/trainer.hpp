@@ -151,7 +151,7 @@ class Trainer {
   // `student` with the teacher's choice in each state it reaches as the label (DAgger).
   Demonstrations collect_demonstrations(int episodes, std::uint64_t base,
                                         std::shared_ptr<const MlpPolicy> student);
-  void fit_demonstrations(const Demonstrations& d, int epochs, CloneStats& cs);
+  void fit_demonstrations(Demonstrations& d, int epochs, CloneStats& cs);
   void prepare_obs(const float* raw, float* out, int rows);
   void collect(Rollout& r, UpdateStats& st);
   void record_step(Rollout& r, int t);
