@@ -122,6 +122,8 @@ TEST(Bounds, LegBoundsAreBelowEveryDirectAndDetourLegTheModelFlies) {
       ASSERT_GE(p.dv, direct.dv(from, to, t)) << from << " -> " << to << " at " << t;
       ASSERT_GE(p.duration, direct.duration(from, to, t)) << from << " -> " << to << " at " << t;
       ASSERT_GE(p.dv, any.dv(from, to, t));
+      // it arrives no earlier than the earliest arrival
+      ASSERT_GE(t + p.duration, direct.arrive(from, to, t)) << from << " -> " << to << " at " << t;
       ++checked;
     }
     for (double dr : {-50.0, -31.5, -7.25, -0.25, 0.25, 3.0, 18.75, 50.0}) {
@@ -129,16 +131,40 @@ TEST(Bounds, LegBoundsAreBelowEveryDirectAndDetourLegTheModelFlies) {
       if (!d.feasible || t + d.duration > c.t_max()) continue;
       ASSERT_GE(d.dv, any.dv(from, to, t)) << from << " -> " << to << " at " << t << " detour " << dr;
       ASSERT_GE(d.duration, any.duration(from, to, t)) << from << " -> " << to << " detour " << dr;
+      ASSERT_GE(t + d.duration, any.arrive(from, to, t)) << from << " -> " << to << " detour " << dr;
       ++detours;
     }
   }
   EXPECT_GT(checked, 100);
   EXPECT_GT(detours, 500);
+  // Every 15 minutes of the horizon for a few pairs: departures just after a bucket starts are
+  // bounded by that bucket's entries too (a detour bound once filed a group of crossings that
+  // straddled two buckets under the earlier one only; the arrival check found it).
+  int dense = 0;
+  for (const auto& [from, to] : std::vector<std::pair<int, int>>{{42, 34}, {0, 1}, {7, 19}, {n, 5}}) {
+    const CircularOrbit& A = from < n ? sc.debris[from].orbit : sc.depots[0];
+    const CircularOrbit& B = sc.debris[to].orbit;
+    for (double t = 0.0; t < c.t_max(); t += 900.0)
+      for (double dr : {0.0, -50.0, -7.25, 18.75, 50.0}) {
+        const TransferPlan d = plan_transfer(A, B, t, c, dr);
+        if (!d.feasible || t + d.duration > c.t_max()) continue;
+        ASSERT_GE(d.dv, any.dv(from, to, t)) << from << " -> " << to << " at " << t << " detour " << dr;
+        ASSERT_GE(t + d.duration, any.arrive(from, to, t))
+            << from << " -> " << to << " at " << t << " detour " << dr;
+        if (dr == 0.0)
+          ASSERT_GE(t + d.duration, direct.arrive(from, to, t)) << from << " -> " << to << " at " << t;
+        ++dense;
+      }
+  }
+  EXPECT_GT(dense, 2000);
   // the depot legs too
   for (int j = 0; j < n; ++j) {
     const double t = rng.uniform() * c.t_max();
     const TransferPlan p = plan_transfer(sc.debris[j].orbit, sc.depots[0], t, c);
-    if (p.feasible && t + p.duration <= c.t_max()) { EXPECT_GE(p.dv, direct.dv(j, direct.depot_node(0), t)); }
+    if (p.feasible && t + p.duration <= c.t_max()) {
+      EXPECT_GE(p.dv, direct.dv(j, direct.depot_node(0), t));
+      EXPECT_GE(t + p.duration, direct.arrive(j, direct.depot_node(0), t));
+    }
   }
 }
 

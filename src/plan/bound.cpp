@@ -56,6 +56,7 @@ LegBounds::LegBounds(const Scenario& sc, const Config& c, bool with_detours, int
   const std::size_t size = static_cast<std::size_t>(m_nodes) * m_nodes * m_buckets;
   m_dv.assign(size, INF);
   m_dur.assign(size, INF);
+  m_arr.assign(size, INF);
   auto orbit = [&](int node) -> const CircularOrbit& {
     return node < m_n ? sc.debris[node].orbit : sc.depots[node - m_n];
   };
@@ -77,6 +78,7 @@ LegBounds::LegBounds(const LegBounds& direct, const LegBounds& any, const std::v
           const std::size_t i = index(from, to, b);
           m_dv[i] = any.m_dv[i];
           m_dur[i] = any.m_dur[i];
+          m_arr[i] = any.m_arr[i];
         }
 }
 
@@ -88,12 +90,14 @@ int LegBounds::bucket(double t) const {
 
 void LegBounds::fill_pair(int from, int to, const CircularOrbit& A, const CircularOrbit& B, const Config& c) {
   // Per bucket, the least dv and duration of the legs departing in it; suffix minima below.
-  std::vector<double> dv(m_buckets, INF), dur(m_buckets, INF);
+  // t_dep: no real departure of the legs it stands for is earlier (their duration counts from it).
+  std::vector<double> dv(m_buckets, INF), dur(m_buckets, INF), arr(m_buckets, INF);
   auto add = [&](double t_dep, double d, double time) {
     if (!(d < INF) || t_dep + time > m_t_max + TIME_SLACK) return;
     const int b = bucket(t_dep);
     dv[b] = std::min(dv[b], d);
     dur[b] = std::min(dur[b], time);
+    arr[b] = std::min(arr[b], t_dep + time);
   };
   const auto leg = transfer_leg(A, B);
   const bool detour = m_detours && to < m_n;
@@ -141,6 +145,8 @@ void LegBounds::fill_pair(int from, int to, const CircularOrbit& A, const Circul
       const TransferCost cost = transfer_cost(A, B, t_eval, c, leg);
       add(tc, cost.dv - DV_SLACK, cost.duration - (tc - t_eval) - TIME_SLACK);
       if (!detour) continue;
+      // a group's bound is filed under its first crossing's bucket: a group never spans two
+      if (in_group > 0 && bucket(tc) != bucket(g_t)) flush();
       // direct arrival lead: the target's angle past the node opposite the departure
       const Vec3 d_dep = A.direction_at_u(A.u_at(tc));
       const double lead = astro::wrap_two_pi(B.u_at(tc + leg.tof) - B.angle_of(-1.0 * d_dep));
@@ -156,10 +162,12 @@ void LegBounds::fill_pair(int from, int to, const CircularOrbit& A, const Circul
   for (int b = m_buckets - 2; b >= 0; --b) {
     dv[b] = std::min(dv[b], dv[b + 1]);
     dur[b] = std::min(dur[b], dur[b + 1]);
+    arr[b] = std::min(arr[b], arr[b + 1]);
   }
   for (int b = 0; b < m_buckets; ++b) {
     m_dv[index(from, to, b)] = std::max(0.0, dv[b]);
     m_dur[index(from, to, b)] = std::max(0.0, dur[b]);
+    m_arr[index(from, to, b)] = std::max(0.0, arr[b]);
   }
 }
 
@@ -298,7 +306,7 @@ int remaining_visits_bound(const LegBounds& lb, const RelaxedState& s, const Con
   double first_dv = INF, first_dur = INF;
   for (int j : s.unvisited) {
     first_dv = std::min(first_dv, lb.dv_at(s.node, j, b));
-    first_dur = std::min(first_dur, lb.duration_at(s.node, j, b));
+    first_dur = std::min(first_dur, lb.arrive(s.node, j, s.time) - s.time);
   }
   // legs between visits inside the r + 1 segments: at least m - r - 1, a forest
   auto forest = [&](const std::vector<double>& f, int k) {
@@ -452,9 +460,10 @@ class RelaxedSearch {
       if (b >= m_target) kids.push_back({b, dv, std::move(k)});
     };
     for (int j : s.unvisited) {
-      const double dv = m_lb.dv(s.node, j, s.time), dur = m_lb.duration(s.node, j, s.time);
-      if (dv > s.fuel + 1e-9 || s.time + dur > t_max + TIME_SLACK) continue;
-      RelaxedState k{j, s.time + dur, s.fuel - dv, true, {}};
+      // the time: both the least duration and the earliest arrival bound it
+      const double dv = m_lb.dv(s.node, j, s.time), at = m_lb.arrive(s.node, j, s.time);
+      if (dv > s.fuel + 1e-9 || at > t_max + TIME_SLACK) continue;
+      RelaxedState k{j, at, s.fuel - dv, true, {}};
       k.unvisited.reserve(s.unvisited.size() - 1);
       for (int x : s.unvisited)
         if (x != j) k.unvisited.push_back(x);
@@ -468,7 +477,7 @@ class RelaxedSearch {
         for (int d = 0; d < m_lb.nodes() - m_lb.n_debris(); ++d) {
           const int node = m_lb.depot_node(d);
           const double dv = m_lb.dv(s.node, node, s.time);
-          const double t = s.time + m_lb.duration(s.node, node, s.time) + service_s(m_c);
+          const double t = m_lb.arrive(s.node, node, s.time) + service_s(m_c);
           if (dv <= s.fuel + 1e-9 && t <= t_max + TIME_SLACK)
             consider({node, t, m_c.dv_max(), false, s.unvisited}, 0, dv);
         }

@@ -39,10 +39,21 @@ class LegBounds {
   [[nodiscard]] double duration(int from, int to, double t) const {
     return m_dur[index(from, to, bucket(t))];
   }
+  // Earliest arrival [s] of the leg from -> to for a servicer at time t or later: the least
+  // (departure + duration) over the legs departing in t's bucket or later. Unlike t + duration it
+  // sees that a fast leg may depart only days later (the phasing's lead drifts slowly).
+  [[nodiscard]] double arrival(int from, int to, double t) const { return m_arr[index(from, to, bucket(t))]; }
+  // The time a relaxed state at time t reaches `to` at the earliest: both bounds together.
+  [[nodiscard]] double arrive(int from, int to, double t) const {
+    const std::size_t i = index(from, to, bucket(t));
+    return std::max(t + m_dur[i], m_arr[i]);
+  }
   [[nodiscard]] double dv_at(int from, int to, int b) const { return m_dv[index(from, to, b)]; }
   [[nodiscard]] double duration_at(int from, int to, int b) const { return m_dur[index(from, to, b)]; }
   [[nodiscard]] bool with_detours() const { return m_detours; }
-  [[nodiscard]] std::size_t memory_bytes() const { return (m_dv.size() + m_dur.size()) * sizeof(double); }
+  [[nodiscard]] std::size_t memory_bytes() const {
+    return (m_dv.size() + m_dur.size() + m_arr.size()) * sizeof(double);
+  }
 
  private:
   // bucket-major: a search reads one bucket's legs out of a node (or into many) together
@@ -53,7 +64,7 @@ class LegBounds {
   int m_n = 0, m_nodes = 0, m_buckets = 1;
   double m_t_max = 0.0, m_width = 1.0;
   bool m_detours = false;
-  std::vector<double> m_dv, m_dur;
+  std::vector<double> m_dv, m_dur, m_arr;
 };
 
 // What is left of a mission, for the relaxation: the servicer's node, time, fuel, eligibility and
