@@ -339,43 +339,6 @@ TEST(Bounds, TrialSearchEqualsExhaustiveEnumerationWithHazards) {
   EXPECT_GT(with_detour, 0);  // the detours are searched, not only the direct legs
 }
 
-// The trial's relaxation (solved downward when the exact search runs out of time; its own tables,
-// detours only into the debris whose first attempt draws a hazard) is never below the exhaustive
-// enumeration's optimum of the trial, and it is not trivial (below the debris count); bound_trials
-// with no time for its upward search still ends at or above the optimum.
-TEST(Bounds, TrialRelaxationIsNeverBelowTheExhaustiveOptimum) {
-  BoundOptions o;
-  o.time_limit_s = 10.0;
-  o.trial_upward_share = 0.0;
-  int trials = 0, tight = 0, lowered = 0;
-  for (const char* name : {"paper", "tanker"})
-    for (int k = 0; k < 4; ++k) {
-      Config c = small(name, 5);
-      c.hazard.probability = 0.5;
-      const std::uint64_t seed = test_scenario_seed(310 + k);
-      const std::vector<std::uint64_t> hs = {21, 22};
-      const auto res = bound_trials(c, catalogue(), 310 + k, seed, hs, o);
-      ASSERT_EQ(res.size(), hs.size());
-      for (std::size_t t = 0; t < hs.size(); ++t) {
-        SCOPED_TRACE(fmt::format("{} case {} hazard seed {}", name, 310 + k, hs[t]));
-        Env env(c, catalogue());
-        env.reset(seed, hs[t]);
-        env.set_recording(false);
-        const int truth = exhaustive(env);
-        const int relaxed = trial_relaxation_bound(c, catalogue(), seed, hs[t], 10.0);
-        EXPECT_GE(relaxed, truth);
-        EXPECT_LE(res[t].best_known, truth);
-        EXPECT_GE(res[t].upper_bound, truth);
-        ++trials;
-        tight += relaxed == truth;
-        lowered += relaxed < env.n_debris();
-      }
-    }
-  fmt::print("{} trials: the relaxation equals the optimum in {}, is below the debris count in {}\n", trials,
-             tight, lowered);
-  EXPECT_GT(lowered, 0);
-}
-
 // No episode of any strategy exceeds its trial's bound, and trials.csv round-trips.
 TEST(Bounds, NoEpisodeExceedsItsTrialBoundAndTrialsCsvRoundTrips) {
   for (const char* name : {"paper", "tanker"}) {

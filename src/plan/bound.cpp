@@ -504,18 +504,6 @@ class RelaxedSearch {
   std::unordered_map<Key, std::vector<std::pair<double, double>>, KeyHash> m_seen;
 };
 
-// The relaxation solved from `ub` down to `floor`: the least target it could not refute
-// (refuting t proves that no mission of t visits exists; stops at a relaxed mission or the deadline).
-int relaxed_downward(const LegBounds& lb, const Config& c, const RelaxedState& root, int ub, int floor,
-                     const Deadline& dl, std::size_t memory_limit) {
-  RelaxedSearch rx(lb, c, dl, memory_limit);
-  while (ub > floor) {
-    if (rx.search(root, ub) != 0) break;  // a relaxed mission of ub visits, or out of time
-    --ub;
-  }
-  return ub;
-}
-
 // ---------------------------------------------------------------- the hazard-free model, searched
 
 RelaxedState relaxed_state(const Env& env, const LegBounds& lb) {
@@ -728,24 +716,6 @@ int replay(Env env, const std::vector<int>& actions, std::string* mission) {
 }
 }  // namespace
 
-int trial_relaxation_bound(const Config& config, std::shared_ptr<const Catalogue> catalogue,
-                           std::uint64_t scenario_seed, std::uint64_t hazard_seed, double time_limit_s) {
-  const auto t0 = Clock::now();
-  Env root(config, std::move(catalogue));
-  root.reset(scenario_seed, hazard_seed);
-  const Scenario& sc = root.scenario();
-  const LegBounds direct(sc, config, false), any(sc, config, true);
-  const std::vector<int> h = first_clear_attempts(root, std::min(config.env.max_steps, 64));
-  std::vector<char> detour_into(root.n_debris(), 0);
-  for (int j = 0; j < root.n_debris(); ++j) detour_into[j] = h[j] > 0;
-  const LegBounds lb(direct, any, detour_into);
-  const RelaxedState rs = relaxed_state(root, lb);
-  const Deadline dl{t0 +
-                    std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(time_limit_s))};
-  return relaxed_downward(lb, config, rs, remaining_visits_bound(lb, rs, config), 0, dl,
-                          BoundOptions{}.memory_limit_bytes);
-}
-
 int replay_hazard_free(const Config& config, std::shared_ptr<const Catalogue> catalogue, std::uint64_t seed,
                        const std::vector<int>& actions, std::string* mission) {
   return replay(hazard_free_start(config, std::move(catalogue), seed), actions, mission);
@@ -852,20 +822,12 @@ std::vector<TrialBoundResult> bound_trials(const Config& config, std::shared_ptr
     };
     bool timed_out = false;
     while (res.best_known < ub) {
-      const int r = search_at(res.best_known + 1, o.trial_upward_share * share);
+      const int r = search_at(res.best_known + 1, 0.7 * share);
       if (r == 0) ub = res.best_known;  // refuted: the best known is optimal
       if (r != 1) {
         timed_out = r == -1;
         break;  // refuted, out of time, or a sequence that did not replay (best + 1 not refuted)
       }
-    }
-    if (timed_out) {
-      // The trial's relaxation (its own tables: detours only into the debris that have a hazard to
-      // fly around), solved from its bound down with half of what is left of the share.
-      const double now = since(t1);
-      const Deadline dl{t1 + std::chrono::duration_cast<Clock::duration>(
-                                 std::chrono::duration<double>(now + 0.5 * std::max(0.0, share - now)))};
-      ub = relaxed_downward(lb, config, rs, ub, res.best_known, dl, o.memory_limit_bytes);
     }
     if (timed_out)
       while (ub > res.best_known + 1) {

@@ -126,9 +126,6 @@ struct BoundOptions {
   std::size_t memory_limit_bytes = 4ULL << 30;  // the dominance table stops growing beyond this
   int beam_width = 32, beam_depth = 8;          // the first best known mission
   int buckets = 28;
-  // per trial (bound_trials): the part of its share that the upward search (refuting best + 1)
-  // may use; the rest goes to the downward searches, relaxed then exact
-  double trial_upward_share = 0.7;
 };
 
 struct BoundResult {
@@ -180,13 +177,6 @@ struct TrialBoundResult {
                                                          const std::vector<std::uint64_t>& hazard_seeds,
                                                          const BoundOptions& options,
                                                          const BoundResult* case_bounds = nullptr);
-
-// The trial's relaxation alone (its tables: detour legs into the debris whose first attempt draws a
-// hazard, direct legs elsewhere), solved downward from its root bound for at most time_limit_s:
-// no action sequence of the trial visits more. bound_trials uses it when its exact search runs out.
-[[nodiscard]] int trial_relaxation_bound(const Config& config, std::shared_ptr<const Catalogue> catalogue,
-                                         std::uint64_t scenario_seed, std::uint64_t hazard_seed,
-                                         double time_limit_s);
 
 // Replays an action sequence in the trial (scenario seed, hazard seed); returns the debris visited
 // (throws std::logic_error if an action is masked or the episode ends on a failure).
