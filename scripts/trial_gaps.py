@@ -3,7 +3,9 @@
 
     scripts/trial_gaps.py TRIALS.csv EPISODES.csv [EPISODES.csv ...]
 
-TRIALS.csv is the trials.csv of `kessler bound --trials N`; each EPISODES.csv an episodes.csv of
+TRIALS.csv is the trials.csv of `kessler bound --trials N` (or a bounds.csv of `kessler bound`:
+then every trial of a case is compared with the case's best known and its bound for every
+trial); each EPISODES.csv an episodes.csv of
 `kessler eval` (or a record with its columns strategy, case, trial, hazard_seed, debris_visited).
 Episodes are matched to a trial row by (case, trial) and must share its hazard seed; episodes of
 trials without a row are left out. Prints per strategy the episodes matched, the mean debris, the
@@ -19,21 +21,23 @@ def main(argv):
     if len(argv) < 3:
         raise SystemExit(__doc__)
     trials = {}
+    per_case = False
     with open(argv[1], newline="") as f:
         for r in csv.DictReader(f):
-            trials[(int(r["case"]), int(r["trial"]))] = (int(r["best_known"]), int(r["upper_bound"]),
-                                                        r["hazard_seed"])
+            per_case = "trial" not in r
+            key = (int(r["case"]), None if per_case else int(r["trial"]))
+            trials[key] = (int(r["best_known"]), int(r["upper_bound"]), r.get("hazard_seed"))
     if not trials:
         raise SystemExit(f"trial_gaps.py: no rows in {argv[1]}")
     stats = defaultdict(lambda: [0, 0, 0, 0, 0, 0])  # episodes, debris, best, bound, above best, above bound
     for path in argv[2:]:
         with open(path, newline="") as f:
             for r in csv.DictReader(f):
-                key = (int(r["case"]), int(r["trial"]))
+                key = (int(r["case"]), None if per_case else int(r["trial"]))
                 if key not in trials:
                     continue
                 best, bound, hs = trials[key]
-                if r["hazard_seed"] != hs:
+                if hs is not None and r["hazard_seed"] != hs:
                     raise SystemExit(f"trial_gaps.py: {path}: case {key[0]} trial {key[1]} has hazard seed "
                                      f"{r['hazard_seed']}, the trial row {hs}")
                 d = int(r["debris_visited"])
@@ -45,7 +49,8 @@ def main(argv):
                 s[4] += d > best
                 s[5] += d > bound
     cases = len({c for c, _ in trials})
-    print(f"{len(trials)} trials of {cases} cases; mean best known {sum(v[0] for v in trials.values()) / len(trials):.2f},"
+    what = "cases" if per_case else f"trials of {cases} cases"
+    print(f"{len(trials)} {what}; mean best known {sum(v[0] for v in trials.values()) / len(trials):.2f},"
           f" mean bound {sum(v[1] for v in trials.values()) / len(trials):.2f}\n")
     print("| strategy | episodes | avg debris | best known (trial) | gap to best known | bound (trial) "
           "| gap to bound | episodes above the best known |")
