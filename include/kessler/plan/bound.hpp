@@ -39,11 +39,10 @@ class LegBounds {
   [[nodiscard]] double duration(int from, int to, double t) const {
     return m_dur[index(from, to, bucket(t))];
   }
-  // Earliest arrival [s] of the leg from -> to for a servicer at time t or later: the least
-  // (departure + duration) over the legs departing in t's bucket or later. Unlike t + duration it
-  // sees that a fast leg may depart only days later (the phasing's lead drifts slowly).
-  [[nodiscard]] double arrival(int from, int to, double t) const { return m_arr[index(from, to, bucket(t))]; }
-  // The time a relaxed state at time t reaches `to` at the earliest: both bounds together.
+  // The earliest time [s] a servicer at time t or later reaches `to`: the later of t + the least
+  // duration and the earliest arrival (the least departure + duration over the legs departing in
+  // t's bucket or later, which sees that a fast leg may depart only days later: the phasing's lead
+  // drifts slowly).
   [[nodiscard]] double arrive(int from, int to, double t) const {
     const std::size_t i = index(from, to, bucket(t));
     return std::max(t + m_dur[i], m_arr[i]);
