@@ -151,8 +151,9 @@ TEST(Bounds, LegBoundsAreBelowEveryDirectAndDetourLegTheModelFlies) {
         ASSERT_GE(d.dv, any.dv(from, to, t)) << from << " -> " << to << " at " << t << " detour " << dr;
         ASSERT_GE(t + d.duration, any.arrive(from, to, t))
             << from << " -> " << to << " at " << t << " detour " << dr;
-        if (dr == 0.0)
+        if (dr == 0.0) {
           ASSERT_GE(t + d.duration, direct.arrive(from, to, t)) << from << " -> " << to << " at " << t;
+        }
         ++dense;
       }
   }
