@@ -11,6 +11,7 @@
 
 #include "kessler/astro/elements.hpp"
 #include "kessler/eval/bounds.hpp"
+#include "kessler/plan/time_bound.hpp"
 #include "kessler/util/rng.hpp"
 
 using namespace kessler;
@@ -70,7 +71,7 @@ Env hazard_free(const Config& c, std::uint64_t seed) {
 
 // Reference: best_phasing (the model's own choice, itself checked against the brute force over
 // every k in test_mission) sampled densely inside each interval.
-TEST(Bounds, PhasingLowerBoundHoldsInsideItsIntervalAndIsTightAtAPoint) {
+TEST(Bounds, PhasingBoundsHoldInsideTheirIntervalAndAreTightAtAPoint) {
   const Config c = preset("paper");
   Rng rng(7);
   for (int trial = 0; trial < 200; ++trial) {
@@ -78,6 +79,9 @@ TEST(Bounds, PhasingLowerBoundHoldsInsideItsIntervalAndIsTightAtAPoint) {
     const double lo = 0.01 + 6.2 * rng.uniform();
     const double hi = std::min(astro::TWO_PI - 1e-3, lo + 0.3 * rng.uniform());
     const PhasingBound b = phasing_lower_bound(r, lo, hi, c);
+    // the cells of the time-expanded bound (every tenth interval: 1,024 cells each)
+    const PhasingBound cb =
+        trial % 10 == 0 ? PhasingCells(r, c).over(lo, hi) : PhasingBound{0.0, 0.0, INFINITY};
     for (int k = 0; k <= 200; ++k) {
       const double lead = lo + (hi - lo) * k / 200.0;
       const double gap = 2.0 * r * std::sin(0.5 * lead);
@@ -89,6 +93,12 @@ TEST(Bounds, PhasingLowerBoundHoldsInsideItsIntervalAndIsTightAtAPoint) {
       if (!p.feasible) continue;
       ASSERT_GE(p.dv, b.dv - 1e-12) << "r " << r << " lead " << lead << " in [" << lo << ", " << hi << "]";
       ASSERT_GE(p.time, b.time - 1e-6) << "r " << r << " lead " << lead;
+      // and the greatest time any choice in the interval takes
+      ASSERT_LE(p.time, b.time_max + 1e-6)
+          << "r " << r << " lead " << lead << " in [" << lo << ", " << hi << "]";
+      ASSERT_GE(p.dv, cb.dv - 1e-12) << "cells: r " << r << " lead " << lead;
+      ASSERT_GE(p.time, cb.time - 1e-6) << "cells: r " << r << " lead " << lead;
+      ASSERT_LE(p.time, cb.time_max + 1e-6) << "cells: r " << r << " lead " << lead;
     }
     // a single lead: the bound is the choice itself
     const PhasingChoice p = best_phasing(r, lo, c);
@@ -96,6 +106,7 @@ TEST(Bounds, PhasingLowerBoundHoldsInsideItsIntervalAndIsTightAtAPoint) {
     if (p.feasible && 2.0 * r * std::sin(0.5 * lo) >= c.transfer.phasing_gap_km) {
       EXPECT_NEAR(one.dv, p.dv, 1e-12);
       EXPECT_NEAR(one.time, p.time, 1e-6);
+      EXPECT_NEAR(one.time_max, p.time, 1e-6);
     }
   }
 }
@@ -167,6 +178,59 @@ TEST(Bounds, LegBoundsAreBelowEveryDirectAndDetourLegTheModelFlies) {
       EXPECT_GE(t + p.duration, direct.arrive(j, direct.depot_node(0), t));
     }
   }
+}
+
+// Reference: the model's transfer (plan_transfer, direct and with detour offsets), planned from
+// just before each crossing and from a third of a half orbit before it (the model waits for the
+// crossing either way), against the time-expanded bound's table of departures: the direct leg is
+// the model's own, every detour's dv is at least the table's and its arrival inside the table's
+// interval (its upper end matters too: the bound puts a detour's child only in the windows it meets).
+TEST(Bounds, DepartureLegsHoldEveryDirectAndDetourLegFromTheirCrossing) {
+  const Config c = preset("paper");
+  Env env(c, catalogue());
+  env.reset(test_scenario_seed(3), 1);
+  const Scenario& sc = env.scenario();
+  const int n = env.n_debris();
+  Rng rng(5);
+  int direct = 0, detours = 0, narrow = 0;
+  for (int pair = 0; pair < 30; ++pair) {
+    const int from = static_cast<int>(rng.uniform() * (n + 1)), to = static_cast<int>(rng.uniform() * n);
+    if (from == to) continue;
+    const CircularOrbit& A = from < n ? sc.debris[from].orbit : sc.depots[0];
+    const CircularOrbit& B = sc.debris[to].orbit;
+    const PhasingCells cells(B.a, c);
+    const DepartureLegs legs = departure_legs(A, B, c, &cells);
+    ASSERT_FALSE(legs.coplanar);
+    ASSERT_EQ(legs.detour_dv.size(), legs.dv.size());
+    for (std::size_t k = 0; k < legs.dv.size(); k += 3) {
+      const double tc = legs.t0 + static_cast<double>(k) * legs.half;
+      for (double t : {std::max(0.0, tc - 0.5), tc - legs.half / 3.0}) {
+        if (t < 0.0) continue;
+        const TransferPlan p = plan_transfer(A, B, t, c);
+        if (p.feasible) {
+          ASSERT_GE(p.dv, legs.dv[k]) << from << " -> " << to << " crossing " << k;
+          ASSERT_NEAR(p.dv, legs.dv[k], 1e-6);
+          ASSERT_NEAR(t + p.duration, tc + legs.dur[k], 0.01) << from << " -> " << to << " crossing " << k;
+          ++direct;
+        }
+        for (double dr : {-50.0, -31.5, -7.25, -0.25, 0.25, 3.0, 18.75, 50.0, 100.0 * rng.uniform() - 50.0}) {
+          const TransferPlan d = plan_transfer(A, B, t, c, dr);
+          if (!d.feasible) continue;
+          ASSERT_GE(d.dv, legs.detour_dv[k]) << from << " -> " << to << " crossing " << k << " detour " << dr;
+          ASSERT_GE(t + d.duration, tc + legs.detour_lo[k])
+              << from << " -> " << to << " crossing " << k << " detour " << dr;
+          ASSERT_LE(t + d.duration, tc + legs.detour_hi[k])
+              << from << " -> " << to << " crossing " << k << " detour " << dr;
+          ++detours;
+        }
+        narrow += legs.detour_hi[k] - legs.detour_lo[k] < 3.0 * 3600.0;
+      }
+    }
+  }
+  EXPECT_GT(direct, 1000);
+  EXPECT_GT(detours, 8000);
+  EXPECT_GT(narrow, direct / 2);  // the interval says something: mostly under three hours
+  fmt::print("{} direct legs, {} detours checked; {} detour intervals under 3 h\n", direct, detours, narrow);
 }
 
 // Reference: Kruskal's algorithm written here (every edge sorted, union-find), against the
@@ -247,8 +311,9 @@ TEST(Bounds, ExactSearchEqualsExhaustiveEnumerationOnSmallCases) {
   BoundOptions o;
   o.time_limit_s = 20.0;
   o.beam_width = 2;
-  o.beam_depth = 1;  // a weak first mission, so the search has to find the best one itself
-  int short_of_all = 0, found_by_search = 0;
+  o.beam_depth = 1;        // a weak first mission, so the search has to find the best one itself
+  o.time_windows_s = 0.0;  // and no time-expanded bound to start it at the optimum (checked below)
+  int short_of_all = 0, found_by_search = 0, tight_time_bounds = 0;
   for (const char* name : {"paper", "tanker", "coplanar-depot"})
     for (int n : {5, 6, 8})
       for (int k = 0; k < 2; ++k) {
@@ -263,12 +328,27 @@ TEST(Bounds, ExactSearchEqualsExhaustiveEnumerationOnSmallCases) {
         EXPECT_EQ(r.hazard_free_bound, truth);
         EXPECT_GE(r.upper_bound, truth);
         EXPECT_EQ(replay_hazard_free(c, catalogue(), seed, r.best_actions), truth);
+        // the bounds that follow time, alone (bound_case takes the least of them and the others),
+        // at a few window widths: the crossings a window can depart at are the delicate part
+        const Env start = hazard_free(c, seed);
+        const Scenario& sc = start.scenario();
+        for (double w : {300.0, 900.0, 3600.0}) {
+          TimeBoundOptions to;
+          to.window_s = w;
+          const TimeBoundResult tb = time_expanded_bounds(sc, c, to);
+          const int direct = tb.hazard_free;
+          EXPECT_GE(direct, truth) << "window " << w;
+          EXPECT_GE(tb.every_trial, direct) << "window " << w;
+          tight_time_bounds += direct == truth;
+        }
         short_of_all += truth < n;
         found_by_search += r.best_source == "search";
       }
   EXPECT_GT(short_of_all, 3);  // the cases are not all "visit everything"
-  fmt::print("{} of the small cases cannot visit every debris, {} optima found by the search itself\n",
-             short_of_all, found_by_search);
+  fmt::print(
+      "{} of the small cases cannot visit every debris, {} optima found by the search itself, "
+      "{} of the time-expanded bounds equal to the optimum\n",
+      short_of_all, found_by_search, tight_time_bounds);
 }
 
 // No episode of any strategy, hazards included, exceeds its case's upper bound.
@@ -288,9 +368,22 @@ TEST(Bounds, NoEpisodeOfAnyStrategyExceedsTheUpperBound) {
       bj.progress = false;
       bj.options = o;
       const auto bounds = bound_cases(c, bj);
+      // the time-expanded bound alone (at 2 s per case bound_case stops it before it ends for n = 50;
+      // on tanker with n = 50 it takes tens of seconds: left out here)
+      std::vector<int> time_bound(cases, n);
+      for (int k = 0; k < cases && !(n == 50 && std::string(name) == "tanker"); ++k) {
+        const TimeBoundResult tb = time_expanded_bounds(hazard_free(c, test_scenario_seed(k)).scenario(), c);
+        ASSERT_TRUE(tb.complete);
+        if (n == 50) {
+          EXPECT_LT(tb.every_trial, 25) << "paper case " << k;
+        }  // 13-17 on the first test cases
+        time_bound[k] = tb.every_trial;
+      }
       for (const auto& e : episodes) {
         const BoundResult& b = bounds[e.test_case];
         ASSERT_LE(e.debris_visited, b.upper_bound)
+            << name << " n=" << n << " " << e.strategy << " case " << e.test_case << " trial " << e.trial;
+        ASSERT_LE(e.debris_visited, time_bound[e.test_case])
             << name << " n=" << n << " " << e.strategy << " case " << e.test_case << " trial " << e.trial;
         ASSERT_GE(b.upper_bound, b.best_known);
         ASSERT_GE(b.hazard_free_bound, b.best_known);
@@ -315,6 +408,7 @@ TEST(Bounds, TrialSearchEqualsExhaustiveEnumerationWithHazards) {
         const auto res = bound_trials(c, catalogue(), 300 + k, seed, hs, o);
         ASSERT_EQ(res.size(), hs.size());
         const int hazard_free_truth = exhaustive(hazard_free(c, seed));
+        const int time_bound = time_expanded_bounds(hazard_free(c, seed).scenario(), c).every_trial;
         for (std::size_t t = 0; t < hs.size(); ++t) {
           SCOPED_TRACE(fmt::format("{} n={} case {} hazard seed {}", name, n, 300 + k, hs[t]));
           Env env(c, catalogue());
@@ -327,6 +421,7 @@ TEST(Bounds, TrialSearchEqualsExhaustiveEnumerationWithHazards) {
           EXPECT_EQ(mission, r.mission);
           EXPECT_LE(r.best_known, truth);
           EXPECT_GE(r.upper_bound, truth);
+          EXPECT_GE(time_bound, truth);  // the time-expanded bound with detours holds for every trial
           EXPECT_TRUE(r.proven) << r.best_known << " " << r.upper_bound << " " << truth << " " << r.mission;
           if (r.proven) { EXPECT_EQ(r.best_known, truth); }
           ++trials;

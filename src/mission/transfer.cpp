@@ -143,7 +143,7 @@ OptionAt option_at(double r, double lead, int k, bool catch_up, const Config& c)
 PhasingBound phasing_lower_bound(double r, double lo, double hi, const Config& c) {
   PhasingBound b;
   const double no_phasing = 2.0 * std::asin(std::min(1.0, c.transfer.phasing_gap_km / (2.0 * r)));
-  if (lo <= no_phasing || hi >= TWO_PI - no_phasing) return b;  // a lead that needs no phasing
+  const bool zero = lo <= no_phasing || hi >= TWO_PI - no_phasing;  // a lead that needs no phasing
   const double lambda = c.lambda();
   const int kmax = c.transfer.k_max;
   // Least "greatest cost over the interval" among options feasible at both ends (so throughout).
@@ -162,6 +162,7 @@ PhasingBound phasing_lower_bound(double r, double lo, double hi, const Config& c
       if (e.lo.feasible && e.hi.feasible) u = std::min(u, (cu ? e.hi.dv : e.lo.dv) + lambda * e.lo.time);
     }
   b.dv = b.time = std::numeric_limits<double>::infinity();
+  b.time_max = 0.0;
   for (int f = 0; f < 2; ++f)
     for (int k = 1; k <= kmax; ++k) {
       const bool cu = f == 0;
@@ -172,8 +173,10 @@ PhasingBound phasing_lower_bound(double r, double lo, double hi, const Config& c
       if (dv_min + lambda * t_min > u * (1.0 + 1e-12) + 1e-12) continue;  // never the cheapest here
       b.dv = std::min(b.dv, dv_min);
       b.time = std::min(b.time, t_min);
+      b.time_max = std::max(b.time_max, e.lo.time);  // both families' time falls with the lead
     }
   if (!std::isfinite(b.time)) b.time = 0.0;
+  if (zero) b.dv = b.time = 0.0;
   return b;
 }
 

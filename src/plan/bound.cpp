@@ -13,6 +13,7 @@
 #include "kessler/astro/elements.hpp"
 #include "kessler/plan/episode.hpp"
 #include "kessler/plan/planner.hpp"
+#include "kessler/plan/time_bound.hpp"
 
 namespace kessler {
 
@@ -28,9 +29,10 @@ constexpr double DETOUR_GRID_KM = 0.25;
 double service_s(const Config& c) { return c.depot.service_time_h * 3600.0; }
 bool tanker_mode(const Config& c) { return c.depot.refuel == "tanker"; }
 
-// Least dv of a detour's Hohmann part (leg to r_to + dr, then the coplanar correction back) over
-// dr in [-max, max], on a grid of DETOUR_GRID_KM lowered by twice the largest step between grid
-// neighbours (the function is smooth: it cannot dip further between two grid points).
+}  // namespace
+
+// On a grid of DETOUR_GRID_KM, lowered by twice the largest step between grid neighbours (the
+// function is smooth: it cannot dip further between two grid points).
 double detour_hohmann_dv(double r_from, double r_to, double theta, double max_km) {
   double best = INF, worst_step = 0.0, prev = NAN;
   for (double dr = -max_km; dr <= max_km + 1e-9; dr += DETOUR_GRID_KM) {
@@ -42,7 +44,6 @@ double detour_hohmann_dv(double r_from, double r_to, double theta, double max_km
   }
   return std::max(0.0, best - 2.0 * worst_step);
 }
-}  // namespace
 
 // ---------------------------------------------------------------- leg bounds
 
@@ -884,6 +885,22 @@ BoundResult bound_case(const Config& config, std::shared_ptr<const Catalogue> ca
   root.set_recording(false);
   const RelaxedState rs = relaxed_state(root, direct);
   int hf = remaining_visits_bound(direct, rs, config);
+  // the bounds that follow time (every leg from the crossing it departs at): hazard-free, and with
+  // every detour a hazard can force; each caps its search's first target
+  int time_ub = start.n_debris();
+  if (o.time_windows_s > 0.0) {
+    TimeBoundOptions to;
+    to.window_s = o.time_windows_s;
+    to.time_limit_s = 0.5 * o.time_limit_s;  // the searches need the rest
+    const TimeBoundResult tb = time_expanded_bounds(start.scenario(), config, to);
+    const int t_hf = tb.hazard_free;
+    time_ub = tb.every_trial;
+    if (t_hf < res.best_known || time_ub < t_hf)
+      throw std::logic_error(
+          fmt::format("bound: the time-expanded bounds {} and {} contradict a mission of {}", t_hf, time_ub,
+                      res.best_known));
+    hf = std::min(hf, t_hf);
+  }
   {
     Deadline dl{t0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(0.6 * limit))};
     // the trial search with no hazards: every visit direct (first hazard-free attempt 0)
@@ -905,7 +922,7 @@ BoundResult bound_case(const Config& config, std::shared_ptr<const Catalogue> ca
   }
   // 3. every trial: the relaxation with detours, solved from its bound down
   const RelaxedState ra = relaxed_state(root, any);
-  int ub = std::max(res.best_known, remaining_visits_bound(any, ra, config));
+  int ub = std::max(res.best_known, std::min(time_ub, remaining_visits_bound(any, ra, config)));
   {
     Deadline dl{t0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(limit))};
     RelaxedSearch rx(any, config, dl, o.memory_limit_bytes);

@@ -112,8 +112,10 @@ struct PhasingChoice {
 // least cost there is at most the greatest cost of an option feasible throughout. The bound is
 // the least endpoint value over those options (docs/bounds.md). Both are 0 when the interval
 // holds a lead needing no phasing; dv is infinite when no option is feasible anywhere.
+// `time_max` is at least the phasing time of any option the model can choose in the interval (0
+// when none needs phasing there).
 struct PhasingBound {
-  double dv = 0.0, time = 0.0;
+  double dv = 0.0, time = 0.0, time_max = 0.0;
 };
 [[nodiscard]] PhasingBound phasing_lower_bound(double r, double lead_lo, double lead_hi,
                                                const Config& config);

@@ -23,6 +23,10 @@ namespace kessler {
 // T_max). With detours (the bound for trials with hazards) a leg into a debris may also be any
 // collision-avoidance detour of the model (offset up to max_detour_km either side): its Hohmann
 // part is bounded over the offset and its phasing over the interval of leads it can arrive with.
+// A lower bound of a detour's Hohmann part (the leg to r_to + dr with the plane change theta, then
+// the coplanar correction back to r_to) over every offset dr in [-max_km, max_km].
+[[nodiscard]] double detour_hohmann_dv(double r_from, double r_to, double theta, double max_km);
+
 class LegBounds {
  public:
   LegBounds(const Scenario& scenario, const Config& config, bool with_detours, int buckets = 28);
@@ -125,6 +129,8 @@ struct BoundOptions {
   std::size_t memory_limit_bytes = 4ULL << 30;  // the dominance table stops growing beyond this
   int beam_width = 32, beam_depth = 8;          // the first best known mission
   int buckets = 28;
+  // window of the bounds that follow time (time_bound.hpp) [s]; 0: not used
+  double time_windows_s = 900.0;
 };
 
 struct BoundResult {
