@@ -397,7 +397,7 @@ TEST(Bounds, NoEpisodeOfAnyStrategyExceedsTheUpperBound) {
 TEST(Bounds, TrialSearchEqualsExhaustiveEnumerationWithHazards) {
   BoundOptions o;
   o.time_limit_s = 30.0;
-  int trials = 0, proven = 0, above_hazard_free = 0, with_detour = 0, tighter_per_trial = 0;
+  int trials = 0, proven = 0, above_hazard_free = 0, with_detour = 0;
   for (const char* name : {"paper", "tanker"})
     for (int n : {4, 5})
       for (int k = 0; k < 2; ++k) {
@@ -409,7 +409,6 @@ TEST(Bounds, TrialSearchEqualsExhaustiveEnumerationWithHazards) {
         ASSERT_EQ(res.size(), hs.size());
         const int hazard_free_truth = exhaustive(hazard_free(c, seed));
         const int time_bound = time_expanded_bounds(hazard_free(c, seed).scenario(), c).every_trial;
-        const TimeExpandedBound teb(hazard_free(c, seed).scenario(), c);
         for (std::size_t t = 0; t < hs.size(); ++t) {
           SCOPED_TRACE(fmt::format("{} n={} case {} hazard seed {}", name, n, 300 + k, hs[t]));
           Env env(c, catalogue());
@@ -423,13 +422,6 @@ TEST(Bounds, TrialSearchEqualsExhaustiveEnumerationWithHazards) {
           EXPECT_LE(r.best_known, truth);
           EXPECT_GE(r.upper_bound, truth);
           EXPECT_GE(time_bound, truth);  // the time-expanded bound with detours holds for every trial
-          // and the trial's own: detours only into the debris whose first attempt draws a hazard
-          std::vector<char> into(static_cast<std::size_t>(n));
-          for (int j = 0; j < n; ++j) into[static_cast<std::size_t>(j)] = env.hazard_on_attempt(j, 0);
-          const int trial_time_bound = teb.solve(true, &into);
-          EXPECT_GE(trial_time_bound, truth);
-          EXPECT_LE(trial_time_bound, time_bound);
-          tighter_per_trial += trial_time_bound < time_bound;
           EXPECT_TRUE(r.proven) << r.best_known << " " << r.upper_bound << " " << truth << " " << r.mission;
           if (r.proven) { EXPECT_EQ(r.best_known, truth); }
           ++trials;
@@ -438,10 +430,8 @@ TEST(Bounds, TrialSearchEqualsExhaustiveEnumerationWithHazards) {
           with_detour += mission.find("CA_") != std::string::npos;
         }
       }
-  fmt::print(
-      "{} trials, {} proven, {} above the hazard-free optimum, {} best missions with a detour, {} trials' "
-      "time-expanded bounds below the one for every trial\n",
-      trials, proven, above_hazard_free, with_detour, tighter_per_trial);
+  fmt::print("{} trials, {} proven, {} above the hazard-free optimum, {} best missions with a detour\n",
+             trials, proven, above_hazard_free, with_detour);
   EXPECT_GT(with_detour, 0);  // the detours are searched, not only the direct legs
 }
 

@@ -745,14 +745,6 @@ std::vector<TrialBoundResult> bound_trials(const Config& config, std::shared_ptr
         fmt::format("bound: at most 128 debris per scenario (scenario.n_debris = {})", hf.n_debris()));
   const LegBounds direct(hf.scenario(), config, false, o.buckets);
   const LegBounds any(hf.scenario(), config, true, o.buckets);
-  // the time-expanded bound's tables, solved per trial with its own detours (a fifth of the time)
-  std::unique_ptr<TimeExpandedBound> teb;
-  if (o.time_windows_s > 0.0) {
-    TimeBoundOptions to;
-    to.window_s = o.time_windows_s;
-    to.time_limit_s = 0.1 * o.time_limit_s;
-    teb = std::make_unique<TimeExpandedBound>(hf.scenario(), config, to);
-  }
   const int cap = config.env.max_steps;
   std::vector<TrialBoundResult> out;
   for (std::size_t t = 0; t < hazard_seeds.size(); ++t) {
@@ -806,14 +798,6 @@ std::vector<TrialBoundResult> bound_trials(const Config& config, std::shared_ptr
     const RelaxedState rs = relaxed_state(root, lb);
     int ub = std::max(res.best_known, remaining_visits_bound(lb, rs, config));
     if (case_bounds) ub = std::max(res.best_known, std::min(ub, case_bounds->upper_bound));
-    if (teb) {
-      const int tb = teb->solve(true, &detour_into, 0.1 * share);
-      if (tb >= 0 && tb < res.best_known)
-        throw std::logic_error(
-            fmt::format("bound: case {} trial {}: the time-expanded bound {} is below a sequence of {}",
-                        test_case, t, tb, res.best_known));
-      if (tb >= 0) ub = std::max(res.best_known, std::min(ub, tb));
-    }
     std::uint64_t nodes = 0;
     // Upward first (most of the time goes to refuting best + 1, which proves the best optimal):
     // each target found raises the best known; then, if time ran out before a refutation, downward

@@ -132,9 +132,8 @@ struct Cell {
 
 // The dynamic programme over the visits, with or without the detours; -1 when stopped by `late`.
 template <class Late>
-int solve_programme(const std::vector<DepartureLegs>& legs, int n, int n_depots, const Config& c,
-                    const TimeBoundOptions& o, bool detours, const std::vector<char>* detour_into,
-                    const Late& late) {
+int solve(const std::vector<DepartureLegs>& legs, int n, int n_depots, const Config& c,
+          const TimeBoundOptions& o, bool detours, const Late& late) {
   const int nodes = n + n_depots, NONE = nodes;
   const double t_max = c.t_max(), F = c.dv_max(), service = c.depot.service_time_h * 3600.0;
   const bool tanker = c.depot.refuel == "tanker";
@@ -153,10 +152,9 @@ int solve_programme(const std::vector<DepartureLegs>& legs, int n, int n_depots,
   auto each_leg = [&](int from, int to, int w, auto&& fn) {
     const DepartureLegs& p = legs[static_cast<std::size_t>(from) * nodes + to];
     const double lo = w * o.window_s, hi = (w + 1) * o.window_s;
-    const bool detour = detours && to < n && (!detour_into || (*detour_into)[static_cast<std::size_t>(to)]);
     if (p.coplanar) {  // a departure at once: any arrival from then on
       fn(lo + p.hohmann_tof, INF, p.hohmann_dv);
-      if (detour && p.detour_hohmann < INF) fn(lo + p.detour_tof, INF, p.detour_hohmann);
+      if (detours && p.detour_hohmann < INF) fn(lo + p.detour_tof, INF, p.detour_hohmann);
       return;
     }
     if (p.dv.empty()) return;
@@ -166,7 +164,7 @@ int solve_programme(const std::vector<DepartureLegs>& legs, int n, int n_depots,
     for (int k = k_lo; k <= k_hi; ++k) {
       const double tc = p.t0 + k * p.half;
       fn(tc + p.dur[k], tc + p.dur[k], p.dv[k]);
-      if (detour && !p.detour_dv.empty()) fn(tc + p.detour_lo[k], tc + p.detour_hi[k], p.detour_dv[k]);
+      if (detours && !p.detour_dv.empty()) fn(tc + p.detour_lo[k], tc + p.detour_hi[k], p.detour_dv[k]);
     }
   };
   // children: into every window the arrival interval meets (those by T_max)
@@ -233,61 +231,43 @@ int solve_programme(const std::vector<DepartureLegs>& legs, int n, int n_depots,
 }
 }  // namespace
 
-TimeExpandedBound::TimeExpandedBound(const Scenario& sc, const Config& c, const TimeBoundOptions& o)
-    : m_config(c),
-      m_options(o),
-      m_n(static_cast<int>(sc.debris.size())),
-      m_depots(static_cast<int>(sc.depots.size())) {
+TimeBoundResult time_expanded_bounds(const Scenario& sc, const Config& c, const TimeBoundOptions& o) {
   if (!(o.window_s > 0.0))
     throw std::invalid_argument(
         fmt::format("time_expanded_bounds: the window must be positive (got {} s)", o.window_s));
   const auto start = std::chrono::steady_clock::now();
-  const int nodes = m_n + m_depots;
+  const int n = static_cast<int>(sc.debris.size());
+  const int n_depots = static_cast<int>(sc.depots.size());
+  const int nodes = n + n_depots;
   auto orbit = [&](int node) -> const CircularOrbit& {
-    return node < m_n ? sc.debris[node].orbit : sc.depots[node - m_n];
+    return node < n ? sc.debris[node].orbit : sc.depots[node - n];
   };
   std::vector<PhasingCells> cells;
-  cells.reserve(static_cast<std::size_t>(m_n));
-  for (int j = 0; j < m_n; ++j) cells.emplace_back(sc.debris[j].orbit.a, c);
-  m_legs.resize(static_cast<std::size_t>(nodes) * nodes);
-  for (int a = 0; a < nodes; ++a) {
-    if (std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() > o.time_limit_s) {
-      m_complete = false;
-      m_legs.clear();
-      return;
-    }
-    for (int b = 0; b < nodes; ++b)
-      if (a != b && (a < m_n || b < m_n))
-        m_legs[static_cast<std::size_t>(a) * nodes + b] =
-            departure_legs(orbit(a), orbit(b), c, b < m_n ? &cells[static_cast<std::size_t>(b)] : nullptr);
-  }
-}
-
-int TimeExpandedBound::solve(bool detours, const std::vector<char>* detour_into, double time_limit_s) const {
-  if (!m_complete) return -1;
-  if (detour_into && detour_into->size() != static_cast<std::size_t>(m_n))
-    throw std::invalid_argument("TimeExpandedBound::solve: one flag per debris");
-  const auto start = std::chrono::steady_clock::now();
-  auto late = [&] {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() > time_limit_s;
-  };
-  return solve_programme(m_legs, m_n, m_depots, m_config, m_options, detours, detour_into, late);
-}
-
-TimeBoundResult time_expanded_bounds(const Scenario& sc, const Config& c, const TimeBoundOptions& o) {
-  const auto start = std::chrono::steady_clock::now();
+  cells.reserve(static_cast<std::size_t>(n));
+  for (int j = 0; j < n; ++j) cells.emplace_back(sc.debris[j].orbit.a, c);
   auto seconds = [&] {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   };
-  const int n = static_cast<int>(sc.debris.size());
+  auto late = [&] { return seconds() > o.time_limit_s; };
   TimeBoundResult res;
-  const TimeExpandedBound tb(sc, c, o);
-  res.hazard_free = tb.solve(false, nullptr, o.time_limit_s - seconds());
-  res.every_trial = res.hazard_free < 0 ? -1 : tb.solve(true, nullptr, o.time_limit_s - seconds());
-  if (res.every_trial < 0) {  // stopped: it says nothing
+  auto stopped = [&] {
     res.hazard_free = res.every_trial = n;
     res.complete = false;
+    res.seconds = seconds();
+    return res;
+  };
+  std::vector<DepartureLegs> legs(static_cast<std::size_t>(nodes) * nodes);
+  for (int a = 0; a < nodes; ++a) {
+    if (late()) return stopped();
+    for (int b = 0; b < nodes; ++b)
+      if (a != b && (a < n || b < n))
+        legs[static_cast<std::size_t>(a) * nodes + b] =
+            departure_legs(orbit(a), orbit(b), c, b < n ? &cells[static_cast<std::size_t>(b)] : nullptr);
   }
+  res.hazard_free = solve(legs, n, n_depots, c, o, false, late);
+  if (res.hazard_free < 0) return stopped();
+  res.every_trial = solve(legs, n, n_depots, c, o, true, late);
+  if (res.every_trial < 0) return stopped();
   res.seconds = seconds();
   return res;
 }

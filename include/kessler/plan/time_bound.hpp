@@ -59,28 +59,6 @@ struct TimeBoundResult {
   double seconds = 0.0;
 };
 
-// The programme's tables for one scenario, solved for the hazard-free model, for every trial, or
-// for one trial (detours only into the debris whose first attempt draws a hazard: every attempt at
-// the others flies direct).
-class TimeExpandedBound {
- public:
-  // the tables (options.time_limit_s bounds their construction: complete() says whether it ended)
-  TimeExpandedBound(const Scenario& scenario, const Config& config, const TimeBoundOptions& options = {});
-  [[nodiscard]] bool complete() const { return m_complete; }
-  // No mission visits more: without detours (hazard-free), with a detour possible into every debris
-  // (detour_into null) or into the flagged ones. -1 when not complete or stopped after time_limit_s.
-  [[nodiscard]] int solve(bool detours, const std::vector<char>* detour_into = nullptr,
-                          double time_limit_s = std::numeric_limits<double>::infinity()) const;
-
- private:
-  Config m_config;
-  TimeBoundOptions m_options;
-  int m_n = 0, m_depots = 0;
-  bool m_complete = true;
-  std::vector<DepartureLegs> m_legs;
-};
-
-// Both bounds of a scenario (hazard-free and every trial) within options.time_limit_s.
 [[nodiscard]] TimeBoundResult time_expanded_bounds(const Scenario& scenario, const Config& config,
                                                    const TimeBoundOptions& options = {});
 
