@@ -20,11 +20,8 @@ constexpr double INF = std::numeric_limits<double>::infinity();
 constexpr double DV_SLACK = 1e-9;       // km/s, as LegBounds
 constexpr double TIME_SLACK = 1e-3;     // s
 constexpr double CROSSING_SLACK = 1.0;  // s: a crossing this close to a window's edge counts on both sides
-}  // namespace
-
-namespace {
 constexpr double CELL = astro::TWO_PI / PhasingCells::CELLS;
-}
+}  // namespace
 
 PhasingCells::PhasingCells(double r, const Config& c) : m_cells(CELLS) {
   for (int i = 0; i < CELLS; ++i)
