@@ -199,7 +199,7 @@ TEST(Bounds, DepartureLegsHoldEveryDirectAndDetourLegFromTheirCrossing) {
     const CircularOrbit& A = from < n ? sc.debris[from].orbit : sc.depots[0];
     const CircularOrbit& B = sc.debris[to].orbit;
     const PhasingCells cells(B.a, c);
-    const DepartureLegs legs = departure_legs(A, B, c, &cells);
+    const DepartureLegs legs = departure_legs(A, B, c, true, &cells);
     ASSERT_FALSE(legs.coplanar);
     ASSERT_EQ(legs.detour_dv.size(), legs.dv.size());
     for (std::size_t k = 0; k < legs.dv.size(); k += 3) {
@@ -231,6 +231,48 @@ TEST(Bounds, DepartureLegsHoldEveryDirectAndDetourLegFromTheirCrossing) {
   EXPECT_GT(detours, 8000);
   EXPECT_GT(narrow, direct / 2);  // the interval says something: mostly under three hours
   fmt::print("{} direct legs, {} detours checked; {} detour intervals under 3 h\n", direct, detours, narrow);
+}
+
+// Reference: the leg tables built pair by pair (each pair's crossings enumerated by itself, as the
+// per-trial bounds and the benchmarks build them) against the tables bound_case builds from the
+// case's one DepartureTable, entry by entry and bit for bit; the time-expanded bound from the
+// table against the one that enumerates its own; a table of another scenario is refused.
+TEST(Bounds, TablesFromTheSharedDeparturesEqualThoseBuiltPairByPair) {
+  for (const char* name : {"paper", "coplanar-depot"}) {
+    const Config c = small(name, 20);
+    Env env(c, catalogue());
+    env.reset(test_scenario_seed(3), 1);
+    const DepartureTable departures(env.scenario(), c);
+    ASSERT_EQ(departures.nodes(), env.n_debris() + static_cast<int>(env.scenario().depots.size()));
+    for (bool detours : {false, true}) {
+      const LegBounds own(env.scenario(), c, detours), shared(env.scenario(), departures, c, detours);
+      int finite = 0;
+      for (int b = 0; b < 28; ++b)
+        for (int x = 0; x < own.nodes(); ++x)
+          for (int y = 0; y < own.nodes(); ++y) {
+            const double t = b * c.t_max() / 28;
+            ASSERT_EQ(own.dv_at(x, y, b), shared.dv_at(x, y, b))
+                << name << " " << x << " -> " << y << " " << b;
+            ASSERT_EQ(own.duration_at(x, y, b), shared.duration_at(x, y, b));
+            ASSERT_EQ(own.arrive(x, y, t), shared.arrive(x, y, t));
+            finite += own.dv_at(x, y, b) < INFINITY;
+          }
+      EXPECT_GT(finite, 28 * env.n_debris() * env.n_debris() / 2) << name;
+    }
+    const TimeBoundResult a = time_expanded_bounds(env.scenario(), c),
+                          b = time_expanded_bounds(departures, c);
+    EXPECT_EQ(a.hazard_free, b.hazard_free) << name;
+    EXPECT_EQ(a.every_trial, b.every_trial) << name;
+    EXPECT_TRUE(a.complete && b.complete);
+    EXPECT_GT(b.memory_bytes, 0u);
+  }
+  const Config c = preset("paper");
+  Config small_c = small("paper", 8);
+  Env big(c, catalogue()), little(small_c, catalogue());
+  big.reset(test_scenario_seed(0), 1);
+  little.reset(test_scenario_seed(0), 1);
+  const DepartureTable other(little.scenario(), small_c);
+  EXPECT_THROW((void)LegBounds(big.scenario(), other, c, true), std::invalid_argument);
 }
 
 // Reference: Kruskal's algorithm written here (every edge sorted, union-find), against the

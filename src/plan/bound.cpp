@@ -19,41 +19,33 @@ namespace kessler {
 
 namespace {
 constexpr double INF = std::numeric_limits<double>::infinity();
-// Rounding allowances: a bound is lowered by these so that the float arithmetic of the model
-// (a departure evaluated half a second before its crossing) can never put a real leg below it.
-constexpr double DV_SLACK = 1e-9;    // km/s
-constexpr double TIME_SLACK = 1e-3;  // s
-constexpr int LEAD_GROUP = 4;        // crossings whose detour leads share one phasing bound
-constexpr double DETOUR_GRID_KM = 0.25;
+constexpr double TIME_SLACK = BOUND_TIME_SLACK;
+constexpr int LEAD_GROUP = 4;  // crossings whose detour leads share one phasing bound
 
 double service_s(const Config& c) { return c.depot.service_time_h * 3600.0; }
 bool tanker_mode(const Config& c) { return c.depot.refuel == "tanker"; }
 
 }  // namespace
 
-// On a grid of DETOUR_GRID_KM, lowered by twice the largest step between grid neighbours (the
-// function is smooth: it cannot dip further between two grid points).
-double detour_hohmann_dv(double r_from, double r_to, double theta, double max_km) {
-  double best = INF, worst_step = 0.0, prev = NAN;
-  for (double dr = -max_km; dr <= max_km + 1e-9; dr += DETOUR_GRID_KM) {
-    const double h = astro::hohmann_plane_change(r_from, r_to + dr, theta).dv_total +
-                     (dr == 0.0 ? 0.0 : astro::hohmann(r_to + dr, r_to).dv_total);
-    best = std::min(best, h);
-    if (!std::isnan(prev)) worst_step = std::max(worst_step, std::abs(h - prev));
-    prev = h;
-  }
-  return std::max(0.0, best - 2.0 * worst_step);
-}
-
 // ---------------------------------------------------------------- leg bounds
 
 LegBounds::LegBounds(const Scenario& sc, const Config& c, bool with_detours, int buckets)
+    : LegBounds(sc, nullptr, c, with_detours, buckets) {}
+
+LegBounds::LegBounds(const Scenario& sc, const DepartureTable& departures, const Config& c, bool with_detours,
+                     int buckets)
+    : LegBounds(sc, &departures, c, with_detours, buckets) {}
+
+LegBounds::LegBounds(const Scenario& sc, const DepartureTable* departures, const Config& c, bool with_detours,
+                     int buckets)
     : m_n(static_cast<int>(sc.debris.size())),
       m_nodes(m_n + static_cast<int>(sc.depots.size())),
       m_buckets(std::max(1, buckets)),
       m_t_max(c.t_max()),
       m_width(c.t_max() / std::max(1, buckets)),
       m_detours(with_detours) {
+  if (departures && (departures->n_debris() != m_n || departures->nodes() != m_nodes))
+    throw std::invalid_argument("LegBounds: the departure table is of another scenario");
   const std::size_t size = static_cast<std::size_t>(m_nodes) * m_nodes * m_buckets;
   m_dv.assign(size, INF);
   m_dur.assign(size, INF);
@@ -62,8 +54,11 @@ LegBounds::LegBounds(const Scenario& sc, const Config& c, bool with_detours, int
     return node < m_n ? sc.debris[node].orbit : sc.depots[node - m_n];
   };
   for (int a = 0; a < m_nodes; ++a)
-    for (int b = 0; b < m_nodes; ++b)
-      if (a != b && (a < m_n || b < m_n)) fill_pair(a, b, orbit(a), orbit(b), c);
+    for (int b = 0; b < m_nodes; ++b) {
+      if (a == b || (a >= m_n && b >= m_n)) continue;
+      if (departures) fill_pair(a, b, (*departures)(a, b), orbit(b).a, c);
+      else fill_pair(a, b, departure_legs(orbit(a), orbit(b), c, with_detours && b < m_n), orbit(b).a, c);
+    }
 }
 
 LegBounds::LegBounds(const LegBounds& direct, const LegBounds& any, const std::vector<char>& detour_into)
@@ -89,7 +84,7 @@ int LegBounds::bucket(double t) const {
   return std::min(m_buckets - 1, static_cast<int>(t / m_width));
 }
 
-void LegBounds::fill_pair(int from, int to, const CircularOrbit& A, const CircularOrbit& B, const Config& c) {
+void LegBounds::fill_pair(int from, int to, const DepartureLegs& p, double r_to, const Config& c) {
   // Per bucket, the least dv and duration of the legs departing in it; suffix minima below.
   // t_dep: no real departure of the legs it stands for is earlier (their duration counts from it).
   std::vector<double> dv(m_buckets, INF), dur(m_buckets, INF), arr(m_buckets, INF);
@@ -100,58 +95,36 @@ void LegBounds::fill_pair(int from, int to, const CircularOrbit& A, const Circul
     dur[b] = std::min(dur[b], time);
     arr[b] = std::min(arr[b], t_dep + time);
   };
-  const auto leg = transfer_leg(A, B);
   const bool detour = m_detours && to < m_n;
-  const double max_km = c.hazard.max_detour_km;
-  const Vec3 nodes = A.h.cross(B.h);
-  const double theta = std::atan2(nodes.norm(), std::clamp(A.h.dot(B.h), -1.0, 1.0));  // as the model's
-  double detour_dv = 0.0, detour_time = 0.0;
-  if (detour) {
-    detour_dv = detour_hohmann_dv(A.a, B.a, std::min(theta, astro::PI), max_km);
-    detour_time = astro::hohmann_plane_change(A.a, B.a - max_km, std::min(theta, astro::PI)).tof +
-                  astro::hohmann(B.a - max_km, B.a).tof;
-  }
-  if (!(theta > c.transfer.plane_tolerance_rad)) {
-    // Coplanar: departure at once, any lead can arrive; only the Hohmann parts are bounded.
+  if (detour && p.lead_lo.size() != p.dv.size())
+    throw std::invalid_argument("LegBounds: the departures hold no detours");
+  if (p.coplanar) {
+    // departure at once, any lead can arrive; only the Hohmann parts are bounded
     for (int b = 0; b < m_buckets; ++b) {
-      add(b * m_width, leg.dv_total, leg.tof);
-      if (detour) add(b * m_width, detour_dv, detour_time);
+      add(b * m_width, p.hohmann_dv, p.hohmann_tof);
+      if (detour) add(b * m_width, p.detour_hohmann, p.detour_tof);
     }
   } else {
-    const Vec3 N = nodes / nodes.norm();
-    const double half = astro::PI / A.n;  // between crossings of +N and -N
-    const double t0 = std::fmod(astro::wrap_two_pi(A.angle_of(N) - A.u0), astro::PI) / A.n;
-    // The lead of the detour arrival relative to the direct one: the detour's Hohmann leg and the
-    // correction back take T1(dr) + T2(dr) instead of T1(0), and arrive on the other node.
-    const double d_lo = B.n * (astro::hohmann_plane_change(A.a, B.a - max_km, theta).tof +
-                               astro::hohmann(B.a - max_km, B.a).tof - leg.tof) -
-                        astro::PI;
-    const double d_hi = B.n * (astro::hohmann_plane_change(A.a, B.a + max_km, theta).tof +
-                               astro::hohmann(B.a + max_km, B.a).tof - leg.tof) -
-                        astro::PI;
+    // the detours of LEAD_GROUP crossings in a row share one phasing bound over their leads
     double g_lo = INF, g_hi = -INF, g_t = 0.0;
     bool g_zero = false;
     int in_group = 0;
     auto flush = [&] {
       if (in_group == 0) return;
-      const PhasingBound ph = g_zero ? PhasingBound{} : phasing_lower_bound(B.a, g_lo, g_hi, c);
-      add(g_t, detour_dv + ph.dv - DV_SLACK, detour_time + ph.time - TIME_SLACK);
+      const PhasingBound ph = g_zero ? PhasingBound{} : phasing_lower_bound(r_to, g_lo, g_hi, c);
+      add(g_t, p.detour_hohmann + ph.dv - BOUND_DV_SLACK, p.detour_tof + ph.time - TIME_SLACK);
       g_lo = INF;
       g_hi = -INF;
       g_zero = false;
       in_group = 0;
     };
-    for (double tc = t0; tc <= m_t_max; tc += half) {
-      const double t_eval = std::max(0.0, tc - 0.5);
-      const TransferCost cost = transfer_cost(A, B, t_eval, c, leg);
-      add(tc, cost.dv - DV_SLACK, cost.duration - (tc - t_eval) - TIME_SLACK);
+    double tc = p.t0;  // accumulated as departure_legs does
+    for (std::size_t k = 0; k < p.dv.size(); ++k, tc += p.half) {
+      add(tc, p.dv[k], p.dur[k]);
       if (!detour) continue;
       // a group's bound is filed under its first crossing's bucket: a group never spans two
       if (in_group > 0 && bucket(tc) != bucket(g_t)) flush();
-      // direct arrival lead: the target's angle past the node opposite the departure
-      const Vec3 d_dep = A.direction_at_u(A.u_at(tc));
-      const double lead = astro::wrap_two_pi(B.u_at(tc + leg.tof) - B.angle_of(-1.0 * d_dep));
-      const double lo = lead + d_lo, hi = lead + d_hi;
+      const double lo = p.lead_lo[k], hi = p.lead_hi[k];
       if (lo < 0.0 || hi >= astro::TWO_PI) g_zero = true;  // passes a lead needing no phasing
       g_lo = std::min(g_lo, lo);
       g_hi = std::max(g_hi, hi);
@@ -858,8 +831,10 @@ BoundResult bound_case(const Config& config, std::shared_ptr<const Catalogue> ca
   if (start.n_debris() > 128)
     throw std::invalid_argument(
         fmt::format("bound: at most 128 debris per scenario (scenario.n_debris = {})", start.n_debris()));
-  const LegBounds direct(start.scenario(), config, false, o.buckets);
-  const LegBounds any(start.scenario(), config, true, o.buckets);
+  // every pair's departures, enumerated once for the leg tables and the time-expanded bound
+  const DepartureTable departures(start.scenario(), config);
+  const LegBounds direct(start.scenario(), departures, config, false, o.buckets);
+  const LegBounds any(start.scenario(), departures, config, true, o.buckets);
   // 1. best known: greedy, then beam search with a wider beam
   {
     GreedySequence greedy;
@@ -888,11 +863,13 @@ BoundResult bound_case(const Config& config, std::shared_ptr<const Catalogue> ca
   // the bounds that follow time (every leg from the crossing it departs at): hazard-free, and with
   // every detour a hazard can force; each caps its search's first target
   int time_ub = start.n_debris();
+  std::size_t time_memory = 0;
   if (o.time_windows_s > 0.0) {
     TimeBoundOptions to;
     to.window_s = o.time_windows_s;
     to.time_limit_s = 0.5 * o.time_limit_s;  // the searches need the rest
-    const TimeBoundResult tb = time_expanded_bounds(start.scenario(), config, to);
+    const TimeBoundResult tb = time_expanded_bounds(departures, config, to);
+    time_memory = tb.memory_bytes;
     const int t_hf = tb.hazard_free;
     time_ub = tb.every_trial;
     if (t_hf < res.best_known || time_ub < t_hf)
@@ -941,7 +918,9 @@ BoundResult bound_case(const Config& config, std::shared_ptr<const Catalogue> ca
       --ub;
     }
     res.relaxed_nodes = rx.nodes();
-    res.memory_bytes = direct.memory_bytes() + any.memory_bytes() + rx.peak_memory();
+    // the tables kept throughout, and the larger of the programme's and the relaxed search's own
+    res.memory_bytes = departures.memory_bytes() + direct.memory_bytes() + any.memory_bytes() +
+                       std::max(time_memory, rx.peak_memory());
   }
   res.upper_bound = ub;
   res.hazard_free_bound = std::min(hf, ub);

@@ -9,82 +9,13 @@
 #include <limits>
 #include <stdexcept>
 
-#include "kessler/astro/elements.hpp"
-#include "kessler/mission/transfer.hpp"
-#include "kessler/plan/bound.hpp"
-
 namespace kessler {
 
 namespace {
 constexpr double INF = std::numeric_limits<double>::infinity();
-constexpr double DV_SLACK = 1e-9;       // km/s, as LegBounds
-constexpr double TIME_SLACK = 1e-3;     // s
+constexpr double TIME_SLACK = BOUND_TIME_SLACK;
 constexpr double CROSSING_SLACK = 1.0;  // s: a crossing this close to a window's edge counts on both sides
-constexpr double CELL = astro::TWO_PI / PhasingCells::CELLS;
 }  // namespace
-
-PhasingCells::PhasingCells(double r, const Config& c) : m_cells(CELLS) {
-  for (int i = 0; i < CELLS; ++i)
-    m_cells[i] = phasing_lower_bound(r, i * CELL,
-                                     i + 1 == CELLS ? std::nextafter(astro::TWO_PI, 0.0) : (i + 1) * CELL, c);
-}
-
-PhasingBound PhasingCells::over(double lo, double hi) const {
-  const int first = static_cast<int>(std::floor(lo / CELL)), last = static_cast<int>(std::floor(hi / CELL));
-  PhasingBound b{INF, INF, 0.0};
-  for (int i = first; i <= std::min(last, first + CELLS - 1); ++i) {
-    const PhasingBound& x = m_cells[static_cast<std::size_t>(((i % CELLS) + CELLS) % CELLS)];
-    b.dv = std::min(b.dv, x.dv);
-    b.time = std::min(b.time, x.time);
-    b.time_max = std::max(b.time_max, x.time_max);
-  }
-  return b;
-}
-
-DepartureLegs departure_legs(const CircularOrbit& A, const CircularOrbit& B, const Config& c,
-                             const PhasingCells* detours) {
-  DepartureLegs p;
-  const auto leg = transfer_leg(A, B);
-  const Vec3 nodes = A.h.cross(B.h);
-  const double theta = std::atan2(nodes.norm(), std::clamp(A.h.dot(B.h), -1.0, 1.0));
-  const double max_km = c.hazard.max_detour_km;
-  // the detour's Hohmann part and correction: the least dv over the offsets, and the least and
-  // greatest time (both grow with the offset)
-  double t_short = 0.0, t_long = 0.0;
-  if (detours) {
-    p.detour_hohmann = detour_hohmann_dv(A.a, B.a, std::min(theta, astro::PI), max_km);
-    t_short = astro::hohmann_plane_change(A.a, B.a - max_km, std::min(theta, astro::PI)).tof +
-              astro::hohmann(B.a - max_km, B.a).tof;
-    t_long = astro::hohmann_plane_change(A.a, B.a + max_km, std::min(theta, astro::PI)).tof +
-             astro::hohmann(B.a + max_km, B.a).tof;
-    p.detour_tof = t_short;
-  }
-  if (!(theta > c.transfer.plane_tolerance_rad)) {
-    p.coplanar = true;
-    p.hohmann_dv = leg.dv_total;
-    p.hohmann_tof = leg.tof;
-    return p;
-  }
-  const Vec3 N = nodes / nodes.norm();
-  p.half = astro::PI / A.n;
-  p.t0 = std::fmod(astro::wrap_two_pi(A.angle_of(N) - A.u0), astro::PI) / A.n;
-  // the detour's arrival lead relative to the direct one (as LegBounds)
-  const double d_lo = B.n * (t_short - leg.tof) - astro::PI, d_hi = B.n * (t_long - leg.tof) - astro::PI;
-  for (double tc = p.t0; tc <= c.t_max(); tc += p.half) {
-    const double t_eval = std::max(0.0, tc - 0.5);
-    const TransferCost cost = transfer_cost(A, B, t_eval, c, leg);
-    p.dv.push_back(cost.dv - DV_SLACK);
-    p.dur.push_back(cost.duration - (tc - t_eval) - TIME_SLACK);
-    if (!detours) continue;
-    const Vec3 d_dep = A.direction_at_u(A.u_at(tc));
-    const double lead = astro::wrap_two_pi(B.u_at(tc + leg.tof) - B.angle_of(-1.0 * d_dep));
-    const PhasingBound ph = detours->over(lead + d_lo, lead + d_hi);
-    p.detour_dv.push_back(p.detour_hohmann + ph.dv - DV_SLACK);
-    p.detour_lo.push_back(t_short + ph.time - TIME_SLACK);
-    p.detour_hi.push_back(t_long + ph.time_max + TIME_SLACK);
-  }
-  return p;
-}
 
 namespace {
 // What is known of the missions in one state (visits, node, eligibility, window): per debris
@@ -129,8 +60,8 @@ struct Cell {
 
 // The dynamic programme over the visits, with or without the detours; -1 when stopped by `late`.
 template <class Late>
-int solve(const std::vector<DepartureLegs>& legs, int n, int n_depots, const Config& c,
-          const TimeBoundOptions& o, bool detours, const Late& late) {
+int solve(const DepartureTable& legs, int n, int n_depots, const Config& c, const TimeBoundOptions& o,
+          bool detours, const Late& late, std::size_t& memory) {
   const int nodes = n + n_depots, NONE = nodes;
   const double t_max = c.t_max(), F = c.dv_max(), service = c.depot.service_time_h * 3600.0;
   const bool tanker = c.depot.refuel == "tanker";
@@ -140,6 +71,7 @@ int solve(const std::vector<DepartureLegs>& legs, int n, int n_depots, const Con
   // eligibility e and their time in window w
   const std::size_t size = static_cast<std::size_t>(2) * nodes * W;
   std::vector<Cell> cur(size), next(size);
+  memory = std::max(memory, 2 * size * sizeof(Cell));
   auto at = [&](std::vector<Cell>& v, int e, int node, int w) -> Cell& {
     return v[(static_cast<std::size_t>(e) * nodes + node) * W + w];
   };
@@ -147,7 +79,7 @@ int solve(const std::vector<DepartureLegs>& legs, int n, int n_depots, const Con
   // start to the first one at or after its end, direct and (with detours) every detour.
   // fn(arrival_lo, arrival_hi, dv): the leg arrives in [arrival_lo, arrival_hi].
   auto each_leg = [&](int from, int to, int w, auto&& fn) {
-    const DepartureLegs& p = legs[static_cast<std::size_t>(from) * nodes + to];
+    const DepartureLegs& p = legs(from, to);
     const double lo = w * o.window_s, hi = (w + 1) * o.window_s;
     if (p.coplanar) {  // a departure at once: any arrival from then on
       fn(lo + p.hohmann_tof, INF, p.hohmann_dv);
@@ -229,19 +161,22 @@ int solve(const std::vector<DepartureLegs>& legs, int n, int n_depots, const Con
 }  // namespace
 
 TimeBoundResult time_expanded_bounds(const Scenario& sc, const Config& c, const TimeBoundOptions& o) {
+  const auto start = std::chrono::steady_clock::now();
+  const DepartureTable legs(sc, c);
+  TimeBoundOptions left = o;
+  left.time_limit_s -= std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  TimeBoundResult res = time_expanded_bounds(legs, c, left);
+  res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return res;
+}
+
+TimeBoundResult time_expanded_bounds(const DepartureTable& legs, const Config& c, const TimeBoundOptions& o) {
   if (!(o.window_s > 0.0))
     throw std::invalid_argument(
         fmt::format("time_expanded_bounds: the window must be positive (got {} s)", o.window_s));
   const auto start = std::chrono::steady_clock::now();
-  const int n = static_cast<int>(sc.debris.size());
-  const int n_depots = static_cast<int>(sc.depots.size());
-  const int nodes = n + n_depots;
-  auto orbit = [&](int node) -> const CircularOrbit& {
-    return node < n ? sc.debris[node].orbit : sc.depots[node - n];
-  };
-  std::vector<PhasingCells> cells;
-  cells.reserve(static_cast<std::size_t>(n));
-  for (int j = 0; j < n; ++j) cells.emplace_back(sc.debris[j].orbit.a, c);
+  const int n = legs.n_debris();
+  const int n_depots = legs.nodes() - n;
   auto seconds = [&] {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   };
@@ -253,17 +188,10 @@ TimeBoundResult time_expanded_bounds(const Scenario& sc, const Config& c, const 
     res.seconds = seconds();
     return res;
   };
-  std::vector<DepartureLegs> legs(static_cast<std::size_t>(nodes) * nodes);
-  for (int a = 0; a < nodes; ++a) {
-    if (late()) return stopped();
-    for (int b = 0; b < nodes; ++b)
-      if (a != b && (a < n || b < n))
-        legs[static_cast<std::size_t>(a) * nodes + b] =
-            departure_legs(orbit(a), orbit(b), c, b < n ? &cells[static_cast<std::size_t>(b)] : nullptr);
-  }
-  res.hazard_free = solve(legs, n, n_depots, c, o, false, late);
+  if (late()) return stopped();
+  res.hazard_free = solve(legs, n, n_depots, c, o, false, late, res.memory_bytes);
   if (res.hazard_free < 0) return stopped();
-  res.every_trial = solve(legs, n, n_depots, c, o, true, late);
+  res.every_trial = solve(legs, n, n_depots, c, o, true, late, res.memory_bytes);
   if (res.every_trial < 0) return stopped();
   res.seconds = seconds();
   return res;

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "kessler/env/env.hpp"
+#include "kessler/plan/departures.hpp"
 
 namespace kessler {
 
@@ -23,13 +24,12 @@ namespace kessler {
 // T_max). With detours (the bound for trials with hazards) a leg into a debris may also be any
 // collision-avoidance detour of the model (offset up to max_detour_km either side): its Hohmann
 // part is bounded over the offset and its phasing over the interval of leads it can arrive with.
-// A lower bound of a detour's Hohmann part (the leg to r_to + dr with the plane change theta, then
-// the coplanar correction back to r_to) over every offset dr in [-max_km, max_km].
-[[nodiscard]] double detour_hohmann_dv(double r_from, double r_to, double theta, double max_km);
-
 class LegBounds {
  public:
   LegBounds(const Scenario& scenario, const Config& config, bool with_detours, int buckets = 28);
+  // The same tables from departures already enumerated (the scenario's own, detours included).
+  LegBounds(const Scenario& scenario, const DepartureTable& departures, const Config& config,
+            bool with_detours, int buckets = 28);
   // A trial's tables: legs into the debris flagged in `detour_into` from `any` (direct or detour),
   // every other leg from `direct` (two tables of one scenario and configuration).
   LegBounds(const LegBounds& direct, const LegBounds& any, const std::vector<char>& detour_into);
@@ -63,7 +63,9 @@ class LegBounds {
   [[nodiscard]] std::size_t index(int from, int to, int b) const {
     return (static_cast<std::size_t>(b) * m_nodes + from) * m_nodes + to;
   }
-  void fill_pair(int from, int to, const CircularOrbit& a, const CircularOrbit& b, const Config& c);
+  LegBounds(const Scenario& scenario, const DepartureTable* departures, const Config& config,
+            bool with_detours, int buckets);
+  void fill_pair(int from, int to, const DepartureLegs& legs, double r_to, const Config& c);
   int m_n = 0, m_nodes = 0, m_buckets = 1;
   double m_t_max = 0.0, m_width = 1.0;
   bool m_detours = false;
@@ -136,14 +138,17 @@ struct BoundOptions {
 struct BoundResult {
   int test_case = 0;
   std::uint64_t scenario_seed = 0;
-  int best_known = 0;              // debris of the best mission found (hazard-free, replayed)
-  std::string best_source;         // greedy, beam or search
-  std::vector<int> best_actions;   // its actions
-  std::string mission;             // its mission string
-  int hazard_free_bound = 0;       // proven: no hazard-free mission visits more
-  bool proven = false;             // hazard_free_bound == best_known: the best known is optimal
-  int upper_bound = 0;             // proven for every mission of the case, hazards included
-  bool upper_bound_exact = false;  // the relaxation behind upper_bound was solved to the end
+  int best_known = 0;             // debris of the best mission found (hazard-free, replayed)
+  std::string best_source;        // greedy, beam or search
+  std::vector<int> best_actions;  // its actions
+  std::string mission;            // its mission string
+  int hazard_free_bound = 0;      // proven: no hazard-free mission visits more
+  bool proven = false;            // hazard_free_bound == best_known: the best known is optimal
+  int upper_bound = 0;            // proven for every mission of the case, hazards included
+  // the relaxed search with detours ended at upper_bound: it found a relaxed mission of that many
+  // visits or met the best known, so it cannot lower the bound further, whichever bound set its
+  // first target (the relaxation's own or the time-expanded one; docs/bounds.md)
+  bool upper_bound_exact = false;
   double seconds = 0.0;
   std::uint64_t nodes = 0;          // hazard-free search nodes expanded
   std::uint64_t relaxed_nodes = 0;  // relaxation nodes expanded
