@@ -97,8 +97,11 @@ int solve(const DepartureTable& legs, int n, int n_depots, const Config& c, cons
     }
   };
   // children: into every window the arrival interval meets (those by T_max)
+  // whether a transition reached any state of the next level (every keep() reaches its cell)
+  bool next_reached = true;  // level 0: the start
   auto child = [&](std::vector<Cell>& v, int e, int node, double a_lo, double a_hi, double fuel, int q) {
     if (!(a_lo <= t_max + TIME_SLACK) || fuel < -1e-9) return;
+    next_reached = true;
     const int w_hi = a_hi < t_max ? window(a_hi) : W - 1;
     for (int w = window(a_lo); w <= w_hi; ++w) at(v, e, node, w).keep(fuel, q);
   };
@@ -127,11 +130,12 @@ int solve(const DepartureTable& legs, int n, int n_depots, const Config& c, cons
             if (dv <= s.most() + 1e-9) child(cur, 0, n + d, a_lo + service, a_hi + service, F, i);
           });
       }
-    if (std::none_of(cur.begin(), cur.end(), [](const Cell& x) { return x.reached(); })) break;
+    if (!next_reached) break;  // (a refuel only leaves a reached state)
     bound = m;
     if (m >= n) break;
     if (late()) return -1;
     std::fill(next.begin(), next.end(), Cell{});
+    next_reached = false;
     for (int e = 0; e < 2; ++e)
       for (int i = 0; i < nodes; ++i)
         for (int w = 0; w < W; ++w) {
