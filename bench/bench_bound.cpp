@@ -2,6 +2,7 @@
 
 #include "kessler/eval/evaluate.hpp"
 #include "kessler/plan/bound.hpp"
+#include "kessler/plan/departures.hpp"
 
 using namespace kessler;
 
@@ -53,3 +54,27 @@ static void BM_Forests(benchmark::State& st) {
   for (auto _ : st) benchmark::DoNotOptimize(forests(*x.lb, x.s.unvisited, x.s.time));
 }
 BENCHMARK(BM_Forests)->Unit(benchmark::kMicrosecond);
+
+// The tables a case's bounds start from (paper case 0, one core): the departure table (every
+// pair's crossings, detour leads and phasing cells), then the leg tables built from it, against
+// the same tables built pair by pair (the departures enumerated again). Arg: 0 direct, 1 detours.
+static void BM_DepartureTable(benchmark::State& st) {
+  const Start& x = start();
+  for (auto _ : st) benchmark::DoNotOptimize(DepartureTable(x.env.scenario(), x.c).memory_bytes());
+}
+BENCHMARK(BM_DepartureTable)->Unit(benchmark::kMillisecond)->Iterations(2);
+
+static void BM_LegBoundsFromTable(benchmark::State& st) {
+  const Start& x = start();
+  static const DepartureTable table(x.env.scenario(), x.c);
+  for (auto _ : st)
+    benchmark::DoNotOptimize(LegBounds(x.env.scenario(), table, x.c, st.range(0) != 0).memory_bytes());
+}
+BENCHMARK(BM_LegBoundsFromTable)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+static void BM_LegBoundsPairByPair(benchmark::State& st) {
+  const Start& x = start();
+  for (auto _ : st)
+    benchmark::DoNotOptimize(LegBounds(x.env.scenario(), x.c, st.range(0) != 0).memory_bytes());
+}
+BENCHMARK(BM_LegBoundsPairByPair)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(2);

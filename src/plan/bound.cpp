@@ -19,8 +19,6 @@ namespace kessler {
 
 namespace {
 constexpr double INF = std::numeric_limits<double>::infinity();
-constexpr double TIME_SLACK = BOUND_TIME_SLACK;
-constexpr int LEAD_GROUP = 4;  // crossings whose detour leads share one phasing bound
 
 double service_s(const Config& c) { return c.depot.service_time_h * 3600.0; }
 bool tanker_mode(const Config& c) { return c.depot.refuel == "tanker"; }
@@ -53,11 +51,20 @@ LegBounds::LegBounds(const Scenario& sc, const DepartureTable* departures, const
   auto orbit = [&](int node) -> const CircularOrbit& {
     return node < m_n ? sc.debris[node].orbit : sc.depots[node - m_n];
   };
+  // pair by pair, with the targets' phasing cells as the departure table builds them
+  std::vector<PhasingCells> cells;
+  if (!departures && with_detours)
+    for (int j = 0; j < m_n; ++j) cells.emplace_back(sc.debris[j].orbit.a, c);
   for (int a = 0; a < m_nodes; ++a)
     for (int b = 0; b < m_nodes; ++b) {
       if (a == b || (a >= m_n && b >= m_n)) continue;
-      if (departures) fill_pair(a, b, (*departures)(a, b), orbit(b).a, c);
-      else fill_pair(a, b, departure_legs(orbit(a), orbit(b), c, with_detours && b < m_n), orbit(b).a, c);
+      if (departures) fill_pair(a, b, (*departures)(a, b));
+      else {
+        const bool detour = with_detours && b < m_n;
+        fill_pair(a, b,
+                  departure_legs(orbit(a), orbit(b), c, detour,
+                                 detour ? &cells[static_cast<std::size_t>(b)] : nullptr));
+      }
     }
 }
 
@@ -84,20 +91,20 @@ int LegBounds::bucket(double t) const {
   return std::min(m_buckets - 1, static_cast<int>(t / m_width));
 }
 
-void LegBounds::fill_pair(int from, int to, const DepartureLegs& p, double r_to, const Config& c) {
+void LegBounds::fill_pair(int from, int to, const DepartureLegs& p) {
   // Per bucket, the least dv and duration of the legs departing in it; suffix minima below.
   // t_dep: no real departure of the legs it stands for is earlier (their duration counts from it).
   std::vector<double> dv(m_buckets, INF), dur(m_buckets, INF), arr(m_buckets, INF);
   auto add = [&](double t_dep, double d, double time) {
-    if (!(d < INF) || t_dep + time > m_t_max + TIME_SLACK) return;
+    if (!(d < INF) || t_dep + time > m_t_max + BOUND_TIME_SLACK) return;
     const int b = bucket(t_dep);
     dv[b] = std::min(dv[b], d);
     dur[b] = std::min(dur[b], time);
     arr[b] = std::min(arr[b], t_dep + time);
   };
   const bool detour = m_detours && to < m_n;
-  if (detour && p.lead_lo.size() != p.dv.size())
-    throw std::invalid_argument("LegBounds: the departures hold no detours");
+  if (detour && !p.coplanar && p.detour_dv.size() != p.dv.size())
+    throw std::invalid_argument("LegBounds: the departures hold no detour bounds");
   if (p.coplanar) {
     // departure at once, any lead can arrive; only the Hohmann parts are bounded
     for (int b = 0; b < m_buckets; ++b) {
@@ -105,33 +112,13 @@ void LegBounds::fill_pair(int from, int to, const DepartureLegs& p, double r_to,
       if (detour) add(b * m_width, p.detour_hohmann, p.detour_tof);
     }
   } else {
-    // the detours of LEAD_GROUP crossings in a row share one phasing bound over their leads
-    double g_lo = INF, g_hi = -INF, g_t = 0.0;
-    bool g_zero = false;
-    int in_group = 0;
-    auto flush = [&] {
-      if (in_group == 0) return;
-      const PhasingBound ph = g_zero ? PhasingBound{} : phasing_lower_bound(r_to, g_lo, g_hi, c);
-      add(g_t, p.detour_hohmann + ph.dv - BOUND_DV_SLACK, p.detour_tof + ph.time - TIME_SLACK);
-      g_lo = INF;
-      g_hi = -INF;
-      g_zero = false;
-      in_group = 0;
-    };
+    // each crossing's detours: the least dv over the phasing cells their leads meet, the shortest
+    // Hohmann part and phasing (departures.cpp), filed under the crossing's own bucket
     double tc = p.t0;  // accumulated as departure_legs does
     for (std::size_t k = 0; k < p.dv.size(); ++k, tc += p.half) {
       add(tc, p.dv[k], p.dur[k]);
-      if (!detour) continue;
-      // a group's bound is filed under its first crossing's bucket: a group never spans two
-      if (in_group > 0 && bucket(tc) != bucket(g_t)) flush();
-      const double lo = p.lead_lo[k], hi = p.lead_hi[k];
-      if (lo < 0.0 || hi >= astro::TWO_PI) g_zero = true;  // passes a lead needing no phasing
-      g_lo = std::min(g_lo, lo);
-      g_hi = std::max(g_hi, hi);
-      if (in_group++ == 0) g_t = tc;
-      if (in_group == LEAD_GROUP) flush();
+      if (detour) add(tc, p.detour_dv[k], p.detour_lo[k]);
     }
-    flush();
   }
   for (int b = m_buckets - 2; b >= 0; --b) {
     dv[b] = std::min(dv[b], dv[b + 1]);
@@ -245,7 +232,7 @@ int remaining_visits_bound(const LegBounds& lb, const RelaxedState& s, const Con
           t = std::min(t, lb.duration_at(p, j, b));
         }
     }
-    if (!(d <= F + 1e-9) || !(t <= t_left + TIME_SLACK)) continue;  // no tank or time left reaches it
+    if (!(d <= F + 1e-9) || !(t <= t_left + BOUND_TIME_SLACK)) continue;  // no tank or time left reaches it
     in_dv.push_back(d);
     in_dur.push_back(t);
     if (tanker) continue;
@@ -310,7 +297,7 @@ int remaining_visits_bound(const LegBounds& lb, const RelaxedState& s, const Con
         dur = std::max(sdur[m - r], forest(fdur, m - r - 1) + f_dur) + edur[r] + xdur[r] + r * service;
         if (r > 0 && !(xdv[1] <= s.fuel + 1e-9)) break;  // the first segment must reach a depot
       }
-      if (!(dur <= t_left + TIME_SLACK)) continue;
+      if (!(dur <= t_left + BOUND_TIME_SLACK)) continue;
       if (dv <= s.fuel + r * F + 1e-9) {
         best = m;
         break;
@@ -436,7 +423,7 @@ class RelaxedSearch {
     for (int j : s.unvisited) {
       // the time: both the least duration and the earliest arrival bound it
       const double dv = m_lb.dv(s.node, j, s.time), at = m_lb.arrive(s.node, j, s.time);
-      if (dv > s.fuel + 1e-9 || at > t_max + TIME_SLACK) continue;
+      if (dv > s.fuel + 1e-9 || at > t_max + BOUND_TIME_SLACK) continue;
       RelaxedState k{j, at, s.fuel - dv, true, {}};
       k.unvisited.reserve(s.unvisited.size() - 1);
       for (int x : s.unvisited)
@@ -452,7 +439,7 @@ class RelaxedSearch {
           const int node = m_lb.depot_node(d);
           const double dv = m_lb.dv(s.node, node, s.time);
           const double t = m_lb.arrive(s.node, node, s.time) + service_s(m_c);
-          if (dv <= s.fuel + 1e-9 && t <= t_max + TIME_SLACK)
+          if (dv <= s.fuel + 1e-9 && t <= t_max + BOUND_TIME_SLACK)
             consider({node, t, m_c.dv_max(), false, s.unvisited}, 0, dv);
         }
       }

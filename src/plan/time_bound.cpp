@@ -13,7 +13,6 @@ namespace kessler {
 
 namespace {
 constexpr double INF = std::numeric_limits<double>::infinity();
-constexpr double TIME_SLACK = BOUND_TIME_SLACK;
 constexpr double CROSSING_SLACK = 1.0;  // s: a crossing this close to a window's edge counts on both sides
 }  // namespace
 
@@ -100,7 +99,7 @@ int solve(const DepartureTable& legs, int n, int n_depots, const Config& c, cons
   // whether a transition reached any state of the next level (every keep() reaches its cell)
   bool next_reached = true;  // level 0: the start
   auto child = [&](std::vector<Cell>& v, int e, int node, double a_lo, double a_hi, double fuel, int q) {
-    if (!(a_lo <= t_max + TIME_SLACK) || fuel < -1e-9) return;
+    if (!(a_lo <= t_max + BOUND_TIME_SLACK) || fuel < -1e-9) return;
     next_reached = true;
     const int w_hi = a_hi < t_max ? window(a_hi) : W - 1;
     for (int w = window(a_lo); w <= w_hi; ++w) at(v, e, node, w).keep(fuel, q);
@@ -116,7 +115,7 @@ int solve(const DepartureTable& legs, int n, int n_depots, const Config& c, cons
         if (!s.reached()) continue;
         if (tanker) {  // on the same debris, coasting through the service: the debris before stays
           const double lo = w * o.window_s + service, hi = (w + 1) * o.window_s + service;
-          if (lo <= t_max + TIME_SLACK)
+          if (lo <= t_max + BOUND_TIME_SLACK)
             for (int x = window(lo); x <= window(hi); ++x) {
               Cell& t = at(cur, 0, i, x);
               for (int k = 0; k < Cell::K; ++k)

@@ -65,7 +65,7 @@ class LegBounds {
   }
   LegBounds(const Scenario& scenario, const DepartureTable* departures, const Config& config,
             bool with_detours, int buckets);
-  void fill_pair(int from, int to, const DepartureLegs& legs, double r_to, const Config& c);
+  void fill_pair(int from, int to, const DepartureLegs& legs);
   int m_n = 0, m_nodes = 0, m_buckets = 1;
   double m_t_max = 0.0, m_width = 1.0;
   bool m_detours = false;
