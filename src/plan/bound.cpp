@@ -10,7 +10,6 @@
 #include <stdexcept>
 #include <unordered_map>
 
-#include "kessler/astro/elements.hpp"
 #include "kessler/plan/episode.hpp"
 #include "kessler/plan/planner.hpp"
 #include "kessler/plan/time_bound.hpp"

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 #include "kessler/astro/elements.hpp"
 
@@ -49,6 +50,8 @@ PhasingBound PhasingCells::over(double lo, double hi) const {
 
 DepartureLegs departure_legs(const CircularOrbit& A, const CircularOrbit& B, const Config& c, bool detours,
                              const PhasingCells* cells) {
+  if (detours && !cells)
+    throw std::invalid_argument("departure_legs: detours need the target's phasing cells");
   DepartureLegs p;
   const auto leg = transfer_leg(A, B);
   const Vec3 nodes = A.h.cross(B.h);
@@ -86,9 +89,6 @@ DepartureLegs departure_legs(const CircularOrbit& A, const CircularOrbit& B, con
     // direct arrival lead: the target's angle past the node opposite the departure
     const Vec3 d_dep = A.direction_at_u(A.u_at(tc));
     const double lead = astro::wrap_two_pi(B.u_at(tc + leg.tof) - B.angle_of(-1.0 * d_dep));
-    p.lead_lo.push_back(lead + d_lo);
-    p.lead_hi.push_back(lead + d_hi);
-    if (!cells) continue;
     const PhasingBound ph = cells->over(lead + d_lo, lead + d_hi);
     p.detour_dv.push_back(p.detour_hohmann + ph.dv - BOUND_DV_SLACK);
     p.detour_lo.push_back(p.detour_tof + ph.time - BOUND_TIME_SLACK);
@@ -117,8 +117,7 @@ DepartureTable::DepartureTable(const Scenario& sc, const Config& c)
 std::size_t DepartureTable::memory_bytes() const {
   std::size_t s = m_legs.capacity() * sizeof(DepartureLegs);
   for (const DepartureLegs& p : m_legs)
-    s += bytes(p.dv) + bytes(p.dur) + bytes(p.lead_lo) + bytes(p.lead_hi) + bytes(p.detour_dv) +
-         bytes(p.detour_lo) + bytes(p.detour_hi);
+    s += bytes(p.dv) + bytes(p.dur) + bytes(p.detour_dv) + bytes(p.detour_lo) + bytes(p.detour_hi);
   return s;
 }
 

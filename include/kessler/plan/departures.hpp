@@ -41,11 +41,10 @@ class PhasingCells {
 // (without a wait action a leg departs at the first one after the time it starts from), the dv and
 // the duration from the crossing of the leg the model flies from each (lowered by the rounding
 // allowances), or, for coplanar orbits, a departure at once with only the Hohmann part known.
-// With detours, also the Hohmann part of any collision-avoidance detour (offset up to
-// max_detour_km either side: its least dv and its shortest and longest time) and per crossing the
-// interval of arrival leads [lead_lo, lead_hi] the detours from it can have, whose phasing the
-// target's phasing bounds cover. Given the target's phasing cells, per crossing also the least dv of
-// any detour from it and an interval holding its duration.
+// With detours (which need the target's phasing cells), also the Hohmann part of any
+// collision-avoidance detour (offset up to max_detour_km either side: its least dv and its shortest
+// and longest time) and per crossing the least dv of any detour from it and an interval holding its
+// duration: the phasing over the cells that the interval of arrival leads of its detours meets.
 struct DepartureLegs {
   static constexpr double INF = std::numeric_limits<double>::infinity();
   bool coplanar = false;
@@ -54,8 +53,6 @@ struct DepartureLegs {
   double hohmann_dv = INF, hohmann_tof = INF;
   // with detours
   double detour_hohmann = INF, detour_tof = INF, detour_tof_max = INF;
-  std::vector<double> lead_lo, lead_hi;
-  // with the phasing cells
   std::vector<double> detour_dv, detour_lo, detour_hi;
 };
 [[nodiscard]] DepartureLegs departure_legs(const CircularOrbit& from, const CircularOrbit& to,
