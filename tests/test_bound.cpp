@@ -82,15 +82,31 @@ TEST(Bounds, PhasingBoundsHoldInsideTheirIntervalAndAreTightAtAPoint) {
     // the cells of the time-expanded bound (every tenth interval: 1,024 cells each)
     const PhasingBound cb =
         trial % 10 == 0 ? PhasingCells(r, c).over(lo, hi) : PhasingBound{0.0, 0.0, INFINITY};
+    // the options behind the bounds, one by one (and the cells' options every tenth interval)
+    std::vector<PhasingOption> options, cell_options;
+    phasing_options(r, lo, hi, c, options);
+    if (trial % 10 == 0) PhasingCells(r, c).options_over(lo, hi, cell_options);
+    auto holds = [&](const std::vector<PhasingOption>& list, int id, double dv, double time) {
+      for (const PhasingOption& o : list)
+        if (o.id == id) return dv >= o.dv - 1e-12 && time >= o.time - 1e-6 && time <= o.time_max + 1e-6;
+      return false;
+    };
     for (int k = 0; k <= 200; ++k) {
       const double lead = lo + (hi - lo) * k / 200.0;
       const double gap = 2.0 * r * std::sin(0.5 * lead);
       if (std::abs(gap) < c.transfer.phasing_gap_km) {
         EXPECT_EQ(b.dv, 0.0);
+        ASSERT_TRUE(holds(options, PhasingOption::NONE, 0.0, 0.0)) << "r " << r << " lead " << lead;
         continue;
       }
       const PhasingChoice p = best_phasing(r, lead, c);
       if (!p.feasible) continue;
+      // the model's choice is one of the options, inside that option's bounds
+      const int id = (p.catch_up ? 0 : c.transfer.k_max) + p.k - 1;
+      ASSERT_TRUE(holds(options, id, p.dv, p.time)) << "r " << r << " lead " << lead << " k " << p.k;
+      if (trial % 10 == 0) {
+        ASSERT_TRUE(holds(cell_options, id, p.dv, p.time)) << "cells: r " << r << " lead " << lead;
+      }
       ASSERT_GE(p.dv, b.dv - 1e-12) << "r " << r << " lead " << lead << " in [" << lo << ", " << hi << "]";
       ASSERT_GE(p.time, b.time - 1e-6) << "r " << r << " lead " << lead;
       // and the greatest time any choice in the interval takes
@@ -192,7 +208,7 @@ TEST(Bounds, DepartureLegsHoldEveryDirectAndDetourLegFromTheirCrossing) {
   const Scenario& sc = env.scenario();
   const int n = env.n_debris();
   Rng rng(5);
-  int direct = 0, detours = 0, narrow = 0;
+  int direct = 0, detours = 0, narrow = 0, options = 0, narrow_options = 0;
   for (int pair = 0; pair < 30; ++pair) {
     const int from = static_cast<int>(rng.uniform() * (n + 1)), to = static_cast<int>(rng.uniform() * n);
     if (from == to) continue;
@@ -221,16 +237,31 @@ TEST(Bounds, DepartureLegsHoldEveryDirectAndDetourLegFromTheirCrossing) {
               << from << " -> " << to << " crossing " << k << " detour " << dr;
           ASSERT_LE(t + d.duration, tc + legs.detour_hi[k])
               << from << " -> " << to << " crossing " << k << " detour " << dr;
+          // and inside one of the crossing's phasing options
+          bool inside = false;
+          for (std::uint32_t x = legs.detour_first[k]; x < legs.detour_first[k + 1] && !inside; ++x) {
+            const DetourOption& o = legs.detour_options[x];
+            inside = d.dv >= o.dv && t + d.duration >= tc + o.lo && t + d.duration <= tc + o.hi;
+          }
+          ASSERT_TRUE(inside) << from << " -> " << to << " crossing " << k << " detour " << dr;
           ++detours;
         }
         narrow += legs.detour_hi[k] - legs.detour_lo[k] < 3.0 * 3600.0;
+        for (std::uint32_t x = legs.detour_first[k]; x < legs.detour_first[k + 1]; ++x) {
+          ++options;
+          narrow_options += legs.detour_options[x].hi - legs.detour_options[x].lo < 600.0;
+        }
       }
     }
   }
   EXPECT_GT(direct, 1000);
   EXPECT_GT(detours, 8000);
   EXPECT_GT(narrow, direct / 2);  // the interval says something: mostly under three hours
-  fmt::print("{} direct legs, {} detours checked; {} detour intervals under 3 h\n", direct, detours, narrow);
+  // an option's interval is the Hohmann part's spread and a sliver of one phasing orbit
+  EXPECT_GT(narrow_options, 9 * options / 10);
+  fmt::print(
+      "{} direct legs, {} detours checked; {} detour intervals under 3 h; {} of {} options under 10 min\n",
+      direct, detours, narrow, narrow_options, options);
 }
 
 // Reference: the leg tables built pair by pair (each pair's crossings enumerated by itself, as the
@@ -439,7 +470,7 @@ TEST(Bounds, NoEpisodeOfAnyStrategyExceedsTheUpperBound) {
 TEST(Bounds, TrialSearchEqualsExhaustiveEnumerationWithHazards) {
   BoundOptions o;
   o.time_limit_s = 30.0;
-  int trials = 0, proven = 0, above_hazard_free = 0, with_detour = 0;
+  int trials = 0, proven = 0, above_hazard_free = 0, with_detour = 0, case_bound_tight = 0;
   for (const char* name : {"paper", "tanker"})
     for (int n : {4, 5})
       for (int k = 0; k < 2; ++k) {
@@ -451,6 +482,8 @@ TEST(Bounds, TrialSearchEqualsExhaustiveEnumerationWithHazards) {
         ASSERT_EQ(res.size(), hs.size());
         const int hazard_free_truth = exhaustive(hazard_free(c, seed));
         const int time_bound = time_expanded_bounds(hazard_free(c, seed).scenario(), c).every_trial;
+        // the case's bound for every trial (its searches over every trial at once included)
+        const BoundResult cb = bound_case(c, catalogue(), 300 + k, seed, o);
         for (std::size_t t = 0; t < hs.size(); ++t) {
           SCOPED_TRACE(fmt::format("{} n={} case {} hazard seed {}", name, n, 300 + k, hs[t]));
           Env env(c, catalogue());
@@ -464,6 +497,8 @@ TEST(Bounds, TrialSearchEqualsExhaustiveEnumerationWithHazards) {
           EXPECT_LE(r.best_known, truth);
           EXPECT_GE(r.upper_bound, truth);
           EXPECT_GE(time_bound, truth);  // the time-expanded bound with detours holds for every trial
+          EXPECT_GE(cb.upper_bound, truth);
+          case_bound_tight += cb.upper_bound == cb.hazard_free_bound;
           EXPECT_TRUE(r.proven) << r.best_known << " " << r.upper_bound << " " << truth << " " << r.mission;
           if (r.proven) { EXPECT_EQ(r.best_known, truth); }
           ++trials;
@@ -472,8 +507,10 @@ TEST(Bounds, TrialSearchEqualsExhaustiveEnumerationWithHazards) {
           with_detour += mission.find("CA_") != std::string::npos;
         }
       }
-  fmt::print("{} trials, {} proven, {} above the hazard-free optimum, {} best missions with a detour\n",
-             trials, proven, above_hazard_free, with_detour);
+  fmt::print(
+      "{} trials, {} proven, {} above the hazard-free optimum, {} best missions with a detour, {} with the "
+      "case's bound for every trial at its hazard-free bound\n",
+      trials, proven, above_hazard_free, with_detour, case_bound_tight);
   EXPECT_GT(with_detour, 0);  // the detours are searched, not only the direct legs
 }
 

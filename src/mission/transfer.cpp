@@ -140,10 +140,10 @@ OptionAt option_at(double r, double lead, int k, bool catch_up, const Config& c)
 }
 }  // namespace
 
-PhasingBound phasing_lower_bound(double r, double lo, double hi, const Config& c) {
-  PhasingBound b;
+void phasing_options(double r, double lo, double hi, const Config& c, std::vector<PhasingOption>& out) {
+  out.clear();
   const double no_phasing = 2.0 * std::asin(std::min(1.0, c.transfer.phasing_gap_km / (2.0 * r)));
-  const bool zero = lo <= no_phasing || hi >= TWO_PI - no_phasing;  // a lead that needs no phasing
+  if (lo <= no_phasing || hi >= TWO_PI - no_phasing) out.push_back({PhasingOption::NONE, 0.0, 0.0, 0.0});
   const double lambda = c.lambda();
   const int kmax = c.transfer.k_max;
   // Least "greatest cost over the interval" among options feasible at both ends (so throughout).
@@ -161,8 +161,6 @@ PhasingBound phasing_lower_bound(double r, double lo, double hi, const Config& c
       e.hi = option_at(r, hi, k, cu, c);
       if (e.lo.feasible && e.hi.feasible) u = std::min(u, (cu ? e.hi.dv : e.lo.dv) + lambda * e.lo.time);
     }
-  b.dv = b.time = std::numeric_limits<double>::infinity();
-  b.time_max = 0.0;
   for (int f = 0; f < 2; ++f)
     for (int k = 1; k <= kmax; ++k) {
       const bool cu = f == 0;
@@ -171,12 +169,21 @@ PhasingBound phasing_lower_bound(double r, double lo, double hi, const Config& c
       if (!(cu ? e.lo.feasible : e.hi.feasible)) continue;
       const double dv_min = cu ? e.lo.dv : e.hi.dv, t_min = e.hi.time;
       if (dv_min + lambda * t_min > u * (1.0 + 1e-12) + 1e-12) continue;  // never the cheapest here
-      b.dv = std::min(b.dv, dv_min);
-      b.time = std::min(b.time, t_min);
-      b.time_max = std::max(b.time_max, e.lo.time);  // both families' time falls with the lead
+      // both families' time falls with the lead
+      out.push_back({f * kmax + k - 1, dv_min, t_min, e.lo.time});
     }
+}
+
+PhasingBound phasing_lower_bound(double r, double lo, double hi, const Config& c) {
+  std::vector<PhasingOption> options;
+  phasing_options(r, lo, hi, c, options);
+  PhasingBound b{std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity(), 0.0};
+  for (const PhasingOption& o : options) {
+    b.dv = std::min(b.dv, o.dv);
+    b.time = std::min(b.time, o.time);
+    b.time_max = std::max(b.time_max, o.time_max);
+  }
   if (!std::isfinite(b.time)) b.time = 0.0;
-  if (zero) b.dv = b.time = 0.0;
   return b;
 }
 

@@ -639,6 +639,137 @@ class TrialSearch {
   std::vector<TrialMove> m_path;
 };
 
+// ---------------------------------------------------------------- every trial, searched over the departures
+
+// Depth-first search of every trial at once for `target` visits: a mission is a sequence of legs
+// out of the case's departures (each visit direct or, a hazard forcing it, any detour), refuels
+// between them. A state holds an interval holding the time of each mission it stands for and a
+// fuel that none exceeds: a direct leg from a known crossing arrives at a known time, a detour in
+// the interval of the phasing option the model chooses; a state departs from every crossing from
+// its interval's start to the first at or after its end. Children are pruned with the relaxation
+// over the detour leg tables from the interval's start. Finding a mission of that model says
+// nothing; refuting the target proves that no mission of any trial visits that many
+// (docs/bounds.md, "Every trial, searched").
+class EveryTrialSearch {
+ public:
+  EveryTrialSearch(const DepartureTable& legs, const LegBounds& any, const Config& c, const Deadline& dl,
+                   std::size_t memory_limit)
+      : m_legs(legs), m_lb(any), m_c(c), m_dl(dl), m_memory_limit(memory_limit) {}
+
+  // 1: a mission of the model found, 0: none exists, -1: stopped by the deadline.
+  int search(const RelaxedState& root, int target) {
+    m_target = target;
+    m_seen.clear();
+    m_memory = 0;
+    Bits u;
+    for (int j : root.unvisited) u.set(j);
+    return dfs(Span{root.node, root.time, root.time, root.fuel, root.eligible}, root.unvisited, u, 0);
+  }
+  [[nodiscard]] std::uint64_t nodes() const { return m_nodes; }
+  [[nodiscard]] std::size_t peak_memory() const { return m_peak; }
+
+ private:
+  struct Span {
+    int node;
+    double lo, hi, fuel;
+    bool eligible;
+  };
+  struct Child {
+    int bound;
+    double dv;
+    Span span;
+  };
+  struct Seen {
+    double lo, hi, fuel;
+  };
+  // a state whose interval holds this one's and whose fuel is no less was refuted already
+  bool dominated(const Span& s, const Bits& u) {
+    auto& list = m_seen[Key{u, s.node, s.eligible}];
+    for (const Seen& x : list)
+      if (x.lo <= s.lo && x.hi >= s.hi && x.fuel >= s.fuel) return true;
+    if (m_memory < m_memory_limit) {
+      list.push_back({s.lo, s.hi, s.fuel});
+      m_memory += sizeof(Seen) + (list.size() == 1 ? 96 : 0);
+      m_peak = std::max(m_peak, m_memory);
+    }
+    return false;
+  }
+  int dfs(const Span& s, const std::vector<int>& unvisited, const Bits& u, int visits) {
+    if (visits >= m_target) return 1;
+    if (m_dl.passed()) return -1;
+    if (dominated(s, u)) return 0;
+    ++m_nodes;
+    const double t_max = m_c.t_max(), F = m_c.dv_max();
+    const Forests fo = forests(m_lb, unvisited, s.lo);  // valid for every child (a subset, later)
+    InLegCache in(m_lb, unvisited);
+    std::vector<Child> kids;
+    std::vector<int> rest;
+    rest.reserve(unvisited.size());
+    for (int j : unvisited) {
+      rest.clear();
+      for (int x : unvisited)
+        if (x != j) rest.push_back(x);
+      for_each_departure(m_legs(s.node, j), s.lo, s.hi, true, [&](double a_lo, double a_hi, double dv, bool) {
+        if (!(dv <= s.fuel + 1e-9) || !(a_lo <= t_max + BOUND_TIME_SLACK)) return;
+        const Span k{j, a_lo, std::min(a_hi, t_max), s.fuel - dv, true};
+        const RelaxedState r{j, k.lo, k.fuel, true, rest};
+        const int b = visits + 1 + remaining_visits_bound(m_lb, r, m_c, fo, in.at(k.lo), j);
+        if (b >= m_target) kids.push_back({b, dv, k});
+      });
+    }
+    if (s.eligible) {
+      if (tanker_mode(m_c)) {  // the tanker comes: the servicer coasts through the service
+        const Span k{s.node, s.lo + service_s(m_c), std::min(s.hi + service_s(m_c), t_max), F, false};
+        if (k.lo <= t_max) {
+          const RelaxedState r{k.node, k.lo, F, false, unvisited};
+          const int b = visits + remaining_visits_bound(m_lb, r, m_c, fo, in.at(k.lo), -1);
+          if (b >= m_target) kids.push_back({b, 0.0, k});
+        }
+      } else {
+        for (int d = 0; d < m_lb.nodes() - m_lb.n_debris(); ++d) {  // any depot
+          const int node = m_lb.depot_node(d);
+          for_each_departure(
+              m_legs(s.node, node), s.lo, s.hi, false, [&](double a_lo, double a_hi, double dv, bool) {
+                const Span k{node, a_lo + service_s(m_c), std::min(a_hi + service_s(m_c), t_max), F, false};
+                if (!(dv <= s.fuel + 1e-9) || !(k.lo <= t_max + BOUND_TIME_SLACK)) return;
+                const RelaxedState r{node, k.lo, F, false, unvisited};
+                const int b = visits + remaining_visits_bound(m_lb, r, m_c, fo, in.at(k.lo), -1);
+                if (b >= m_target) kids.push_back({b, dv, k});
+              });
+        }
+      }
+    }
+    std::sort(kids.begin(), kids.end(), [](const Child& a, const Child& b) {
+      return a.bound != b.bound ? a.bound > b.bound : a.dv < b.dv;
+    });
+    for (const Child& k : kids) {
+      const bool visit = k.span.node < m_lb.n_debris() && u.test(k.span.node);
+      int r;
+      if (visit) {
+        Bits ku = u;
+        ku.reset(k.span.node);
+        std::vector<int> left;
+        left.reserve(unvisited.size() - 1);
+        for (int x : unvisited)
+          if (x != k.span.node) left.push_back(x);
+        r = dfs(k.span, left, ku, visits + 1);
+      } else {
+        r = dfs(k.span, unvisited, u, visits);
+      }
+      if (r != 0) return r;
+    }
+    return 0;
+  }
+  const DepartureTable& m_legs;
+  const LegBounds& m_lb;
+  const Config& m_c;
+  const Deadline& m_dl;
+  std::size_t m_memory_limit, m_memory = 0, m_peak = 0;
+  int m_target = 0;
+  std::uint64_t m_nodes = 0;
+  std::unordered_map<Key, std::vector<Seen>, KeyHash> m_seen;
+};
+
 Env hazard_free_start(const Config& config, std::shared_ptr<const Catalogue> catalogue, std::uint64_t seed) {
   Env env(config, std::move(catalogue));
   env.reset(seed, Env::default_hazard_seed(seed));
@@ -904,9 +1035,26 @@ BoundResult bound_case(const Config& config, std::shared_ptr<const Catalogue> ca
       --ub;
     }
     res.relaxed_nodes = rx.nodes();
-    // the tables kept throughout, and the larger of the programme's and the relaxed search's own
+    // 4. every trial again, each leg from the crossing it departs at: from the bound down, in the
+    // time left
+    std::size_t every_memory = 0;
+    if (ub > res.best_known) {
+      EveryTrialSearch es(departures, any, config, dl, o.memory_limit_bytes);
+      while (ub > res.best_known) {
+        const int r = es.search(ra, ub);
+        if (r != 0) {
+          res.upper_bound_exact = r == 1;
+          break;
+        }
+        --ub;  // no mission of any trial visits ub
+        res.upper_bound_exact = ub <= res.best_known;
+      }
+      res.relaxed_nodes += es.nodes();
+      every_memory = es.peak_memory();
+    }
+    // the tables kept throughout, and the largest of the programme's and the searches' own
     res.memory_bytes = departures.memory_bytes() + direct.memory_bytes() + any.memory_bytes() +
-                       std::max(time_memory, rx.peak_memory());
+                       std::max({time_memory, rx.peak_memory(), every_memory});
   }
   res.upper_bound = ub;
   res.hazard_free_bound = std::min(hf, ub);

@@ -30,10 +30,47 @@ double detour_hohmann_dv(double r_from, double r_to, double theta, double max_km
   return std::max(0.0, best - 2.0 * worst_step);
 }
 
-PhasingCells::PhasingCells(double r, const Config& c) : m_cells(CELLS) {
-  for (int i = 0; i < CELLS; ++i)
-    m_cells[i] = phasing_lower_bound(r, i * CELL,
-                                     i + 1 == CELLS ? std::nextafter(astro::TWO_PI, 0.0) : (i + 1) * CELL, c);
+PhasingCells::PhasingCells(double r, const Config& c) : m_cells(CELLS), m_first(CELLS + 1, 0) {
+  std::vector<PhasingOption> options;
+  for (int i = 0; i < CELLS; ++i) {
+    phasing_options(r, i * CELL, i + 1 == CELLS ? std::nextafter(astro::TWO_PI, 0.0) : (i + 1) * CELL, c,
+                    options);
+    // the cell's bound is the fold of its options (as phasing_lower_bound folds them)
+    PhasingBound b{INF, INF, 0.0};
+    for (const PhasingOption& o : options) {
+      b.dv = std::min(b.dv, o.dv);
+      b.time = std::min(b.time, o.time);
+      b.time_max = std::max(b.time_max, o.time_max);
+    }
+    if (!std::isfinite(b.time)) b.time = 0.0;
+    m_cells[i] = b;
+    m_options.insert(m_options.end(), options.begin(), options.end());
+    m_first[i + 1] = static_cast<std::uint32_t>(m_options.size());
+  }
+}
+
+void PhasingCells::options_over(double lo, double hi, std::vector<PhasingOption>& out) const {
+  out.clear();
+  const int first = static_cast<int>(std::floor(lo / CELL)), last = static_cast<int>(std::floor(hi / CELL));
+  for (int i = first; i <= std::min(last, first + CELLS - 1); ++i) {
+    const auto cell = static_cast<std::size_t>(((i % CELLS) + CELLS) % CELLS);
+    for (std::uint32_t x = m_first[cell]; x < m_first[cell + 1]; ++x) {
+      const PhasingOption& o = m_options[x];
+      auto it = std::find_if(out.begin(), out.end(), [&](const PhasingOption& q) { return q.id == o.id; });
+      if (it == out.end()) {
+        out.push_back(o);
+        continue;
+      }
+      it->dv = std::min(it->dv, o.dv);
+      it->time = std::min(it->time, o.time);
+      it->time_max = std::max(it->time_max, o.time_max);
+    }
+  }
+}
+
+std::size_t PhasingCells::memory_bytes() const {
+  return m_cells.capacity() * sizeof(PhasingBound) + m_first.capacity() * sizeof(std::uint32_t) +
+         m_options.capacity() * sizeof(PhasingOption);
 }
 
 PhasingBound PhasingCells::over(double lo, double hi) const {
@@ -80,6 +117,7 @@ DepartureLegs departure_legs(const CircularOrbit& A, const CircularOrbit& B, con
   // correction back take T1(dr) + T2(dr) instead of T1(0), and arrive on the other node.
   const double d_lo = B.n * (p.detour_tof - leg.tof) - astro::PI;
   const double d_hi = B.n * (p.detour_tof_max - leg.tof) - astro::PI;
+  std::vector<PhasingOption> options;
   for (double tc = p.t0; tc <= c.t_max(); tc += p.half) {
     const double t_eval = std::max(0.0, tc - 0.5);
     const TransferCost cost = transfer_cost(A, B, t_eval, c, leg);
@@ -93,6 +131,13 @@ DepartureLegs departure_legs(const CircularOrbit& A, const CircularOrbit& B, con
     p.detour_dv.push_back(p.detour_hohmann + ph.dv - BOUND_DV_SLACK);
     p.detour_lo.push_back(p.detour_tof + ph.time - BOUND_TIME_SLACK);
     p.detour_hi.push_back(p.detour_tof_max + ph.time_max + BOUND_TIME_SLACK);
+    cells->options_over(lead + d_lo, lead + d_hi, options);
+    if (p.detour_first.empty()) p.detour_first.push_back(0);
+    for (const PhasingOption& o : options)
+      p.detour_options.push_back({p.detour_hohmann + o.dv - BOUND_DV_SLACK,
+                                  p.detour_tof + o.time - BOUND_TIME_SLACK,
+                                  p.detour_tof_max + o.time_max + BOUND_TIME_SLACK});
+    p.detour_first.push_back(static_cast<std::uint32_t>(p.detour_options.size()));
   }
   return p;
 }
@@ -117,7 +162,9 @@ DepartureTable::DepartureTable(const Scenario& sc, const Config& c)
 std::size_t DepartureTable::memory_bytes() const {
   std::size_t s = m_legs.capacity() * sizeof(DepartureLegs);
   for (const DepartureLegs& p : m_legs)
-    s += bytes(p.dv) + bytes(p.dur) + bytes(p.detour_dv) + bytes(p.detour_lo) + bytes(p.detour_hi);
+    s += bytes(p.dv) + bytes(p.dur) + bytes(p.detour_dv) + bytes(p.detour_lo) + bytes(p.detour_hi) +
+         p.detour_first.capacity() * sizeof(std::uint32_t) +
+         p.detour_options.capacity() * sizeof(DetourOption);
   return s;
 }
 

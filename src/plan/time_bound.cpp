@@ -13,7 +13,6 @@ namespace kessler {
 
 namespace {
 constexpr double INF = std::numeric_limits<double>::infinity();
-constexpr double CROSSING_SLACK = 1.0;  // s: a crossing this close to a window's edge counts on both sides
 }  // namespace
 
 namespace {
@@ -78,22 +77,8 @@ int solve(const DepartureTable& legs, int n, int n_depots, const Config& c, cons
   // start to the first one at or after its end, direct and (with detours) every detour.
   // fn(arrival_lo, arrival_hi, dv): the leg arrives in [arrival_lo, arrival_hi].
   auto each_leg = [&](int from, int to, int w, auto&& fn) {
-    const DepartureLegs& p = legs(from, to);
-    const double lo = w * o.window_s, hi = (w + 1) * o.window_s;
-    if (p.coplanar) {  // a departure at once: any arrival from then on
-      fn(lo + p.hohmann_tof, INF, p.hohmann_dv);
-      if (detours && p.detour_hohmann < INF) fn(lo + p.detour_tof, INF, p.detour_hohmann);
-      return;
-    }
-    if (p.dv.empty()) return;
-    const int k_lo = std::max(0, static_cast<int>(std::ceil((lo - CROSSING_SLACK - p.t0) / p.half)));
-    const int k_hi = std::min(static_cast<int>(p.dv.size()) - 1,
-                              static_cast<int>(std::ceil((hi + CROSSING_SLACK - p.t0) / p.half)));
-    for (int k = k_lo; k <= k_hi; ++k) {
-      const double tc = p.t0 + k * p.half;
-      fn(tc + p.dur[k], tc + p.dur[k], p.dv[k]);
-      if (detours && !p.detour_dv.empty()) fn(tc + p.detour_lo[k], tc + p.detour_hi[k], p.detour_dv[k]);
-    }
+    for_each_departure(legs(from, to), w * o.window_s, (w + 1) * o.window_s, detours,
+                       [&](double a_lo, double a_hi, double dv, bool) { fn(a_lo, a_hi, dv); });
   };
   // children: into every window the arrival interval meets (those by T_max)
   // whether a transition reached any state of the next level (every keep() reaches its cell)

@@ -5,6 +5,7 @@
 
 #include <array>
 #include <limits>
+#include <vector>
 
 #include "kessler/astro/maneuvers.hpp"
 #include "kessler/mission/config.hpp"
@@ -119,5 +120,18 @@ struct PhasingBound {
 };
 [[nodiscard]] PhasingBound phasing_lower_bound(double r, double lead_lo, double lead_hi,
                                                const Config& config);
+
+// The options behind that bound, one by one: each option (family and k, or none when the interval
+// holds a lead needing no phasing) that the model can choose somewhere in [lead_lo, lead_hi], with
+// its least dv there and the least and greatest time it takes there. Whatever the lead in the
+// interval, the model's choice is one of them, inside its bounds; the bound above is their least
+// dv and time and greatest time.
+struct PhasingOption {
+  static constexpr int NONE = -1;  // no phasing
+  int id = NONE;                   // catch-up: k - 1, fall-back: k_max + k - 1
+  double dv = 0.0, time = 0.0, time_max = 0.0;
+};
+void phasing_options(double r, double lead_lo, double lead_hi, const Config& config,
+                     std::vector<PhasingOption>& out);
 
 }  // namespace kessler

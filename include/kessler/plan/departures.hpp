@@ -4,6 +4,9 @@
 // least costs per time bucket, the time-expanded bound of time_bound.hpp every crossing's own;
 // docs/bounds.md).
 
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
 #include <limits>
 #include <vector>
 
@@ -32,9 +35,16 @@ class PhasingCells {
   PhasingCells(double r, const Config& config);
   // over the leads [lo, hi]; either may lie outside [0, 2 pi) (leads wrap)
   [[nodiscard]] PhasingBound over(double lo, double hi) const;
+  // The same option by option (phasing_options): each option that the model can choose in a cell
+  // the interval meets, with its least dv and least and greatest time over those cells.
+  void options_over(double lo, double hi, std::vector<PhasingOption>& out) const;
+  [[nodiscard]] std::size_t memory_bytes() const;
 
  private:
   std::vector<PhasingBound> m_cells;
+  // the options of cell i: m_options[m_first[i] .. m_first[i + 1])
+  std::vector<std::uint32_t> m_first;
+  std::vector<PhasingOption> m_options;
 };
 
 // Every departure of one ordered pair of orbits: the planes' crossings t0 + k * half up to T_max
@@ -44,7 +54,12 @@ class PhasingCells {
 // With detours (which need the target's phasing cells), also the Hohmann part of any
 // collision-avoidance detour (offset up to max_detour_km either side: its least dv and its shortest
 // and longest time) and per crossing the least dv of any detour from it and an interval holding its
-// duration: the phasing over the cells that the interval of arrival leads of its detours meets.
+// duration: the phasing over the cells that the interval of arrival leads of its detours meets;
+// and, per crossing, the same per phasing option the model can choose for those leads (its dv
+// bound and an interval holding its duration: a detour from that crossing is one of them).
+struct DetourOption {
+  double dv = 0.0, lo = 0.0, hi = 0.0;
+};
 struct DepartureLegs {
   static constexpr double INF = std::numeric_limits<double>::infinity();
   bool coplanar = false;
@@ -54,10 +69,44 @@ struct DepartureLegs {
   // with detours
   double detour_hohmann = INF, detour_tof = INF, detour_tof_max = INF;
   std::vector<double> detour_dv, detour_lo, detour_hi;
+  // crossing k's options: detour_options[detour_first[k] .. detour_first[k + 1])
+  std::vector<std::uint32_t> detour_first;
+  std::vector<DetourOption> detour_options;
 };
 [[nodiscard]] DepartureLegs departure_legs(const CircularOrbit& from, const CircularOrbit& to,
                                            const Config& config, bool detours,
                                            const PhasingCells* cells = nullptr);
+
+// Every leg a servicer whose time lies in [lo, hi] can fly from one pair's departures: from each
+// crossing from lo to the first at or after hi (CROSSING_SLACK each side), the direct leg and, with
+// detours, each phasing option's detour; for coplanar orbits (a departure at once, only the Hohmann
+// part known) the Hohmann parts, arriving any time from lo + their time on (arrival_hi infinite).
+// fn(arrival_lo, arrival_hi, dv, detour): that leg arrives in [arrival_lo, arrival_hi], costing at
+// least dv.
+inline constexpr double CROSSING_SLACK = 1.0;  // s: a crossing this close to lo or hi counts on both sides
+template <class Fn>
+void for_each_departure(const DepartureLegs& p, double lo, double hi, bool detours, Fn&& fn) {
+  if (p.coplanar) {
+    fn(lo + p.hohmann_tof, DepartureLegs::INF, p.hohmann_dv, false);
+    if (detours && p.detour_hohmann < DepartureLegs::INF)
+      fn(lo + p.detour_tof, DepartureLegs::INF, p.detour_hohmann, true);
+    return;
+  }
+  if (p.dv.empty()) return;
+  const int k_lo = std::max(0, static_cast<int>(std::ceil((lo - CROSSING_SLACK - p.t0) / p.half)));
+  const int k_hi = std::min(static_cast<int>(p.dv.size()) - 1,
+                            static_cast<int>(std::ceil((hi + CROSSING_SLACK - p.t0) / p.half)));
+  for (int k = k_lo; k <= k_hi; ++k) {
+    const double tc = p.t0 + k * p.half;
+    fn(tc + p.dur[k], tc + p.dur[k], p.dv[k], false);
+    if (!detours || p.detour_first.empty()) continue;
+    // a detour from the crossing: by the phasing option the model chooses for its arrival lead
+    for (std::uint32_t x = p.detour_first[k]; x < p.detour_first[k + 1]; ++x) {
+      const DetourOption& d = p.detour_options[x];
+      fn(tc + d.lo, tc + d.hi, d.dv, true);
+    }
+  }
+}
 
 // The departures of every ordered pair of a scenario's nodes (debris 0..n-1, then the depots; no
 // leg between two depots), with the detours of every leg into a debris and their phasing cells.
