@@ -409,8 +409,8 @@ std::string bounds_markdown(const std::vector<BoundResult>& rows) {
   }
   const double n = std::max<std::size_t>(1, rows.size());
   return fmt::format(
-      "| cases | best known | hazard-free bound | optimal (hazard-free) | bound (all trials) | relaxation "
-      "solved | "
+      "| cases | best known | hazard-free bound | optimal (hazard-free) | bound (all trials) | bound search "
+      "ended | "
       "bound - best | seconds per case | peak table memory |\n|---|---|---|---|---|---|---|---|---|\n"
       "| {} | {:.2f} | {:.2f} | {} | {:.2f} | {} | {:.2f} | {:.1f} | {:.1f} MiB |\n",
       rows.size(), best / n, hf / n, proven, ub / n, exact, (ub - best) / n, secs / n, mem / 1048576.0);

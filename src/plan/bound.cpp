@@ -705,17 +705,32 @@ class EveryTrialSearch {
     std::vector<Child> kids;
     std::vector<int> rest;
     rest.reserve(unvisited.size());
+    std::vector<Child> legs;
     for (int j : unvisited) {
+      legs.clear();
+      double lo = INF, fuel = -INF;
+      for_each_departure(m_legs(s.node, j), s.lo, s.hi, true, [&](double a_lo, double a_hi, double dv, bool) {
+        if (!(dv <= s.fuel + 1e-9) || !(a_lo <= t_max + BOUND_TIME_SLACK)) return;
+        legs.push_back({0, dv, Span{j, a_lo, std::min(a_hi, t_max), s.fuel - dv, true}});
+        lo = std::min(lo, a_lo);
+        fuel = std::max(fuel, s.fuel - dv);
+      });
+      if (legs.empty()) continue;
       rest.clear();
       for (int x : unvisited)
         if (x != j) rest.push_back(x);
-      for_each_departure(m_legs(s.node, j), s.lo, s.hi, true, [&](double a_lo, double a_hi, double dv, bool) {
-        if (!(dv <= s.fuel + 1e-9) || !(a_lo <= t_max + BOUND_TIME_SLACK)) return;
-        const Span k{j, a_lo, std::min(a_hi, t_max), s.fuel - dv, true};
-        const RelaxedState r{j, k.lo, k.fuel, true, rest};
-        const int b = visits + 1 + remaining_visits_bound(m_lb, r, m_c, fo, in.at(k.lo), j);
-        if (b >= m_target) kids.push_back({b, dv, k});
-      });
+      auto bound = [&](double time, double f) {
+        const RelaxedState r{j, time, f, true, rest};
+        return visits + 1 + remaining_visits_bound(m_lb, r, m_c, fo, in.at(time), j);
+      };
+      // the bound never rises with the time or falls with the fuel: one call at the earliest
+      // arrival and the most fuel cuts every leg into j that falls short
+      const int b_all = bound(lo, fuel);
+      if (b_all < m_target) continue;
+      for (Child& k : legs) {
+        k.bound = legs.size() == 1 ? b_all : bound(k.span.lo, k.span.fuel);
+        if (k.bound >= m_target) kids.push_back(k);
+      }
     }
     if (s.eligible) {
       if (tanker_mode(m_c)) {  // the tanker comes: the servicer coasts through the service

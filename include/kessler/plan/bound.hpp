@@ -145,13 +145,13 @@ struct BoundResult {
   int hazard_free_bound = 0;      // proven: no hazard-free mission visits more
   bool proven = false;            // hazard_free_bound == best_known: the best known is optimal
   int upper_bound = 0;            // proven for every mission of the case, hazards included
-  // the relaxed search with detours ended at upper_bound: it found a relaxed mission of that many
-  // visits or met the best known, so it cannot lower the bound further, whichever bound set its
-  // first target (the relaxation's own or the time-expanded one; docs/bounds.md)
+  // the last search for every trial ended at upper_bound: it found a mission of its model (the
+  // relaxed one, or the search over the departures) of that many visits or met the best known, so
+  // it cannot lower the bound further, whichever bound set its first target (docs/bounds.md)
   bool upper_bound_exact = false;
   double seconds = 0.0;
   std::uint64_t nodes = 0;          // hazard-free search nodes expanded
-  std::uint64_t relaxed_nodes = 0;  // relaxation nodes expanded
+  std::uint64_t relaxed_nodes = 0;  // nodes of the searches for every trial (relaxed, then over the departures)
   std::size_t memory_bytes = 0;     // peak of the search's own tables
 };
 
