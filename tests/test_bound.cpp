@@ -264,6 +264,82 @@ TEST(Bounds, DepartureLegsHoldEveryDirectAndDetourLegFromTheirCrossing) {
       direct, detours, narrow, narrow_options, options);
 }
 
+// Reference: the model's own missions. Action sequences (random, or the least-dv affordable Visit)
+// are flown in the environment, with hazards (p = 0.5) against the programme with detours and
+// without against the one without; at every state on the way, with k more visits to come in that
+// mission, the backward programme's need for k visits is at most the fuel there.
+TEST(Bounds, FuelToGoIsBelowTheFuelOfEveryMissionFlown) {
+  int states = 0, binding = 0;
+  for (const char* name : {"paper", "tanker"})
+    for (int n : {8, 50}) {
+      Config c = small(name, n);
+      c.hazard.probability = 0.5;
+      Env start(c, catalogue());
+      start.reset(test_scenario_seed(5), 1);
+      const DepartureTable legs(start.scenario(), c);
+      const int levels = n == 8 ? 8 : 24;
+      const FuelToGo any(legs, c, true, levels), direct(legs, c, false, levels);
+      ASSERT_TRUE(any.complete());
+      ASSERT_EQ(any.levels(), levels + 1);
+      // it says something: 24 visits from the start need most of the tank (the revisits it allows
+      // make them possible at all), and more visits never need less
+      if (n == 50 && std::string(name) == "paper") {
+        EXPECT_GT(any.need(24, n, false, 0.0, 0.0), 0.5 * c.dv_max());
+      }
+      for (int m = 1; m <= levels; ++m) {
+        ASSERT_GE(any.need(m, n, false, 0.0, 0.0), any.need(m - 1, n, false, 0.0, 0.0));
+        ASSERT_LE(any.need(m, n, false, 0.0, 0.0), direct.need(m, n, false, 0.0, 0.0));  // detours only add
+      }
+      Rng rng(3);
+      for (int ep = 0; ep < 24; ++ep) {
+        const bool hazards = ep % 2 == 0, greedy = ep % 4 < 2;
+        Env env(c, catalogue());
+        env.reset(test_scenario_seed(5), 100 + static_cast<std::uint64_t>(ep));
+        if (!hazards) env.disable_hazards();
+        env.set_recording(false);
+        struct State {
+          int node;
+          bool eligible;
+          double time, fuel;
+          int visits;
+        };
+        auto here = [&] {
+          const int loc = env.location();
+          return State{loc >= 0 ? loc : n - 1 - loc, env.refuel_eligible(), env.time(), env.fuel(),
+                       env.visited_count()};
+        };
+        std::vector<State> path{here()};
+        while (!env.done()) {
+          std::vector<int> ok;
+          int best = -1;
+          double best_dv = INFINITY;
+          for (int a = 0; a < env.n_actions(); ++a) {
+            if (!env.affordable(a)) continue;
+            ok.push_back(a);
+            if (a < n && env.transfer_cost(a).dv < best_dv) {
+              best_dv = env.transfer_cost(a).dv;
+              best = a;
+            }
+          }
+          if (ok.empty()) break;
+          env.step(greedy && best >= 0 ? best : ok[static_cast<std::size_t>(rng.uniform() * ok.size())]);
+          path.push_back(here());
+        }
+        const FuelToGo& g = hazards ? any : direct;
+        for (const State& s : path) {
+          const int k = env.visited_count() - s.visits;
+          const double need = g.need(k, s.node, s.eligible, s.time, s.time);
+          ASSERT_LE(need, s.fuel + 1e-6) << name << " n=" << n << " episode " << ep << " at " << s.time
+                                         << " on " << s.node << " with " << k << " visits to come";
+          ++states;
+          binding += need > 0.5 * s.fuel;
+        }
+      }
+    }
+  EXPECT_GT(binding, 0);  // the need is not 0 everywhere
+  fmt::print("{} states of flown missions checked; the need above half the fuel in {}\n", states, binding);
+}
+
 // Reference: the leg tables built pair by pair (each pair's crossings enumerated by itself, as the
 // per-trial bounds and the benchmarks build them) against the tables bound_case builds from the
 // case's one DepartureTable, entry by entry and bit for bit; the time-expanded bound from the

@@ -546,8 +546,10 @@ std::vector<int> trial_actions(const Env& start, const std::vector<TrialMove>& m
 // from the exact state.
 class TrialSearch {
  public:
-  TrialSearch(const LegBounds& lb, const Config& c, const Deadline& dl, std::vector<int> first_clear)
-      : m_lb(lb), m_c(c), m_dl(dl), m_h(std::move(first_clear)) {}
+  // to_go (may be null): the backward programme, without detours when no attempt draws a hazard
+  TrialSearch(const LegBounds& lb, const Config& c, const Deadline& dl, std::vector<int> first_clear,
+              const FuelToGo* to_go = nullptr)
+      : m_lb(lb), m_c(c), m_dl(dl), m_h(std::move(first_clear)), m_to_go(to_go) {}
   int search(const Env& root, int target, std::vector<TrialMove>& moves) {
     m_target = target;
     m_path.clear();
@@ -586,8 +588,11 @@ class TrialSearch {
       for (int j : here.unvisited) {
         if (m_h[j] <= s && env.affordable(as.visit(j))) {
           const TransferCost tc = env.transfer_cost(j);
-          const int b = bound_after(j, env.time() + tc.duration, env.fuel() - tc.dv);
-          if (b >= m_target) kids.push_back({b, tc.dv, {as.visit(j), j, m_h[j]}});
+          const double t = env.time() + tc.duration, f = env.fuel() - tc.dv;
+          if (!m_to_go || !(f + 1e-9 < m_to_go->need(m_target - v - 1, j, true, t, t))) {
+            const int b = bound_after(j, t, f);
+            if (b >= m_target) kids.push_back({b, tc.dv, {as.visit(j), j, m_h[j]}});
+          }
         }
         if (m_h[j] == 0) continue;
         // a detour costs at least its leg bounds: most are cut before the model flies them
@@ -611,8 +616,10 @@ class TrialSearch {
         const TransferCost tc = env.action_cost(as.refuel());
         const int node = env.tanker() ? here.node : m_lb.depot_node(env.nearest_depot().depot);
         RelaxedState k{node, env.time() + tc.duration, m_c.dv_max(), false, here.unvisited};
-        const int b = v + remaining_visits_bound(m_lb, k, m_c, fo, in.at(k.time), -1);
-        if (b >= m_target) kids.push_back({b, tc.dv, {as.refuel(), -1, 0}});
+        if (!m_to_go || !(k.fuel + 1e-9 < m_to_go->need(m_target - v, node, false, k.time, k.time))) {
+          const int b = v + remaining_visits_bound(m_lb, k, m_c, fo, in.at(k.time), -1);
+          if (b >= m_target) kids.push_back({b, tc.dv, {as.refuel(), -1, 0}});
+        }
       }
     }
     std::sort(kids.begin(), kids.end(), [](const Child& a, const Child& b) {
@@ -633,6 +640,7 @@ class TrialSearch {
   const Config& m_c;
   const Deadline& m_dl;
   std::vector<int> m_h;
+  const FuelToGo* m_to_go;
   int m_target = 0;
   std::uint64_t m_nodes = 0;
   std::vector<Env> m_stack;
@@ -652,9 +660,9 @@ class TrialSearch {
 // (docs/bounds.md, "Every trial, searched").
 class EveryTrialSearch {
  public:
-  EveryTrialSearch(const DepartureTable& legs, const LegBounds& any, const Config& c, const Deadline& dl,
-                   std::size_t memory_limit)
-      : m_legs(legs), m_lb(any), m_c(c), m_dl(dl), m_memory_limit(memory_limit) {}
+  EveryTrialSearch(const DepartureTable& legs, const LegBounds& any, const FuelToGo& to_go, const Config& c,
+                   const Deadline& dl, std::size_t memory_limit)
+      : m_legs(legs), m_lb(any), m_to_go(to_go), m_c(c), m_dl(dl), m_memory_limit(memory_limit) {}
 
   // 1: a mission of the model found, 0: none exists, -1: stopped by the deadline.
   int search(const RelaxedState& root, int target) {
@@ -711,7 +719,10 @@ class EveryTrialSearch {
       double lo = INF, fuel = -INF;
       for_each_departure(m_legs(s.node, j), s.lo, s.hi, true, [&](double a_lo, double a_hi, double dv, bool) {
         if (!(dv <= s.fuel + 1e-9) || !(a_lo <= t_max + BOUND_TIME_SLACK)) return;
-        legs.push_back({0, dv, Span{j, a_lo, std::min(a_hi, t_max), s.fuel - dv, true}});
+        const Span k{j, a_lo, std::min(a_hi, t_max), s.fuel - dv, true};
+        // the programme backward: the fuel the visits still needed take from there
+        if (k.fuel + 1e-9 < m_to_go.need(m_target - visits - 1, j, true, k.lo, k.hi)) return;
+        legs.push_back({0, dv, k});
         lo = std::min(lo, a_lo);
         fuel = std::max(fuel, s.fuel - dv);
       });
@@ -735,7 +746,7 @@ class EveryTrialSearch {
     if (s.eligible) {
       if (tanker_mode(m_c)) {  // the tanker comes: the servicer coasts through the service
         const Span k{s.node, s.lo + service_s(m_c), std::min(s.hi + service_s(m_c), t_max), F, false};
-        if (k.lo <= t_max) {
+        if (k.lo <= t_max && !(F + 1e-9 < m_to_go.need(m_target - visits, k.node, false, k.lo, k.hi))) {
           const RelaxedState r{k.node, k.lo, F, false, unvisited};
           const int b = visits + remaining_visits_bound(m_lb, r, m_c, fo, in.at(k.lo), -1);
           if (b >= m_target) kids.push_back({b, 0.0, k});
@@ -747,6 +758,7 @@ class EveryTrialSearch {
               m_legs(s.node, node), s.lo, s.hi, false, [&](double a_lo, double a_hi, double dv, bool) {
                 const Span k{node, a_lo + service_s(m_c), std::min(a_hi + service_s(m_c), t_max), F, false};
                 if (!(dv <= s.fuel + 1e-9) || !(k.lo <= t_max + BOUND_TIME_SLACK)) return;
+                if (F + 1e-9 < m_to_go.need(m_target - visits, node, false, k.lo, k.hi)) return;
                 const RelaxedState r{node, k.lo, F, false, unvisited};
                 const int b = visits + remaining_visits_bound(m_lb, r, m_c, fo, in.at(k.lo), -1);
                 if (b >= m_target) kids.push_back({b, dv, k});
@@ -777,6 +789,7 @@ class EveryTrialSearch {
   }
   const DepartureTable& m_legs;
   const LegBounds& m_lb;
+  const FuelToGo& m_to_go;
   const Config& m_c;
   const Deadline& m_dl;
   std::size_t m_memory_limit, m_memory = 0, m_peak = 0;
@@ -1012,8 +1025,11 @@ BoundResult bound_case(const Config& config, std::shared_ptr<const Catalogue> ca
   }
   {
     Deadline dl{t0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(0.6 * limit))};
+    // the programme backward without detours, to prune it (each level asks the deadline)
+    const FuelToGo to_go(departures, config, false, hf, o.time_windows_s > 0.0 ? o.time_windows_s : 900.0,
+                         [&] { return Clock::now() >= dl.at; });
     // the trial search with no hazards: every visit direct (first hazard-free attempt 0)
-    TrialSearch ex(direct, config, dl, std::vector<int>(root.n_debris(), 0));
+    TrialSearch ex(direct, config, dl, std::vector<int>(root.n_debris(), 0), &to_go);
     while (hf > res.best_known) {
       std::vector<TrialMove> moves;
       const int r = ex.search(root, hf, moves);
@@ -1054,7 +1070,10 @@ BoundResult bound_case(const Config& config, std::shared_ptr<const Catalogue> ca
     // time left
     std::size_t every_memory = 0;
     if (ub > res.best_known) {
-      EveryTrialSearch es(departures, any, config, dl, o.memory_limit_bytes);
+      // the programme backward first (each level asks the deadline), then the search it prunes
+      const FuelToGo to_go(departures, config, true, ub, o.time_windows_s > 0.0 ? o.time_windows_s : 900.0,
+                           [&] { return Clock::now() >= dl.at; });
+      EveryTrialSearch es(departures, any, to_go, config, dl, o.memory_limit_bytes);
       while (ub > res.best_known) {
         const int r = es.search(ra, ub);
         if (r != 0) {
@@ -1065,7 +1084,7 @@ BoundResult bound_case(const Config& config, std::shared_ptr<const Catalogue> ca
         res.upper_bound_exact = ub <= res.best_known;
       }
       res.relaxed_nodes += es.nodes();
-      every_memory = es.peak_memory();
+      every_memory = es.peak_memory() + to_go.memory_bytes();
     }
     // the tables kept throughout, and the largest of the programme's and the searches' own
     res.memory_bytes = departures.memory_bytes() + direct.memory_bytes() + any.memory_bytes() +

@@ -186,3 +186,86 @@ TimeBoundResult time_expanded_bounds(const DepartureTable& legs, const Config& c
 }
 
 }  // namespace kessler
+
+namespace kessler {
+
+int FuelToGo::window(double t) const {
+  return std::clamp(static_cast<int>(std::floor(t / m_window_s)), 0, m_windows - 1);
+}
+
+FuelToGo::FuelToGo(const DepartureTable& legs, const Config& c, bool detours, int m_max, double window_s,
+                   const std::function<bool()>& late)
+    : m_nodes(legs.nodes()), m_window_s(window_s), m_t_max(c.t_max()) {
+  if (!(window_s > 0.0))
+    throw std::invalid_argument(fmt::format("FuelToGo: the window must be positive (got {} s)", window_s));
+  const int n = legs.n_debris(), n_depots = m_nodes - n;
+  const double F = c.dv_max(), service = c.depot.service_time_h * 3600.0;
+  const bool tanker = c.depot.refuel == "tanker";
+  m_windows = static_cast<int>(std::ceil(m_t_max / window_s)) + 1;
+  const int W = m_windows;
+  m_need.assign(index(std::max(0, m_max) + 1, 0, 0, 0), 0.0F);  // level 0: nothing more to fly
+  // a float no greater than x (the table is a lower bound)
+  auto down = [](double x) {
+    if (!std::isfinite(x)) return std::numeric_limits<float>::infinity();
+    const auto f = static_cast<float>(x);
+    return static_cast<double>(f) > x ? std::nextafter(f, -std::numeric_limits<float>::infinity()) : f;
+  };
+  // the least of level m's need over the windows [lo, hi] meets (every time there is possible)
+  auto least = [&](int m, int e, int node, double lo, double hi) {
+    float best = std::numeric_limits<float>::infinity();
+    const int w_hi = hi < m_t_max ? window(hi) : W - 1;
+    for (int w = window(lo); w <= w_hi; ++w) best = std::min(best, m_need[index(m, e, node, w)]);
+    return best;
+  };
+  m_levels = 1;
+  for (int m = 1; m <= m_max; ++m) {
+    if (late && late()) {
+      m_complete = false;
+      return;
+    }
+    // windows from the last: a refuel arrives in a later window of the same level
+    for (int w = W - 1; w >= 0; --w) {
+      const double lo = w * window_s, hi = (w + 1) * window_s;
+      for (int i = 0; i < m_nodes; ++i) {
+        // a visit first (any debris but the one the servicer is on), then m - 1 more from it
+        double visit = INF;
+        for (int j = 0; j < n; ++j) {
+          if (j == i) continue;
+          for_each_departure(legs(i, j), lo, hi, detours, [&](double a_lo, double a_hi, double dv, bool) {
+            if (!(a_lo <= m_t_max + BOUND_TIME_SLACK) || !(dv < visit)) return;
+            visit = std::min(visit, dv + static_cast<double>(least(m - 1, 1, j, a_lo, a_hi)));
+          });
+        }
+        m_need[index(m, 0, i, w)] = down(visit);
+        if (i >= n) {  // at a depot: no refuel to make (ineligible)
+          m_need[index(m, 1, i, w)] = down(visit);
+          continue;
+        }
+        // eligible: or a refuel first, then m visits with a full tank
+        double refuel = INF;
+        if (tanker) {
+          if (lo + service <= m_t_max + BOUND_TIME_SLACK && least(m, 0, i, lo + service, hi + service) <= F)
+            refuel = 0.0;
+        } else {
+          for (int d = 0; d < n_depots; ++d)
+            for_each_departure(legs(i, n + d), lo, hi, false, [&](double a_lo, double a_hi, double dv, bool) {
+              if (!(a_lo + service <= m_t_max + BOUND_TIME_SLACK) || !(dv < refuel)) return;
+              if (least(m, 0, n + d, a_lo + service, a_hi + service) <= F) refuel = dv;
+            });
+        }
+        m_need[index(m, 1, i, w)] = down(std::min(visit, refuel));
+      }
+    }
+    m_levels = m + 1;
+  }
+}
+
+double FuelToGo::need(int m, int node, bool eligible, double lo, double hi) const {
+  if (m <= 0 || m >= m_levels) return 0.0;
+  float best = std::numeric_limits<float>::infinity();
+  const int w_hi = hi < m_t_max ? window(hi) : m_windows - 1;
+  for (int w = window(lo); w <= w_hi; ++w) best = std::min(best, m_need[index(m, eligible ? 1 : 0, node, w)]);
+  return best;
+}
+
+}  // namespace kessler

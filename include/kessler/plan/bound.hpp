@@ -150,9 +150,10 @@ struct BoundResult {
   // it cannot lower the bound further, whichever bound set its first target (docs/bounds.md)
   bool upper_bound_exact = false;
   double seconds = 0.0;
-  std::uint64_t nodes = 0;          // hazard-free search nodes expanded
-  std::uint64_t relaxed_nodes = 0;  // nodes of the searches for every trial (relaxed, then over the departures)
-  std::size_t memory_bytes = 0;     // peak of the search's own tables
+  std::uint64_t nodes = 0;  // hazard-free search nodes expanded
+  std::uint64_t relaxed_nodes =
+      0;                         // nodes of the searches for every trial (relaxed, then over the departures)
+  std::size_t memory_bytes = 0;  // peak of the search's own tables
 };
 
 // Bounds for test case `test_case` (scenario seed scenario_seed) of `config`.
