@@ -185,10 +185,6 @@ TimeBoundResult time_expanded_bounds(const DepartureTable& legs, const Config& c
   return res;
 }
 
-}  // namespace kessler
-
-namespace kessler {
-
 int FuelToGo::window(double t) const {
   return std::clamp(static_cast<int>(std::floor(t / m_window_s)), 0, m_windows - 1);
 }
