@@ -366,19 +366,49 @@ struct KeyHash {
   }
 };
 
+// The states a search has refuted, per unvisited set, node and eligibility: a state is skipped
+// when an entry already there covers it (`covers(entry, state)`: every mission the state stands
+// for is one of the entry's). The table stops growing at its memory limit (the search goes on
+// without storing more).
+template <class Entry>
+class Refuted {
+ public:
+  explicit Refuted(std::size_t memory_limit) : m_limit(memory_limit) {}
+  void clear() {
+    m_seen.clear();
+    m_memory = 0;
+  }
+  template <class Covers>
+  bool covered(const Key& key, const Entry& e, const Covers& covers) {
+    auto& list = m_seen[key];
+    for (const Entry& x : list)
+      if (covers(x, e)) return true;
+    if (m_memory < m_limit) {
+      list.push_back(e);
+      m_memory += sizeof(Entry) + (list.size() == 1 ? 96 : 0);
+      m_peak = std::max(m_peak, m_memory);
+    }
+    return false;
+  }
+  [[nodiscard]] std::size_t peak_memory() const { return m_peak; }
+
+ private:
+  std::size_t m_limit, m_memory = 0, m_peak = 0;
+  std::unordered_map<Key, std::vector<Entry>, KeyHash> m_seen;
+};
+
 // Depth-first search of the relaxed model (every leg at its lower bound, which only grows with
 // the departure time): is there a mission of `target` visits? States with the same unvisited set,
 // node and eligibility and no more fuel and no less time than one already searched are skipped.
 class RelaxedSearch {
  public:
   RelaxedSearch(const LegBounds& lb, const Config& c, const Deadline& dl, std::size_t memory_limit)
-      : m_lb(lb), m_c(c), m_dl(dl), m_memory_limit(memory_limit) {}
+      : m_lb(lb), m_c(c), m_dl(dl), m_seen(memory_limit) {}
 
   // 1: found, 0: none exists, -1: stopped by the deadline.
   int search(const RelaxedState& root, int target) {
     m_target = target;
     m_seen.clear();
-    m_memory = 0;
     RelaxedState s = root;
     Bits u;
     for (int j : s.unvisited) u.set(j);
@@ -386,7 +416,7 @@ class RelaxedSearch {
     return r;
   }
   [[nodiscard]] std::uint64_t nodes() const { return m_nodes; }
-  [[nodiscard]] std::size_t peak_memory() const { return m_peak; }
+  [[nodiscard]] std::size_t peak_memory() const { return m_seen.peak_memory(); }
 
  private:
   struct Child {
@@ -394,16 +424,11 @@ class RelaxedSearch {
     double dv;
     RelaxedState state;
   };
+  // relaxed costs never fall with time: an earlier time with no less fuel covers it
   bool dominated(const RelaxedState& s, const Bits& u) {
-    auto& list = m_seen[Key{u, s.node, s.eligible}];
-    for (const auto& [t, f] : list)
-      if (t <= s.time && f >= s.fuel) return true;
-    if (m_memory < m_memory_limit) {
-      list.emplace_back(s.time, s.fuel);
-      m_memory += sizeof(std::pair<double, double>) + (list.size() == 1 ? 96 : 0);
-      m_peak = std::max(m_peak, m_memory);
-    }
-    return false;
+    return m_seen.covered(
+        Key{u, s.node, s.eligible}, {s.time, s.fuel},
+        [](const TimeFuel& x, const TimeFuel& y) { return x.time <= y.time && x.fuel >= y.fuel; });
   }
   int dfs(const RelaxedState& s, const Bits& u, int visits) {
     if (visits >= m_target) return 1;
@@ -455,13 +480,15 @@ class RelaxedSearch {
     }
     return 0;
   }
+  struct TimeFuel {
+    double time, fuel;
+  };
   const LegBounds& m_lb;
   const Config& m_c;
   const Deadline& m_dl;
-  std::size_t m_memory_limit, m_memory = 0, m_peak = 0;
+  Refuted<TimeFuel> m_seen;
   int m_target = 0;
   std::uint64_t m_nodes = 0;
-  std::unordered_map<Key, std::vector<std::pair<double, double>>, KeyHash> m_seen;
 };
 
 // ---------------------------------------------------------------- the hazard-free model, searched
@@ -543,7 +570,8 @@ std::vector<int> trial_actions(const Env& start, const std::vector<TrialMove>& m
 // most s (its earlier attempts, which all draw a hazard, spent at earlier decisions), or by either detour of
 // the hazard that attempt k < h_j draws, k <= s. Children are pruned with the relaxation over the trial's
 // tables (detour legs into the debris that have a hazard to fly around, direct legs elsewhere), which hold
-// from the exact state.
+// from the exact state, and (when given) with the backward programme's need for the visits still
+// to come from the exact time and fuel.
 class TrialSearch {
  public:
   // to_go (may be null): the backward programme, without detours when no attempt draws a hazard
@@ -662,19 +690,18 @@ class EveryTrialSearch {
  public:
   EveryTrialSearch(const DepartureTable& legs, const LegBounds& any, const FuelToGo& to_go, const Config& c,
                    const Deadline& dl, std::size_t memory_limit)
-      : m_legs(legs), m_lb(any), m_to_go(to_go), m_c(c), m_dl(dl), m_memory_limit(memory_limit) {}
+      : m_legs(legs), m_lb(any), m_to_go(to_go), m_c(c), m_dl(dl), m_seen(memory_limit) {}
 
   // 1: a mission of the model found, 0: none exists, -1: stopped by the deadline.
   int search(const RelaxedState& root, int target) {
     m_target = target;
     m_seen.clear();
-    m_memory = 0;
     Bits u;
     for (int j : root.unvisited) u.set(j);
     return dfs(Span{root.node, root.time, root.time, root.fuel, root.eligible}, root.unvisited, u, 0);
   }
   [[nodiscard]] std::uint64_t nodes() const { return m_nodes; }
-  [[nodiscard]] std::size_t peak_memory() const { return m_peak; }
+  [[nodiscard]] std::size_t peak_memory() const { return m_seen.peak_memory(); }
 
  private:
   struct Span {
@@ -692,15 +719,9 @@ class EveryTrialSearch {
   };
   // a state whose interval holds this one's and whose fuel is no less was refuted already
   bool dominated(const Span& s, const Bits& u) {
-    auto& list = m_seen[Key{u, s.node, s.eligible}];
-    for (const Seen& x : list)
-      if (x.lo <= s.lo && x.hi >= s.hi && x.fuel >= s.fuel) return true;
-    if (m_memory < m_memory_limit) {
-      list.push_back({s.lo, s.hi, s.fuel});
-      m_memory += sizeof(Seen) + (list.size() == 1 ? 96 : 0);
-      m_peak = std::max(m_peak, m_memory);
-    }
-    return false;
+    return m_seen.covered(Key{u, s.node, s.eligible}, {s.lo, s.hi, s.fuel}, [](const Seen& x, const Seen& y) {
+      return x.lo <= y.lo && x.hi >= y.hi && x.fuel >= y.fuel;
+    });
   }
   int dfs(const Span& s, const std::vector<int>& unvisited, const Bits& u, int visits) {
     if (visits >= m_target) return 1;
@@ -792,10 +813,9 @@ class EveryTrialSearch {
   const FuelToGo& m_to_go;
   const Config& m_c;
   const Deadline& m_dl;
-  std::size_t m_memory_limit, m_memory = 0, m_peak = 0;
+  Refuted<Seen> m_seen;
   int m_target = 0;
   std::uint64_t m_nodes = 0;
-  std::unordered_map<Key, std::vector<Seen>, KeyHash> m_seen;
 };
 
 Env hazard_free_start(const Config& config, std::shared_ptr<const Catalogue> catalogue, std::uint64_t seed) {
@@ -1008,7 +1028,7 @@ BoundResult bound_case(const Config& config, std::shared_ptr<const Catalogue> ca
   // the bounds that follow time (every leg from the crossing it departs at): hazard-free, and with
   // every detour a hazard can force; each caps its search's first target
   int time_ub = start.n_debris();
-  std::size_t time_memory = 0;
+  std::size_t time_memory = 0, hf_to_go_memory = 0;
   if (o.time_windows_s > 0.0) {
     TimeBoundOptions to;
     to.window_s = o.time_windows_s;
@@ -1030,6 +1050,7 @@ BoundResult bound_case(const Config& config, std::shared_ptr<const Catalogue> ca
                          [&] { return Clock::now() >= dl.at; });
     // the trial search with no hazards: every visit direct (first hazard-free attempt 0)
     TrialSearch ex(direct, config, dl, std::vector<int>(root.n_debris(), 0), &to_go);
+    hf_to_go_memory = to_go.memory_bytes();
     while (hf > res.best_known) {
       std::vector<TrialMove> moves;
       const int r = ex.search(root, hf, moves);
@@ -1088,7 +1109,7 @@ BoundResult bound_case(const Config& config, std::shared_ptr<const Catalogue> ca
     }
     // the tables kept throughout, and the largest of the programme's and the searches' own
     res.memory_bytes = departures.memory_bytes() + direct.memory_bytes() + any.memory_bytes() +
-                       std::max({time_memory, rx.peak_memory(), every_memory});
+                       std::max({time_memory, hf_to_go_memory, rx.peak_memory(), every_memory});
   }
   res.upper_bound = ub;
   res.hazard_free_bound = std::min(hf, ub);
