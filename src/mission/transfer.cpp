@@ -174,9 +174,7 @@ void phasing_options(double r, double lo, double hi, const Config& c, std::vecto
     }
 }
 
-PhasingBound phasing_lower_bound(double r, double lo, double hi, const Config& c) {
-  std::vector<PhasingOption> options;
-  phasing_options(r, lo, hi, c, options);
+PhasingBound fold(const std::vector<PhasingOption>& options) {
   PhasingBound b{std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity(), 0.0};
   for (const PhasingOption& o : options) {
     b.dv = std::min(b.dv, o.dv);
@@ -185,6 +183,12 @@ PhasingBound phasing_lower_bound(double r, double lo, double hi, const Config& c
   }
   if (!std::isfinite(b.time)) b.time = 0.0;
   return b;
+}
+
+PhasingBound phasing_lower_bound(double r, double lo, double hi, const Config& c) {
+  std::vector<PhasingOption> options;
+  phasing_options(r, lo, hi, c, options);
+  return fold(options);
 }
 
 const Arc* TransferPlan::arc(ArcKind kind) const {

@@ -696,6 +696,7 @@ class EveryTrialSearch {
   int search(const RelaxedState& root, int target) {
     m_target = target;
     m_seen.clear();
+    m_left.resize(static_cast<std::size_t>(std::max(target, 0)) + 1);
     Bits u;
     for (int j : root.unvisited) u.set(j);
     return dfs(Span{root.node, root.time, root.time, root.fuel, root.eligible}, root.unvisited, u, 0);
@@ -732,13 +733,13 @@ class EveryTrialSearch {
     const Forests fo = forests(m_lb, unvisited, s.lo);  // valid for every child (a subset, later)
     InLegCache in(m_lb, unvisited);
     std::vector<Child> kids;
-    std::vector<int> rest;
-    rest.reserve(unvisited.size());
+    RelaxedState after{-1, 0.0, 0.0, true, {}};  // after a visit: unvisited less the debris
+    after.unvisited.reserve(unvisited.size());
     std::vector<Child> legs;
     for (int j : unvisited) {
       legs.clear();
       double lo = INF, fuel = -INF;
-      for_each_departure(m_legs(s.node, j), s.lo, s.hi, true, [&](double a_lo, double a_hi, double dv, bool) {
+      for_each_departure(m_legs(s.node, j), s.lo, s.hi, true, [&](double a_lo, double a_hi, double dv) {
         if (!(dv <= s.fuel + 1e-9) || !(a_lo <= t_max + BOUND_TIME_SLACK)) return;
         const Span k{j, a_lo, std::min(a_hi, t_max), s.fuel - dv, true};
         // the programme backward: the fuel the visits still needed take from there
@@ -748,12 +749,14 @@ class EveryTrialSearch {
         fuel = std::max(fuel, s.fuel - dv);
       });
       if (legs.empty()) continue;
-      rest.clear();
+      after.node = j;
+      after.unvisited.clear();
       for (int x : unvisited)
-        if (x != j) rest.push_back(x);
+        if (x != j) after.unvisited.push_back(x);
       auto bound = [&](double time, double f) {
-        const RelaxedState r{j, time, f, true, rest};
-        return visits + 1 + remaining_visits_bound(m_lb, r, m_c, fo, in.at(time), j);
+        after.time = time;
+        after.fuel = f;
+        return visits + 1 + remaining_visits_bound(m_lb, after, m_c, fo, in.at(time), j);
       };
       // the bound never rises with the time or falls with the fuel: one call at the earliest
       // arrival and the most fuel cuts every leg into j that falls short
@@ -776,7 +779,7 @@ class EveryTrialSearch {
         for (int d = 0; d < m_lb.nodes() - m_lb.n_debris(); ++d) {  // any depot
           const int node = m_lb.depot_node(d);
           for_each_departure(
-              m_legs(s.node, node), s.lo, s.hi, false, [&](double a_lo, double a_hi, double dv, bool) {
+              m_legs(s.node, node), s.lo, s.hi, false, [&](double a_lo, double a_hi, double dv) {
                 const Span k{node, a_lo + service_s(m_c), std::min(a_hi + service_s(m_c), t_max), F, false};
                 if (!(dv <= s.fuel + 1e-9) || !(k.lo <= t_max + BOUND_TIME_SLACK)) return;
                 if (F + 1e-9 < m_to_go.need(m_target - visits, node, false, k.lo, k.hi)) return;
@@ -796,8 +799,9 @@ class EveryTrialSearch {
       if (visit) {
         Bits ku = u;
         ku.reset(k.span.node);
-        std::vector<int> left;
-        left.reserve(unvisited.size() - 1);
+        // one list per depth: a sibling's is rebuilt only after this child's search returned
+        std::vector<int>& left = m_left[static_cast<std::size_t>(visits) + 1];
+        left.clear();
         for (int x : unvisited)
           if (x != k.span.node) left.push_back(x);
         r = dfs(k.span, left, ku, visits + 1);
@@ -814,6 +818,7 @@ class EveryTrialSearch {
   const Config& m_c;
   const Deadline& m_dl;
   Refuted<Seen> m_seen;
+  std::vector<std::vector<int>> m_left;  // by visits: the unvisited debris of the state searched
   int m_target = 0;
   std::uint64_t m_nodes = 0;
 };
@@ -1043,7 +1048,7 @@ BoundResult bound_case(const Config& config, std::shared_ptr<const Catalogue> ca
                       res.best_known));
     hf = std::min(hf, t_hf);
   }
-  {
+  if (hf > res.best_known) {  // else best known is proven already
     Deadline dl{t0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(0.6 * limit))};
     // the programme backward without detours, to prune it (each level asks the deadline)
     const FuelToGo to_go(departures, config, false, hf, o.time_windows_s > 0.0 ? o.time_windows_s : 900.0,
@@ -1114,7 +1119,7 @@ BoundResult bound_case(const Config& config, std::shared_ptr<const Catalogue> ca
   res.upper_bound = ub;
   res.hazard_free_bound = std::min(hf, ub);
   res.proven = res.hazard_free_bound == res.best_known;
-  // 4. the best known mission, replayed
+  // 5. the best known mission, replayed
   const int replayed = replay_hazard_free(config, catalogue, seed, res.best_actions, &res.mission);
   if (replayed != res.best_known)
     throw std::logic_error(

@@ -35,15 +35,7 @@ PhasingCells::PhasingCells(double r, const Config& c) : m_cells(CELLS), m_first(
   for (int i = 0; i < CELLS; ++i) {
     phasing_options(r, i * CELL, i + 1 == CELLS ? std::nextafter(astro::TWO_PI, 0.0) : (i + 1) * CELL, c,
                     options);
-    // the cell's bound is the fold of its options (as phasing_lower_bound folds them)
-    PhasingBound b{INF, INF, 0.0};
-    for (const PhasingOption& o : options) {
-      b.dv = std::min(b.dv, o.dv);
-      b.time = std::min(b.time, o.time);
-      b.time_max = std::max(b.time_max, o.time_max);
-    }
-    if (!std::isfinite(b.time)) b.time = 0.0;
-    m_cells[i] = b;
+    m_cells[i] = fold(options);  // the cell's bound, as phasing_lower_bound's
     m_options.insert(m_options.end(), options.begin(), options.end());
     m_first[i + 1] = static_cast<std::uint32_t>(m_options.size());
   }
@@ -66,11 +58,6 @@ void PhasingCells::options_over(double lo, double hi, std::vector<PhasingOption>
       it->time_max = std::max(it->time_max, o.time_max);
     }
   }
-}
-
-std::size_t PhasingCells::memory_bytes() const {
-  return m_cells.capacity() * sizeof(PhasingBound) + m_first.capacity() * sizeof(std::uint32_t) +
-         m_options.capacity() * sizeof(PhasingOption);
 }
 
 PhasingBound PhasingCells::over(double lo, double hi) const {

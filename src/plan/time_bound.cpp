@@ -77,8 +77,7 @@ int solve(const DepartureTable& legs, int n, int n_depots, const Config& c, cons
   // start to the first one at or after its end, direct and (with detours) every detour.
   // fn(arrival_lo, arrival_hi, dv): the leg arrives in [arrival_lo, arrival_hi].
   auto each_leg = [&](int from, int to, int w, auto&& fn) {
-    for_each_departure(legs(from, to), w * o.window_s, (w + 1) * o.window_s, detours,
-                       [&](double a_lo, double a_hi, double dv, bool) { fn(a_lo, a_hi, dv); });
+    for_each_departure(legs(from, to), w * o.window_s, (w + 1) * o.window_s, detours, fn);
   };
   // children: into every window the arrival interval meets (those by T_max)
   // whether a transition reached any state of the next level (every keep() reaches its cell)
@@ -206,13 +205,6 @@ FuelToGo::FuelToGo(const DepartureTable& legs, const Config& c, bool detours, in
     const auto f = static_cast<float>(x);
     return static_cast<double>(f) > x ? std::nextafter(f, -std::numeric_limits<float>::infinity()) : f;
   };
-  // the least of level m's need over the windows [lo, hi] meets (every time there is possible)
-  auto least = [&](int m, int e, int node, double lo, double hi) {
-    float best = std::numeric_limits<float>::infinity();
-    const int w_hi = hi < m_t_max ? window(hi) : W - 1;
-    for (int w = window(lo); w <= w_hi; ++w) best = std::min(best, m_need[index(m, e, node, w)]);
-    return best;
-  };
   m_levels = 1;
   for (int m = 1; m <= m_max; ++m) {
     if (late && late()) {
@@ -227,7 +219,7 @@ FuelToGo::FuelToGo(const DepartureTable& legs, const Config& c, bool detours, in
         double visit = INF;
         for (int j = 0; j < n; ++j) {
           if (j == i) continue;
-          for_each_departure(legs(i, j), lo, hi, detours, [&](double a_lo, double a_hi, double dv, bool) {
+          for_each_departure(legs(i, j), lo, hi, detours, [&](double a_lo, double a_hi, double dv) {
             if (!(a_lo <= m_t_max + BOUND_TIME_SLACK) || !(dv < visit)) return;
             visit = std::min(visit, dv + static_cast<double>(least(m - 1, 1, j, a_lo, a_hi)));
           });
@@ -244,7 +236,7 @@ FuelToGo::FuelToGo(const DepartureTable& legs, const Config& c, bool detours, in
             refuel = 0.0;
         } else {
           for (int d = 0; d < n_depots; ++d)
-            for_each_departure(legs(i, n + d), lo, hi, false, [&](double a_lo, double a_hi, double dv, bool) {
+            for_each_departure(legs(i, n + d), lo, hi, false, [&](double a_lo, double a_hi, double dv) {
               if (!(a_lo + service <= m_t_max + BOUND_TIME_SLACK) || !(dv < refuel)) return;
               if (least(m, 0, n + d, a_lo + service, a_hi + service) <= F) refuel = dv;
             });
@@ -256,12 +248,16 @@ FuelToGo::FuelToGo(const DepartureTable& legs, const Config& c, bool detours, in
   }
 }
 
-double FuelToGo::need(int m, int node, bool eligible, double lo, double hi) const {
-  if (m <= 0 || m >= m_levels) return 0.0;
+float FuelToGo::least(int m, int e, int node, double lo, double hi) const {
   float best = std::numeric_limits<float>::infinity();
   const int w_hi = hi < m_t_max ? window(hi) : m_windows - 1;
-  for (int w = window(lo); w <= w_hi; ++w) best = std::min(best, m_need[index(m, eligible ? 1 : 0, node, w)]);
+  for (int w = window(lo); w <= w_hi; ++w) best = std::min(best, m_need[index(m, e, node, w)]);
   return best;
+}
+
+double FuelToGo::need(int m, int node, bool eligible, double lo, double hi) const {
+  if (m <= 0 || m >= m_levels) return 0.0;
+  return least(m, eligible ? 1 : 0, node, lo, hi);
 }
 
 }  // namespace kessler

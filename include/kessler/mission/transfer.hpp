@@ -133,5 +133,8 @@ struct PhasingOption {
 };
 void phasing_options(double r, double lead_lo, double lead_hi, const Config& config,
                      std::vector<PhasingOption>& out);
+// The bound of a list of options: their least dv and time and greatest time (dv infinite and time
+// 0 for an empty list: no option is feasible).
+[[nodiscard]] PhasingBound fold(const std::vector<PhasingOption>& options);
 
 }  // namespace kessler

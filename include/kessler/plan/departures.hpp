@@ -38,9 +38,9 @@ class PhasingCells {
   // The same option by option (phasing_options): each option that the model can choose in a cell
   // the interval meets, with its least dv and least and greatest time over those cells.
   void options_over(double lo, double hi, std::vector<PhasingOption>& out) const;
-  [[nodiscard]] std::size_t memory_bytes() const;
 
  private:
+  // each cell's fold of its options, kept beside them for over()'s speed
   std::vector<PhasingBound> m_cells;
   // the options of cell i: m_options[m_first[i] .. m_first[i + 1])
   std::vector<std::uint32_t> m_first;
@@ -68,6 +68,9 @@ struct DepartureLegs {
   double hohmann_dv = INF, hohmann_tof = INF;
   // with detours
   double detour_hohmann = INF, detour_tof = INF, detour_tof_max = INF;
+  // per crossing, any detour's bound (the cells' fold over the arrival leads: the leg tables read
+  // these). Not the fold of the options below: a cell with no feasible option folds to time 0,
+  // which can lower detour_lo under every option's lo.
   std::vector<double> detour_dv, detour_lo, detour_hi;
   // crossing k's options: detour_options[detour_first[k] .. detour_first[k + 1])
   std::vector<std::uint32_t> detour_first;
@@ -81,15 +84,14 @@ struct DepartureLegs {
 // crossing from lo to the first at or after hi (CROSSING_SLACK each side), the direct leg and, with
 // detours, each phasing option's detour; for coplanar orbits (a departure at once, only the Hohmann
 // part known) the Hohmann parts, arriving any time from lo + their time on (arrival_hi infinite).
-// fn(arrival_lo, arrival_hi, dv, detour): that leg arrives in [arrival_lo, arrival_hi], costing at
-// least dv.
+// fn(arrival_lo, arrival_hi, dv): that leg arrives in [arrival_lo, arrival_hi], costing at least dv.
 inline constexpr double CROSSING_SLACK = 1.0;  // s: a crossing this close to lo or hi counts on both sides
 template <class Fn>
 void for_each_departure(const DepartureLegs& p, double lo, double hi, bool detours, Fn&& fn) {
   if (p.coplanar) {
-    fn(lo + p.hohmann_tof, DepartureLegs::INF, p.hohmann_dv, false);
+    fn(lo + p.hohmann_tof, DepartureLegs::INF, p.hohmann_dv);
     if (detours && p.detour_hohmann < DepartureLegs::INF)
-      fn(lo + p.detour_tof, DepartureLegs::INF, p.detour_hohmann, true);
+      fn(lo + p.detour_tof, DepartureLegs::INF, p.detour_hohmann);
     return;
   }
   if (p.dv.empty()) return;
@@ -98,12 +100,12 @@ void for_each_departure(const DepartureLegs& p, double lo, double hi, bool detou
                             static_cast<int>(std::ceil((hi + CROSSING_SLACK - p.t0) / p.half)));
   for (int k = k_lo; k <= k_hi; ++k) {
     const double tc = p.t0 + k * p.half;
-    fn(tc + p.dur[k], tc + p.dur[k], p.dv[k], false);
+    fn(tc + p.dur[k], tc + p.dur[k], p.dv[k]);
     if (!detours || p.detour_first.empty()) continue;
     // a detour from the crossing: by the phasing option the model chooses for its arrival lead
     for (std::uint32_t x = p.detour_first[k]; x < p.detour_first[k + 1]; ++x) {
       const DetourOption& d = p.detour_options[x];
-      fn(tc + d.lo, tc + d.hi, d.dv, true);
+      fn(tc + d.lo, tc + d.hi, d.dv);
     }
   }
 }

@@ -58,6 +58,8 @@ class FuelToGo {
     return ((static_cast<std::size_t>(m) * 2 + e) * m_nodes + node) * m_windows + w;
   }
   [[nodiscard]] int window(double t) const;
+  // the least of level m's need over the windows [lo, hi] meets (every time there is possible)
+  [[nodiscard]] float least(int m, int e, int node, double lo, double hi) const;
   int m_nodes = 0, m_windows = 0, m_levels = 0;
   double m_window_s = 900.0, m_t_max = 0.0;
   bool m_complete = true;
