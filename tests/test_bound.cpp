@@ -11,6 +11,8 @@
 
 #include "kessler/astro/elements.hpp"
 #include "kessler/eval/bounds.hpp"
+#include "kessler/plan/episode.hpp"
+#include "kessler/plan/planner.hpp"
 #include "kessler/plan/time_bound.hpp"
 #include "kessler/util/rng.hpp"
 
@@ -498,6 +500,45 @@ TEST(Bounds, ExactSearchEqualsExhaustiveEnumerationOnSmallCases) {
       "{} of the small cases cannot visit every debris, {} optima found by the search itself, "
       "{} of the time-expanded bounds equal to the optimum\n",
       short_of_all, found_by_search, tight_time_bounds);
+}
+
+// A best_from planner (kessler bound --best-from) starts the best known: beam 8 / 4 flown after
+// greedy and a beam of width 1 is the row's source where it visits more than they and the search
+// did not find more; the best known is never below its own hazard-free mission, and it replays.
+TEST(Bounds, BestFromPlannersStartTheBestKnown) {
+  BoundOptions o;
+  o.time_limit_s = 1.0;  // the first missions do not depend on it
+  o.beam_width = 1;
+  o.beam_depth = 1;
+  const Config c = small("paper", 50);
+  BoundOptions with = o;
+  with.best_from.push_back({"beam-8-4", [&c] { return std::make_unique<BeamSearch>(c.beam); }});
+  int taken = 0;
+  for (int k = 0; k < 3; ++k) {
+    const std::uint64_t seed = test_scenario_seed(k);
+    Env e = hazard_free(c, seed);
+    BeamSearch beam(c.beam);
+    play_episode(e, beam, 0);
+    const int own = e.visited_count();
+    const BoundResult r0 = bound_case(c, catalogue(), k, seed, o);
+    const BoundResult r1 = bound_case(c, catalogue(), k, seed, with);
+    SCOPED_TRACE(fmt::format("case {}: beam 8 / 4 {}, without it {} from {}, with it {} from {}", k, own,
+                             r0.best_known, r0.best_source, r1.best_known, r1.best_source));
+    EXPECT_GE(r1.best_known, own);
+    EXPECT_EQ(replay_hazard_free(c, catalogue(), seed, r1.best_actions), r1.best_known);
+    if (r1.best_source == "beam-8-4") {
+      EXPECT_EQ(r1.best_known, own);
+      ++taken;
+    } else if (r1.best_source != "search") {  // greedy or the narrow beam: at least as good
+      EXPECT_GE(r1.best_known, own);
+    }
+    if (own > r0.best_known) {  // more than greedy, the narrow beam and r0's search
+      EXPECT_TRUE(r1.best_source == "beam-8-4" || (r1.best_source == "search" && r1.best_known > own));
+    }
+    EXPECT_LE(r1.best_known, r1.hazard_free_bound);
+  }
+  EXPECT_GT(taken, 0);
+  fmt::print("beam 8 / 4 is the best known's source in {} of 3 cases\n", taken);
 }
 
 // No episode of any strategy, hazards included, exceeds its case's upper bound.

@@ -1,5 +1,10 @@
 // kessler bound: the best known mission and proven upper bounds per test case (docs/bounds.md).
 #include <fmt/core.h>
+#include <fmt/ranges.h>
+
+#include <algorithm>
+#include <fstream>
+#include <iterator>
 
 #include <filesystem>
 
@@ -21,13 +26,53 @@ struct BoundArgs {
   double time_limit = 60.0;
   int trials = 0;  // > 0: per-trial bounds (trials.csv) instead of the case bounds
   bool quiet = false;
+  std::string best_from;  // further strategies whose hazard-free missions start the best known
+  PolicyOptions policy;   // for the RL ones among them
 };
 
 // The files kessler bound writes; a folder holding anything else holds other results.
 bool ours(const fs::path& p) {
   const std::string n = p.filename().string();
   return n == "bounds.csv" || n == "bounds.md" || n == "config.toml" || n.rfind("bounds.csv.", 0) == 0 ||
-         n == "trials.csv" || n == "trials.md" || n.rfind("trials.csv.", 0) == 0;
+         n == "trials.csv" || n == "trials.md" || n.rfind("trials.csv.", 0) == 0 || n == "best_from.txt" ||
+         n.rfind("best_from.txt.", 0) == 0;
+}
+
+// --best-from: the planners of the strategies named, into job.options.best_from; the text that
+// best_from.txt records (the strategies and the policy file with its checksum; "" for none).
+std::string add_best_from(const BoundArgs& a, const Config& cfg, BoundJob& job) {
+  if (a.best_from.empty()) return {};
+  const auto names = strategy_list(a.best_from, "--best-from");
+  StrategyParams params;
+  params.mcts = cfg.mcts;
+  params.beam = cfg.beam;
+  params.rl_sample = a.policy.sample;
+  if (std::any_of(names.begin(), names.end(), needs_policy)) a.policy.load_into(params, cfg);
+  for (const auto& name : names) {
+    (void)make_planner(name, params);  // fail before any case is searched
+    job.options.best_from.push_back({name, [name, params] { return make_planner(name, params); }});
+  }
+  std::string text = fmt::format("strategies: {}\n", fmt::join(names, ","));
+  if (params.policy) {
+    std::ifstream in(params.policy_source, std::ios::binary);
+    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    text += fmt::format("policy: {} (fnv1a64 {:016x})\n", PolicyOptions::label(params.policy_source),
+                        fnv1a64(bytes.data(), bytes.size()));
+  }
+  return text;
+}
+
+// An earlier run in `dir` must have started its best known from the same planners.
+void check_best_from(const std::string& dir, const std::string& text) {
+  const fs::path f = fs::path(dir) / "best_from.txt";
+  const bool rows = fs::exists(fs::path(dir) / "bounds.csv") || fs::exists(fs::path(dir) / "trials.csv");
+  const std::string old = fs::exists(f) ? read_config_file(f.string()) : std::string();
+  if (rows && old != text)
+    throw std::runtime_error(fmt::format(
+        "--out: '{}' holds bounds whose best known missions came from other planners ({}: '{}', now '{}'); "
+        "choose another folder",
+        dir, f.filename().string(), old.empty() ? "none" : old.substr(0, old.find('\n')),
+        text.empty() ? "none" : text.substr(0, text.find('\n'))));
 }
 
 // Rows of an earlier run of the same configuration and time limit in `dir` (kept), after checking
@@ -125,10 +170,16 @@ int trials_command(const BoundArgs& a, const Config& cfg, const std::string& con
 int bound_command(const BoundArgs& a) {
   const Config cfg = a.config.resolve();
   const std::string config_text = config_to_toml(cfg, true);
+  if (a.trials > 0 && !a.best_from.empty())
+    throw std::invalid_argument(
+        "--best-from: applies to the case bounds (bounds.csv), not to --trials (whose searches start from "
+        "the folder's bounds.csv missions)");
   if (a.trials > 0) return trials_command(a, cfg, config_text);
-  const BoundJob job = bound_job(a);
+  BoundJob job = bound_job(a);
+  const std::string best_from = add_best_from(a, cfg, job);
   // under MPI every rank reads the earlier rows (the same cases to do) before the root writes
   auto known = earlier_rows(a.out, config_text, a.time_limit);
+  check_best_from(a.out, best_from);
   dist::barrier();
   const bool root = dist::is_root();
   if (!known.empty() && root)
@@ -136,6 +187,9 @@ int bound_command(const BoundArgs& a) {
   if (root) {
     fs::create_directories(a.out);
     write_atomic((fs::path(a.out) / "config.toml").string(), config_text);
+    const fs::path f = fs::path(a.out) / "best_from.txt";
+    if (!best_from.empty()) write_atomic(f.string(), best_from);
+    else fs::remove(f);
   }
   // every finished case rewrites bounds.csv (atomically), so an interrupted run leaves complete rows
   std::vector<BoundResult> rows = known;
@@ -151,6 +205,11 @@ int bound_command(const BoundArgs& a) {
   std::string md = fmt::format("# Kessler bounds\n\n- {}: cases {} .. {}, time limit {} s per case, {}\n\n",
                                a.config.file.empty() ? "preset " + a.config.preset : a.config.file,
                                a.first_case, a.first_case + a.cases - 1, a.time_limit, jobs_text(a.jobs));
+  if (!best_from.empty()) {  // its lines, "; " between them
+    std::string line = best_from.substr(0, best_from.size() - 1);
+    for (std::size_t p = 0; (p = line.find('\n', p)) != std::string::npos;) line.replace(p, 1, "; ");
+    md.insert(md.size() - 1, fmt::format("- best known missions also from (best_from.txt): {}\n", line));
+  }
   md += bounds_markdown(res);
   write_atomic((fs::path(a.out) / "bounds.md").string(), md);
   fmt::print("{}wrote {}/bounds.csv, bounds.md, config.toml\n", md, a.out);
@@ -180,6 +239,11 @@ void add_bound(CLI::App& app) {
                   "Per-trial bounds of the evaluation's trials 0 .. N - 1 (trials.csv; --time-limit is per "
                   "case, all its trials together)")
       ->check(CLI::Range(1, 1000));
+  sub->add_option("--best-from", a->best_from,
+                  "Comma-separated strategies (kessler eval's names, e.g. rl-rl,rl-mcts) whose hazard-free "
+                  "missions also start each case's best known, after greedy and beam (recorded in "
+                  "best_from.txt)");
+  a->policy.add(sub);
   sub->add_flag("--quiet", a->quiet, "No progress bar");
   registry().push_back({sub, [a] { return bound_command(*a); }});
 }

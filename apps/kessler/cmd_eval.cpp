@@ -25,15 +25,6 @@ namespace kessler::cli {
 
 namespace {
 
-std::vector<std::string> split(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream ss(s);
-  std::string x;
-  while (std::getline(ss, x, ','))
-    if (!x.empty()) out.push_back(x);
-  return out;
-}
-
 // Episode trace and sampled trajectory of one mission, for the report's timeline and 3-D figure.
 nlohmann::json mission_json(const Env& env, const EpisodeResult& r) {
   nlohmann::json j;
@@ -252,17 +243,7 @@ int eval_command(const EvalArgs& a) {
   }
   std::vector<EvalJob> js;
   bool rl = false;
-  const auto names = split(list);
-  if (names.empty())
-    throw std::invalid_argument(
-        fmt::format("--strategies: no strategy given (known: {})", fmt::join(strategy_names(), ", ")));
-  for (const auto& s : names) {
-    const auto known = strategy_names();
-    if (std::find(known.begin(), known.end(), s) == known.end())
-      throw std::invalid_argument(
-          fmt::format("--strategies: unknown strategy '{}' (known: {})", s, fmt::join(known, ", ")));
-    if (std::count(names.begin(), names.end(), s) > 1)
-      throw std::invalid_argument(fmt::format("--strategies: '{}' is named more than once", s));
+  for (const auto& s : strategy_list(list, "--strategies")) {
     js.push_back({s, a.cases, a.trials, a.first_case});
     rl = rl || needs_policy(s);
   }

@@ -1,9 +1,13 @@
 #include "commands.hpp"
 
 #include <fmt/core.h>
+#include <fmt/ranges.h>
 
+#include <algorithm>
 #include <cctype>
 #include <filesystem>
+#include <sstream>
+#include <stdexcept>
 
 #include "kessler/mission/scenario.hpp"
 #include "kessler/util/dist.hpp"
@@ -25,6 +29,26 @@ void add_all_commands(CLI::App& app) {
 #ifdef KESSLER_WITH_TORCH
   add_train(app);
 #endif
+}
+
+std::vector<std::string> strategy_list(const std::string& list, const std::string& option) {
+  std::vector<std::string> names;
+  std::stringstream ss(list);
+  std::string x;
+  while (std::getline(ss, x, ','))
+    if (!x.empty()) names.push_back(x);
+  const auto known = kessler::strategy_names();
+  if (names.empty())
+    throw std::invalid_argument(
+        fmt::format("{}: no strategy given (known: {})", option, fmt::join(known, ", ")));
+  for (const auto& s : names) {
+    if (std::find(known.begin(), known.end(), s) == known.end())
+      throw std::invalid_argument(
+          fmt::format("{}: unknown strategy '{}' (known: {})", option, s, fmt::join(known, ", ")));
+    if (std::count(names.begin(), names.end(), s) > 1)
+      throw std::invalid_argument(fmt::format("{}: '{}' is named more than once", option, s));
+  }
+  return names;
 }
 
 std::string jobs_text(int jobs) {

@@ -42,6 +42,10 @@ inline CLI::Validator seed_validator() {
       "SEED");
 }
 
+// The strategies of a comma-separated list (kessler eval's names), each known and named once;
+// throws std::invalid_argument naming `option` otherwise.
+std::vector<std::string> strategy_list(const std::string& list, const std::string& option);
+
 // "N jobs", or "R ranks x N jobs" under MPI, for the records of a run.
 std::string jobs_text(int jobs);
 

@@ -1005,7 +1005,7 @@ BoundResult bound_case(const Config& config, std::shared_ptr<const Catalogue> ca
   const DepartureTable departures(start.scenario(), config);
   const LegBounds direct(start.scenario(), departures, config, false, o.buckets);
   const LegBounds any(start.scenario(), departures, config, true, o.buckets);
-  // 1. best known: greedy, then beam search with a wider beam
+  // 1. best known: greedy, then beam search with a wider beam, then the best_from planners
   {
     GreedySequence greedy;
     auto [v, acts] = fly(start, greedy);
@@ -1021,6 +1021,15 @@ BoundResult bound_case(const Config& config, std::shared_ptr<const Catalogue> ca
       res.best_known = vb;
       res.best_actions = ab;
       res.best_source = "beam";
+    }
+    for (const BoundOptions::Source& from : o.best_from) {
+      const std::unique_ptr<Planner> planner = from.make();
+      auto [vp, ap] = fly(start, *planner);
+      if (vp > res.best_known) {
+        res.best_known = vp;
+        res.best_actions = std::move(ap);
+        res.best_source = from.name;
+      }
     }
   }
   const double limit = o.time_limit_s;

@@ -105,3 +105,31 @@ def test_bound_bad_input_is_refused(kessler_bin, tmp_path):
     p = run([kessler_bin, "eval", "--strategies", "greedy-greedy", "--cases", "1", "--trials", "1", "--quiet",
              "--bounds", str(b), "--out", str(tmp_path / "e")], ok=False)
     assert p.returncode != 0 and "another configuration" in p.stderr, p.stderr
+
+
+def test_bound_best_from(kessler_bin, tmp_path):
+    """--best-from: further strategies start the best known; recorded in best_from.txt, a folder of
+    other planners' rows is refused, as are unknown names, --trials and a policy of another
+    configuration."""
+    cfg = small_config(tmp_path)
+    out = tmp_path / "b"
+    base = [kessler_bin, "bound", "--config", cfg, "--cases", "2", "--first-case", "120", "--time-limit", "3",
+            "--quiet"]
+    run(base + ["--best-from", "greedy-greedy,mcts", "--out", str(out)])
+    assert (out / "best_from.txt").read_text() == "strategies: greedy-greedy,mcts\n"
+    assert "best known missions also from (best_from.txt): strategies: greedy-greedy,mcts" in (
+        out / "bounds.md").read_text()
+    for r in csv.DictReader(open(out / "bounds.csv")):
+        assert r["best_source"] in ("greedy", "beam", "search", "greedy-greedy", "mcts"), r
+        assert int(r["hazard_free_bound"]) >= int(r["best_known"]) >= 1
+    p = run(base + ["--best-from", "greedy-greedy,mcts", "--out", str(out)])
+    assert "keeping 2 finished cases" in p.stderr
+    for extra, needle in [([], "came from other planners"),
+                          (["--best-from", "mcts"], "came from other planners"),
+                          (["--best-from", "mcts,foo"], "unknown strategy 'foo'"),
+                          (["--best-from", "mcts,mcts"], "named more than once"),
+                          (["--best-from", "mcts", "--trials", "2"], "not to --trials"),
+                          (["--best-from", "rl-rl"], "does not fit this configuration")]:
+        p = run(base + extra + ["--out", str(out)], ok=False)
+        assert p.returncode != 0 and needle in p.stderr, (extra, p.stderr)
+    assert (out / "best_from.txt").read_text() == "strategies: greedy-greedy,mcts\n"

@@ -5,6 +5,7 @@
 
 #include <chrono>
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <string>
@@ -12,6 +13,7 @@
 
 #include "kessler/env/env.hpp"
 #include "kessler/plan/departures.hpp"
+#include "kessler/plan/planner.hpp"
 
 namespace kessler {
 
@@ -133,13 +135,21 @@ struct BoundOptions {
   int buckets = 28;
   // window of the bounds that follow time (time_bound.hpp) [s]; 0: not used
   double time_windows_s = 900.0;
+  // further planners whose hazard-free missions start the best known besides greedy and beam
+  // (kessler bound --best-from): `make` makes a fresh one per case; `name` is the row's best_source
+  // when its mission is the best
+  struct Source {
+    std::string name;
+    std::function<std::unique_ptr<Planner>()> make;
+  };
+  std::vector<Source> best_from;
 };
 
 struct BoundResult {
   int test_case = 0;
   std::uint64_t scenario_seed = 0;
   int best_known = 0;             // debris of the best mission found (hazard-free, replayed)
-  std::string best_source;        // greedy, beam or search
+  std::string best_source;        // greedy, beam, search or a best_from planner's name
   std::vector<int> best_actions;  // its actions
   std::string mission;            // its mission string
   int hazard_free_bound = 0;      // proven: no hazard-free mission visits more
