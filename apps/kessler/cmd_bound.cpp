@@ -3,10 +3,9 @@
 #include <fmt/ranges.h>
 
 #include <algorithm>
+#include <filesystem>
 #include <fstream>
 #include <iterator>
-
-#include <filesystem>
 
 #include "commands.hpp"
 #include "kessler/eval/bounds.hpp"
