@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <limits>
 #include <fstream>
+#include <iterator>
 #include <set>
 #include <sstream>
 
@@ -111,6 +112,18 @@ TEST(Policy, FileRoundTripIsExact) {
     q.logits(obs.data(), b.data());
     EXPECT_EQ(a, b);
     EXPECT_EQ(p.value(obs.data()), q.value(obs.data()));
+    // the loaded policy names its file by the FNV-1a 64 checksum of every byte read; computed here
+    // byte by byte from the FNV specification (offset basis 0xcbf29ce484222325, prime 0x100000001b3;
+    // Fowler, Noll, Vo, Eastlake: "The FNV Non-Cryptographic Hash Algorithm", IETF draft)
+    std::ifstream in(path, std::ios::binary);
+    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    std::uint64_t h = 0xcbf29ce484222325ULL;
+    for (unsigned char ch : bytes) {
+      h ^= ch;
+      h *= 0x100000001b3ULL;
+    }
+    EXPECT_EQ(q.file_fnv1a64(), h);
+    EXPECT_EQ(p.file_fnv1a64(), 0U);  // not loaded from a file
   }
 }
 

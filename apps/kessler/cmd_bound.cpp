@@ -4,8 +4,8 @@
 
 #include <algorithm>
 #include <filesystem>
-#include <fstream>
-#include <iterator>
+#include <string>
+#include <vector>
 
 #include "commands.hpp"
 #include "kessler/eval/bounds.hpp"
@@ -37,28 +37,46 @@ bool ours(const fs::path& p) {
          n.rfind("best_from.txt.", 0) == 0;
 }
 
-// --best-from: the planners of the strategies named, into job.options.best_from; the text that
-// best_from.txt records (the strategies and the policy file with its checksum; "" for none).
-std::string add_best_from(const BoundArgs& a, const Config& cfg, BoundJob& job) {
-  if (a.best_from.empty()) return {};
-  const auto names = strategy_list(a.best_from, "--best-from");
+// What --best-from adds, as best_from.txt records it: the strategies and the policy file (its label
+// and the checksum of its bytes) when one of them needs it. Empty: no --best-from.
+struct BestFrom {
+  std::vector<std::string> strategies;
+  std::string policy;  // PolicyOptions::label, "" for none
+  std::uint64_t policy_fnv1a64 = 0;
+  [[nodiscard]] bool empty() const { return strategies.empty(); }
+  [[nodiscard]] std::vector<std::string> lines() const {
+    if (empty()) return {};
+    std::vector<std::string> l{fmt::format("strategies: {}", fmt::join(strategies, ","))};
+    if (!policy.empty()) l.push_back(fmt::format("policy: {} (fnv1a64 {:016x})", policy, policy_fnv1a64));
+    return l;
+  }
+  // best_from.txt's contents ("" for none)
+  [[nodiscard]] std::string file_text() const {
+    std::string t;
+    for (const auto& l : lines()) t += l + "\n";
+    return t;
+  }
+};
+
+// --best-from: the planners of the strategies named, into job.options.best_from.
+BestFrom add_best_from(const BoundArgs& a, const Config& cfg, BoundJob& job) {
+  BestFrom b;
+  if (a.best_from.empty()) return b;
+  b.strategies = strategy_list(a.best_from, "--best-from");
   StrategyParams params;
   params.mcts = cfg.mcts;
   params.beam = cfg.beam;
   params.rl_sample = a.policy.sample;
-  if (std::any_of(names.begin(), names.end(), needs_policy)) a.policy.load_into(params, cfg);
-  for (const auto& name : names) {
+  if (std::any_of(b.strategies.begin(), b.strategies.end(), needs_policy)) a.policy.load_into(params, cfg);
+  for (const auto& name : b.strategies) {
     (void)make_planner(name, params);  // fail before any case is searched
     job.options.best_from.push_back({name, [name, params] { return make_planner(name, params); }});
   }
-  std::string text = fmt::format("strategies: {}\n", fmt::join(names, ","));
   if (params.policy) {
-    std::ifstream in(params.policy_source, std::ios::binary);
-    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    text += fmt::format("policy: {} (fnv1a64 {:016x})\n", PolicyOptions::label(params.policy_source),
-                        fnv1a64(bytes.data(), bytes.size()));
+    b.policy = PolicyOptions::label(params.policy_source);
+    b.policy_fnv1a64 = params.policy->file_fnv1a64();
   }
-  return text;
+  return b;
 }
 
 // An earlier run in `dir` must have started its best known from the same planners.
@@ -175,10 +193,10 @@ int bound_command(const BoundArgs& a) {
         "the folder's bounds.csv missions)");
   if (a.trials > 0) return trials_command(a, cfg, config_text);
   BoundJob job = bound_job(a);
-  const std::string best_from = add_best_from(a, cfg, job);
+  const BestFrom best_from = add_best_from(a, cfg, job);
   // under MPI every rank reads the earlier rows (the same cases to do) before the root writes
   auto known = earlier_rows(a.out, config_text, a.time_limit);
-  check_best_from(a.out, best_from);
+  check_best_from(a.out, best_from.file_text());
   dist::barrier();
   const bool root = dist::is_root();
   if (!known.empty() && root)
@@ -187,7 +205,7 @@ int bound_command(const BoundArgs& a) {
     fs::create_directories(a.out);
     write_atomic((fs::path(a.out) / "config.toml").string(), config_text);
     const fs::path f = fs::path(a.out) / "best_from.txt";
-    if (!best_from.empty()) write_atomic(f.string(), best_from);
+    if (!best_from.empty()) write_atomic(f.string(), best_from.file_text());
     else fs::remove(f);
   }
   // every finished case rewrites bounds.csv (atomically), so an interrupted run leaves complete rows
@@ -204,11 +222,9 @@ int bound_command(const BoundArgs& a) {
   std::string md = fmt::format("# Kessler bounds\n\n- {}: cases {} .. {}, time limit {} s per case, {}\n\n",
                                a.config.file.empty() ? "preset " + a.config.preset : a.config.file,
                                a.first_case, a.first_case + a.cases - 1, a.time_limit, jobs_text(a.jobs));
-  if (!best_from.empty()) {  // its lines, "; " between them
-    std::string line = best_from.substr(0, best_from.size() - 1);
-    for (std::size_t p = 0; (p = line.find('\n', p)) != std::string::npos;) line.replace(p, 1, "; ");
-    md.insert(md.size() - 1, fmt::format("- best known missions also from (best_from.txt): {}\n", line));
-  }
+  if (!best_from.empty())
+    md.insert(md.size() - 1, fmt::format("- best known missions also from (best_from.txt): {}\n",
+                                         fmt::join(best_from.lines(), "; ")));
   md += bounds_markdown(res);
   write_atomic((fs::path(a.out) / "bounds.md").string(), md);
   fmt::print("{}wrote {}/bounds.csv, bounds.md, config.toml\n", md, a.out);

@@ -197,7 +197,8 @@ void MlpPolicy::save(const std::string& path) const {
 }
 
 MlpPolicy MlpPolicy::load(const std::string& path) {
-  auto [h, payload] = read_framed<PolicyError>(path, MAGIC, "policy file");
+  std::uint64_t file_checksum = 0;
+  auto [h, payload] = read_framed<PolicyError>(path, MAGIC, "policy file", &file_checksum);
   auto bad = [&](const std::string& why) {
     return PolicyError(fmt::format("{}: not a valid policy file: {}", path, why));
   };
@@ -282,6 +283,7 @@ MlpPolicy MlpPolicy::load(const std::string& path) {
             fmt::format("non-finite weights in {} network layer {}", net == &p.m_pi ? "policy" : "value", l));
   if (info.norm_obs && (!p.m_mean.allFinite() || !p.m_var.allFinite() || (p.m_var.array() < 0.0f).any()))
     throw bad("non-finite or negative observation statistics");
+  p.m_file_fnv1a64 = file_checksum;
   return p;
 }
 

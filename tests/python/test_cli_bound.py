@@ -1,6 +1,7 @@
 """kessler bound through the command line: rows, the gap table of kessler eval --bounds, and bad input
 (docs/bounds.md)."""
 import csv
+import pathlib
 import subprocess
 
 
@@ -133,3 +134,24 @@ def test_bound_best_from(kessler_bin, tmp_path):
         p = run(base + extra + ["--out", str(out)], ok=False)
         assert p.returncode != 0 and needle in p.stderr, (extra, p.stderr)
     assert (out / "best_from.txt").read_text() == "strategies: greedy-greedy,mcts\n"
+
+
+def fnv1a64(data):
+    """FNV-1a 64 (Fowler, Noll, Vo: offset basis 0xcbf29ce484222325, prime 0x100000001b3)."""
+    h = 0xcbf29ce484222325
+    for b in data:
+        h = ((h ^ b) * 0x100000001b3) & 0xFFFFFFFFFFFFFFFF
+    return h
+
+
+def test_bound_best_from_names_the_policy(kessler_bin, tmp_path):
+    """With an RL strategy, best_from.txt and bounds.md name the bundled policy and the checksum of
+    its bytes."""
+    out = tmp_path / "b"
+    run([kessler_bin, "bound", "--preset", "tanker", "--cases", "1", "--time-limit", "2", "--quiet",
+         "--best-from", "rl-rl", "--out", str(out)])
+    kpol = pathlib.Path(__file__).resolve().parents[2] / "models" / "tanker.kpol"
+    policy = f"policy: models/tanker.kpol (bundled) (fnv1a64 {fnv1a64(kpol.read_bytes()):016x})"
+    assert (out / "best_from.txt").read_text() == f"strategies: rl-rl\n{policy}\n"
+    assert f"best known missions also from (best_from.txt): strategies: rl-rl; {policy}\n" in (
+        out / "bounds.md").read_text()

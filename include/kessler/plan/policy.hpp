@@ -73,6 +73,9 @@ class MlpPolicy {
   [[nodiscard]] bool has_value() const { return !m_vf.empty(); }
 
   [[nodiscard]] const PolicyInfo& info() const { return m_info; }
+  // The FNV-1a 64 checksum of the whole file it was loaded from (0 for a policy not loaded): what
+  // names the file in records.
+  [[nodiscard]] std::uint64_t file_fnv1a64() const { return m_file_fnv1a64; }
   // "mlp": hidden layers then the head; "set": W1, W2, W3 (3 x set_hidden), W_r, w_r (the refuel head)
   std::vector<Layer>& policy_layers() { return m_pi; }
   std::vector<Layer>& value_layers() { return m_vf; }
@@ -93,6 +96,7 @@ class MlpPolicy {
   ObservationOptions m_observation;
   std::vector<Layer> m_pi, m_vf;
   Eigen::VectorXf m_mean, m_var;
+  std::uint64_t m_file_fnv1a64 = 0;
 };
 
 // Which actions an RL planner decides among (the rest of a mode is decided by another planner).

@@ -26,10 +26,12 @@ inline void write_framed(const std::string& path, const std::string& magic, nloh
 }
 
 // Returns (header, payload). Error is the exception type thrown; `what` names the format in
-// messages ("policy file", "checkpoint").
+// messages ("policy file", "checkpoint"). `file_fnv1a64`, if given, receives the FNV-1a 64 checksum
+// of the whole file as read (header included: what names this very file in records).
 template <class Error>
 std::pair<nlohmann::json, std::string> read_framed(const std::string& path, const std::string& magic,
-                                                   const std::string& what) {
+                                                   const std::string& what,
+                                                   std::uint64_t* file_fnv1a64 = nullptr) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw Error(fmt::format("cannot open {} '{}'", what, path));
   std::ostringstream ss;
@@ -62,6 +64,7 @@ std::pair<nlohmann::json, std::string> read_framed(const std::string& path, cons
                           data.size() - start, payload_bytes));
   if (fmt::format("{:016x}", fnv1a64(data.data() + start, payload_bytes)) != checksum)
     throw bad("payload checksum mismatch (corrupt file)");
+  if (file_fnv1a64) *file_fnv1a64 = fnv1a64(data.data(), data.size());
   return {std::move(h), data.substr(start)};
 }
 
