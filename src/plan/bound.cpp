@@ -696,10 +696,11 @@ class EveryTrialSearch {
   int search(const RelaxedState& root, int target) {
     m_target = target;
     m_seen.clear();
-    m_left.resize(static_cast<std::size_t>(std::max(target, 0)) + 1);
+    // a refuel and a visit per level at most, and the call that reaches the target
+    m_after.resize(2 * static_cast<std::size_t>(std::max(target, 0)) + 2);
     Bits u;
     for (int j : root.unvisited) u.set(j);
-    return dfs(Span{root.node, root.time, root.time, root.fuel, root.eligible}, root.unvisited, u, 0);
+    return dfs(Span{root.node, root.time, root.time, root.fuel, root.eligible}, root.unvisited, u, 0, 0);
   }
   [[nodiscard]] std::uint64_t nodes() const { return m_nodes; }
   [[nodiscard]] std::size_t peak_memory() const { return m_seen.peak_memory(); }
@@ -714,6 +715,7 @@ class EveryTrialSearch {
     int bound;
     double dv;
     Span span;
+    int after = -1;  // a visit: its unvisited debris, m_after[depth][after]; -1: a refuel
   };
   struct Seen {
     double lo, hi, fuel;
@@ -724,7 +726,8 @@ class EveryTrialSearch {
       return x.lo <= y.lo && x.hi >= y.hi && x.fuel >= y.fuel;
     });
   }
-  int dfs(const Span& s, const std::vector<int>& unvisited, const Bits& u, int visits) {
+  // depth: the calls above this one (visits and refuels)
+  int dfs(const Span& s, const std::vector<int>& unvisited, const Bits& u, int visits, int depth) {
     if (visits >= m_target) return 1;
     if (m_dl.passed()) return -1;
     if (dominated(s, u)) return 0;
@@ -733,8 +736,12 @@ class EveryTrialSearch {
     const Forests fo = forests(m_lb, unvisited, s.lo);  // valid for every child (a subset, later)
     InLegCache in(m_lb, unvisited);
     std::vector<Child> kids;
-    RelaxedState after{-1, 0.0, 0.0, true, {}};  // after a visit: unvisited less the debris
-    after.unvisited.reserve(unvisited.size());
+    // after a visit to j: unvisited less j, one list per j with children, kept for their searches
+    // (the lists at this depth are rebuilt only by a sibling call, after this one returned)
+    // (m_after is sized once per search: growing it would move the lists the calls above hold)
+    std::vector<std::vector<int>>& lists = m_after.at(static_cast<std::size_t>(depth));
+    int n_lists = 0;
+    RelaxedState after{-1, 0.0, 0.0, true, {}};
     std::vector<Child> legs;
     for (int j : unvisited) {
       legs.clear();
@@ -749,10 +756,13 @@ class EveryTrialSearch {
         fuel = std::max(fuel, s.fuel - dv);
       });
       if (legs.empty()) continue;
-      after.node = j;
-      after.unvisited.clear();
+      if (static_cast<int>(lists.size()) <= n_lists) lists.emplace_back();
+      std::vector<int>& left = lists[static_cast<std::size_t>(n_lists)];
+      left.clear();
       for (int x : unvisited)
-        if (x != j) after.unvisited.push_back(x);
+        if (x != j) left.push_back(x);
+      after.node = j;
+      std::swap(after.unvisited, left);  // lent to the bound calls, given back below
       auto bound = [&](double time, double f) {
         after.time = time;
         after.fuel = f;
@@ -761,11 +771,18 @@ class EveryTrialSearch {
       // the bound never rises with the time or falls with the fuel: one call at the earliest
       // arrival and the most fuel cuts every leg into j that falls short
       const int b_all = bound(lo, fuel);
-      if (b_all < m_target) continue;
-      for (Child& k : legs) {
-        k.bound = legs.size() == 1 ? b_all : bound(k.span.lo, k.span.fuel);
-        if (k.bound >= m_target) kids.push_back(k);
-      }
+      bool kept = false;
+      if (b_all >= m_target)
+        for (Child& k : legs) {
+          k.bound = legs.size() == 1 ? b_all : bound(k.span.lo, k.span.fuel);
+          k.after = n_lists;
+          if (k.bound >= m_target) {
+            kids.push_back(k);
+            kept = true;
+          }
+        }
+      std::swap(after.unvisited, left);
+      if (kept) ++n_lists;
     }
     if (s.eligible) {
       if (tanker_mode(m_c)) {  // the tanker comes: the servicer coasts through the service
@@ -794,19 +811,13 @@ class EveryTrialSearch {
       return a.bound != b.bound ? a.bound > b.bound : a.dv < b.dv;
     });
     for (const Child& k : kids) {
-      const bool visit = k.span.node < m_lb.n_debris() && u.test(k.span.node);
       int r;
-      if (visit) {
+      if (k.after >= 0) {
         Bits ku = u;
         ku.reset(k.span.node);
-        // one list per depth: a sibling's is rebuilt only after this child's search returned
-        std::vector<int>& left = m_left[static_cast<std::size_t>(visits) + 1];
-        left.clear();
-        for (int x : unvisited)
-          if (x != k.span.node) left.push_back(x);
-        r = dfs(k.span, left, ku, visits + 1);
+        r = dfs(k.span, lists[static_cast<std::size_t>(k.after)], ku, visits + 1, depth + 1);
       } else {
-        r = dfs(k.span, unvisited, u, visits);
+        r = dfs(k.span, unvisited, u, visits, depth + 1);
       }
       if (r != 0) return r;
     }
@@ -818,7 +829,8 @@ class EveryTrialSearch {
   const Config& m_c;
   const Deadline& m_dl;
   Refuted<Seen> m_seen;
-  std::vector<std::vector<int>> m_left;  // by visits: the unvisited debris of the state searched
+  // by call depth: the unvisited debris after each visit a call keeps (Child::after)
+  std::vector<std::vector<std::vector<int>>> m_after;
   int m_target = 0;
   std::uint64_t m_nodes = 0;
 };
