@@ -1,8 +1,9 @@
 #include "kessler/astro/tle.hpp"
 
+#include <fmt/core.h>
+
 #include <cctype>
 #include <cmath>
-#include <cstdio>
 #include <fstream>
 #include <sstream>
 
@@ -49,10 +50,7 @@ std::string jd_to_iso(double jd) {
   const long long month = j + 2 - 12 * l;
   const long long year = 100 * (n - 49) + i + l;
   const long long hh = ms / 3600000, mm = (ms / 60000) % 60, ss = (ms / 1000) % 60, mss = ms % 1000;
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%04lld-%02lld-%02lldT%02lld:%02lld:%02lld.%03lldZ", year, month, day, hh,
-                mm, ss, mss);
-  return buf;
+  return fmt::format("{:04d}-{:02d}-{:02d}T{:02d}:{:02d}:{:02d}.{:03d}Z", year, month, day, hh, mm, ss, mss);
 }
 
 namespace {

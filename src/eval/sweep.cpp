@@ -185,7 +185,10 @@ std::string sweep_csv_header(const SweepGrid& grid) {
 
 std::string sweep_csv_rows(const SweepPoint& point, const std::vector<StrategySummary>& summary) {
   std::string prefix = std::to_string(point.index);
-  for (const auto& v : point.values) prefix += "," + csv_field(v);
+  for (const auto& v : point.values) {
+    prefix += ',';
+    prefix += csv_field(v);
+  }
   std::string s;
   for (const auto& x : summary)
     s += fmt::format("{},{},{},{},{:.4f},{},{},{:.4f},{:.4f},{:.4f},{:.4f},{:.4f},{:.4f},{:.4f}\n", prefix,

@@ -24,7 +24,6 @@ namespace kessler::dist {
 namespace {
 
 int g_rank = 0, g_size = 1;
-bool g_mpi = false;  // MPI_Init_thread was called (and MPI_Finalize not yet)
 
 [[noreturn]] void local_exit(const std::string& message) {
   std::fflush(stdout);
@@ -34,6 +33,8 @@ bool g_mpi = false;  // MPI_Init_thread was called (and MPI_Finalize not yet)
 }
 
 #ifdef KESSLER_WITH_MPI
+bool g_mpi = false;  // MPI_Init_thread was called (and MPI_Finalize not yet)
+
 // Every MPI call of a process goes through this lock (MPI_THREAD_SERIALIZED); it is held only for
 // single non-blocking calls, never while waiting.
 std::mutex g_mpi_mutex;
