@@ -736,9 +736,9 @@ class EveryTrialSearch {
     const Forests fo = forests(m_lb, unvisited, s.lo);  // valid for every child (a subset, later)
     InLegCache in(m_lb, unvisited);
     std::vector<Child> kids;
-    // after a visit to j: unvisited less j, one list per j with children, kept for their searches
-    // (the lists at this depth are rebuilt only by a sibling call, after this one returned)
-    // (m_after is sized once per search: growing it would move the lists the calls above hold)
+    // after a visit to j: unvisited less j, one list per j with children, kept for their searches.
+    // A later sibling rebuilds this depth's lists only after this call returned; m_after is sized
+    // once per search (growing it would move the lists that the calls above hold).
     std::vector<std::vector<int>>& lists = m_after.at(static_cast<std::size_t>(depth));
     int n_lists = 0;
     RelaxedState after{-1, 0.0, 0.0, true, {}};
