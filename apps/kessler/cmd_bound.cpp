@@ -196,7 +196,8 @@ int bound_command(const BoundArgs& a) {
   const BestFrom best_from = add_best_from(a, cfg, job);
   // under MPI every rank reads the earlier rows (the same cases to do) before the root writes
   auto known = earlier_rows(a.out, config_text, a.time_limit);
-  check_best_from(a.out, best_from.file_text());
+  const std::string best_from_text = best_from.file_text();
+  check_best_from(a.out, best_from_text);
   dist::barrier();
   const bool root = dist::is_root();
   if (!known.empty() && root)
@@ -205,7 +206,7 @@ int bound_command(const BoundArgs& a) {
     fs::create_directories(a.out);
     write_atomic((fs::path(a.out) / "config.toml").string(), config_text);
     const fs::path f = fs::path(a.out) / "best_from.txt";
-    if (!best_from.empty()) write_atomic(f.string(), best_from.file_text());
+    if (!best_from.empty()) write_atomic(f.string(), best_from_text);
     else fs::remove(f);
   }
   // every finished case rewrites bounds.csv (atomically), so an interrupted run leaves complete rows

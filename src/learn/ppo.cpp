@@ -58,7 +58,7 @@ PolicyInfo network_shape(const TrainConfig& c, std::shared_ptr<const Catalogue> 
 }
 
 ActorCriticImpl::ActorCriticImpl(const PolicyInfo& sh, bool init) : shape(sh) {
-  if (sh.network == "set") {
+  if (is_set_network(sh.network)) {
     const int G = sh.global_size, F = sh.per_debris, H = sh.set_hidden;
     s1 = register_module("s1", torch::nn::Linear(G, H));  // global part of the first layer (with its bias)
     s1f =
@@ -81,6 +81,21 @@ ActorCriticImpl::ActorCriticImpl(const PolicyInfo& sh, bool init) : shape(sh) {
       ortho(sr1, std::sqrt(2.0));
       ortho(sr, 0.01);
     }
+    if (sh.network == "attn") {
+      aq = register_module("aq", torch::nn::Linear(H, H));
+      ak = register_module("ak", torch::nn::Linear(H, H));
+      av = register_module("av", torch::nn::Linear(H, H));
+      ao = register_module("ao", torch::nn::Linear(H, H));
+      if (init) {
+        ortho(aq, 1.0);
+        ortho(ak, 1.0);
+        ortho(av, 1.0);
+        // the residual branch starts at zero: a fresh "attn" network computes what "set" would
+        torch::NoGradGuard ng;
+        torch::nn::init::zeros_(ao->weight);
+        torch::nn::init::zeros_(ao->bias);
+      }
+    }
   } else {
     pi = register_module("pi", mlp(sh.obs_size, sh.hidden, sh.layers, sh.n_actions, init, 0.01));
   }
@@ -88,7 +103,7 @@ ActorCriticImpl::ActorCriticImpl(const PolicyInfo& sh, bool init) : shape(sh) {
 }
 
 torch::Tensor ActorCriticImpl::policy_logits(const torch::Tensor& obs) {
-  if (shape.network != "set") return pi->forward(obs);
+  if (!is_set_network(shape.network)) return pi->forward(obs);
   const int64_t B = obs.size(0), G = shape.global_size, F = shape.per_debris, n = (shape.n_actions - 1) / 3;
   const auto g = obs.narrow(1, 0, G);
   const auto blocks = obs.narrow(1, G, n * F).reshape({B, n, F});
@@ -96,7 +111,13 @@ torch::Tensor ActorCriticImpl::policy_logits(const torch::Tensor& obs) {
   // ReLU, not tanh: this LibTorch's tanh is scalar and would dominate the B n x set_hidden layers.
   const auto shared = s1->forward(g);  // B, H
   const auto pre = s1f->forward(blocks.reshape({B * n, F})).view({B, n, -1}) + shared.unsqueeze(1);
-  const auto h1 = torch::relu(pre).view({B * n, -1});
+  auto h1 = torch::relu(pre);     // B, n, H
+  if (shape.network == "attn") {  // h1 += W_o softmax(Q K^T / sqrt H) V over the debris slots
+    const auto scores = torch::bmm(aq->forward(h1), ak->forward(h1).transpose(1, 2)) /
+                        std::sqrt(static_cast<double>(shape.set_hidden));
+    h1 = h1 + ao->forward(torch::bmm(torch::softmax(scores, 2), av->forward(h1)));
+  }
+  h1 = h1.reshape({B * n, -1});
   const auto h2 = torch::relu(s2->forward(h1));  // B n, H
   const auto lg = s3->forward(h2).view({B, n, 3});
   const auto hv = h2.view({B, n, -1});
@@ -126,9 +147,11 @@ void export_weights(ActorCritic& net, MlpPolicy& out) {
       throw PolicyError("export: the network and the policy have different layer counts");
     for (size_t k = 0; k < lins.size(); ++k) put(lins[k], layers[k]);
   };
-  if (net->shape.network == "set") {
+  if (is_set_network(net->shape.network)) {
     auto& L = out.policy_layers();
-    if (L.size() != 5) throw PolicyError("export: the set policy needs 5 layers");
+    const std::size_t want = net->shape.network == "attn" ? 9 : 5;
+    if (L.size() != want)
+      throw PolicyError(fmt::format("export: the {} policy needs {} layers", net->shape.network, want));
     const int G = net->shape.global_size;
     MlpPolicy::Layer g{Eigen::MatrixXf(L[0].w.rows(), G), L[0].b},
         f{Eigen::MatrixXf(L[0].w.rows(), L[0].w.cols() - G), Eigen::VectorXf()};
@@ -146,6 +169,12 @@ void export_weights(ActorCritic& net, MlpPolicy& out) {
     put(net->s3, L[2]);
     put(net->sr1, L[3]);
     put(net->sr, L[4]);
+    if (net->shape.network == "attn") {
+      put(net->aq, L[5]);
+      put(net->ak, L[6]);
+      put(net->av, L[7]);
+      put(net->ao, L[8]);
+    }
   } else {
     copy(linears(net->pi), out.policy_layers());
   }
@@ -178,9 +207,14 @@ void import_weights(const MlpPolicy& policy, ActorCritic& net, const std::string
     for (std::size_t k = 0; k < lins.size(); ++k)
       set(layers[k].w, &layers[k].b, lins[k], fmt::format("{} {}", which, k).c_str());
   };
-  if (net->shape.network == "set") {
+  if (is_set_network(net->shape.network)) {
     const auto& L = pol.policy_layers();
-    if (L.size() != 5) throw PolicyError(fmt::format("{}: not a set network (5 policy layers)", source));
+    // a "set" policy into an "attn" network: the attention's output starts at zero (same policy)
+    const bool widen = net->shape.network == "attn" && pol.info().network == "set";
+    const std::size_t want = net->shape.network == "attn" && !widen ? 9 : 5;
+    if (L.size() != want)
+      throw PolicyError(fmt::format("{}: not a {} network ({} policy layers, the file has {})", source,
+                                    net->shape.network, want, L.size()));
     const int G = net->shape.global_size;
     if (L[0].w.cols() <= G)
       throw PolicyError(fmt::format("{}: the first layer has {} inputs, fewer than the {} global entries",
@@ -191,6 +225,15 @@ void import_weights(const MlpPolicy& policy, ActorCritic& net, const std::string
     set(L[2].w, &L[2].b, net->s3, "set 2");
     set(L[3].w, &L[3].b, net->sr1, "refuel 0");
     set(L[4].w, &L[4].b, net->sr, "refuel 1");
+    if (widen) {
+      torch::nn::init::zeros_(net->ao->weight);
+      torch::nn::init::zeros_(net->ao->bias);
+    } else if (net->shape.network == "attn") {
+      set(L[5].w, &L[5].b, net->aq, "attention query");
+      set(L[6].w, &L[6].b, net->ak, "attention key");
+      set(L[7].w, &L[7].b, net->av, "attention value");
+      set(L[8].w, &L[8].b, net->ao, "attention output");
+    }
   } else {
     copy(linears(net->pi), pol.policy_layers(), "policy");
   }

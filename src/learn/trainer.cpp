@@ -605,7 +605,8 @@ void Trainer::fit_demonstrations(Demonstrations& d, int epochs, CloneStats& cs) 
 }
 
 // A warm start: the weights (and observation statistics) of a trained policy of the same network
-// and mission configuration. A policy without a value network leaves the fresh value network.
+// (or a "set" policy for an "attn" network) and mission configuration. A policy without a value network
+// leaves the fresh value network.
 void Trainer::init_from_policy(const std::string& path) {
   const MlpPolicy pol = MlpPolicy::load(path);
   pol.check_compatible(m_config, path);
@@ -622,12 +623,13 @@ void Trainer::init_from_policy(const std::string& path) {
     throw PolicyError(
         fmt::format("[ppo] init_policy = \"{}\": its {} is {}, this run's {}", path, what, file, here));
   };
-  if (a.network != b.network) differ("network", a.network, b.network);
-  if (a.network == "set" && a.set_hidden != b.set_hidden)
+  if (a.network != b.network && !(a.network == "set" && b.network == "attn"))  // import_weights
+    differ("network", a.network, b.network);
+  if (is_set_network(a.network) && a.set_hidden != b.set_hidden)
     differ("set_hidden", std::to_string(a.set_hidden), std::to_string(b.set_hidden));
   if (a.hidden != b.hidden || a.layers != b.layers)  // the value network's (and the MLP policy's) shape
-    differ(a.network == "set" ? "value network" : "MLP shape", fmt::format("{} x {}", a.layers, a.hidden),
-           fmt::format("{} x {}", b.layers, b.hidden));
+    differ(is_set_network(a.network) ? "value network" : "MLP shape",
+           fmt::format("{} x {}", a.layers, a.hidden), fmt::format("{} x {}", b.layers, b.hidden));
   if (a.norm_obs != b.norm_obs)
     differ("norm_obs", a.norm_obs ? "true" : "false", b.norm_obs ? "true" : "false");
   import_weights(pol, m_net, path);

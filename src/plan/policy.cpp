@@ -52,7 +52,7 @@ MlpPolicy::MlpPolicy(const PolicyInfo& info)
                                   info.obs_size, info.n_actions, info.hidden, info.layers));
   if (info.network == "mlp") {
     m_pi = make_net(info.obs_size, info.hidden, info.layers, info.n_actions);
-  } else if (info.network == "set") {
+  } else if (is_set_network(info.network)) {
     const int n = (info.n_actions - 1) / 3, G = info.global_size, F = info.per_debris, H = info.set_hidden;
     if (G < 1 || F < 1 || H < 1 || G + n * F != info.obs_size || ActionSpace{n}.size() != info.n_actions)
       throw PolicyError(
@@ -61,8 +61,10 @@ MlpPolicy::MlpPolicy(const PolicyInfo& info)
     m_pi = make_net(G + F, H, 2, 3);
     m_pi.push_back({Eigen::MatrixXf::Zero(H, G + 2 * H), Eigen::VectorXf::Zero(H)});
     m_pi.push_back({Eigen::MatrixXf::Zero(1, H), Eigen::VectorXf::Zero(1)});
+    if (info.network == "attn")
+      for (int k = 0; k < 4; ++k) m_pi.push_back({Eigen::MatrixXf::Zero(H, H), Eigen::VectorXf::Zero(H)});
   } else {
-    throw PolicyError("unknown policy network '" + info.network + "' (known: mlp, set)");
+    throw PolicyError("unknown policy network '" + info.network + "' (known: mlp, set, attn)");
   }
   if (info.value_target != "discounted" && info.value_target != "return" && info.value_target != "none")
     throw PolicyError("unknown value target '" + info.value_target + "' (known: discounted, return, none)");
@@ -97,6 +99,16 @@ void MlpPolicy::set_logits(const Eigen::VectorXf& x, float* out) const {
   const Eigen::VectorXf shared = l1.w.leftCols(G) * x.head(G) + l1.b;
   const Eigen::Map<const Eigen::MatrixXf> blocks(x.data() + G, F, n);
   Eigen::MatrixXf h = ((l1.w.rightCols(F) * blocks).colwise() + shared).cwiseMax(0.0f);
+  if (m_info.network == "attn") {  // one self-attention layer over the debris columns
+    const Layer &q = m_pi[5], &k = m_pi[6], &v = m_pi[7], &o = m_pi[8];
+    const Eigen::MatrixXf Q = (q.w * h).colwise() + q.b, K = (k.w * h).colwise() + k.b,
+                          V = (v.w * h).colwise() + v.b;
+    // a(k, j): the weight of slot k in slot j's context, softmax over k (each column sums to 1)
+    Eigen::MatrixXf a = (K.transpose() * Q) / std::sqrt(static_cast<float>(h.rows()));
+    a = (a.rowwise() - a.colwise().maxCoeff()).array().exp().matrix();
+    a = a.array().rowwise() / a.colwise().sum().array();
+    h += (o.w * (V * a)).colwise() + o.b;
+  }
   h = ((l2.w * h).colwise() + l2.b).cwiseMax(0.0f);
   const Eigen::MatrixXf lg = (l3.w * h).colwise() + l3.b;  // 3 x n
   Eigen::VectorXf pooled_in(G + 2 * h.rows());
@@ -114,7 +126,7 @@ void MlpPolicy::set_logits(const Eigen::VectorXf& x, float* out) const {
 void MlpPolicy::logits(const float* obs, float* out) const {
   Eigen::VectorXf x;
   normalise(obs, x);
-  if (m_info.network == "set") set_logits(x, out);
+  if (is_set_network(m_info.network)) set_logits(x, out);
   else (void)run(m_pi, x, out);
 }
 

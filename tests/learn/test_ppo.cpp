@@ -4,6 +4,7 @@
 
 #include "kessler/util/framed_file.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -236,10 +237,10 @@ TEST(RunningStat, MatchesTheBatchMeanAndVariance) {
 
 // ---- network export ----
 TEST(Export, EigenInferenceMatchesTheTorchNetwork) {
-  // Two implementations of the same forward pass (LibTorch and Eigen) must agree, for both
-  // networks; the set network on a real observation layout (3 debris).
+  // Two implementations of the same forward pass (LibTorch and Eigen) must agree, for every
+  // network; the set networks on a real observation layout (3 debris).
   TrainConfig c = tiny();
-  for (const std::string net_name : {"mlp", "set"}) {
+  for (const std::string net_name : {"mlp", "set", "attn"}) {
     c.ppo.network = net_name;
     const PolicyInfo shape = network_shape(c);
     ActorCritic net(shape, true);
@@ -257,18 +258,24 @@ TEST(Export, EigenInferenceMatchesTheTorchNetwork) {
       const auto row = x[b].contiguous();
       std::vector<float> out(shape.n_actions);
       pol.logits(row.data_ptr<float>(), out.data());
-      for (int a = 0; a < shape.n_actions; ++a)
-        EXPECT_NEAR(out[a], logits[b][a].item<float>(), 2e-5) << net_name << " " << a;
+      // float rounding relative to the logits (up to about 50 with these weights); the attention's
+      // sharp softmax amplifies it, and LibTorch's thread split (which varies with the machine's
+      // load) changes it from run to run
+      const double tol = net_name == "attn" ? 2e-4 : 2e-5;
+      for (int a = 0; a < shape.n_actions; ++a) {
+        const float want = logits[b][a].item<float>();
+        EXPECT_NEAR(out[a], want, tol * std::max(1.0f, std::abs(want))) << net_name << " " << a;
+      }
       EXPECT_NEAR(pol.value(row.data_ptr<float>()), v[b].item<float>(), 2e-5) << net_name;
     }
   }
 }
 
-// import_weights inverts export_weights (both networks): a second network filled from the policy
+// import_weights inverts export_weights (every network): a second network filled from the policy
 // exports to the same floats; a policy of another shape is refused, naming the layer.
 TEST(Export, ImportIsTheInverseOfExport) {
   TrainConfig c = tiny();
-  for (const std::string net_name : {"mlp", "set"}) {
+  for (const std::string net_name : {"mlp", "set", "attn"}) {
     c.ppo.network = net_name;
     const PolicyInfo shape = network_shape(c);
     ActorCritic a(shape, true), b(shape, false);
@@ -300,25 +307,73 @@ TEST(Export, ImportIsTheInverseOfExport) {
   }
 }
 
-TEST(Export, SetNetworkIsEquivariantToDebrisOrder) {
+TEST(Export, SetNetworksAreEquivariantToDebrisOrder) {
   // Swapping two debris blocks of the observation swaps their Visit and CA logits and leaves the
-  // Refuel logit unchanged.
+  // Refuel logit unchanged; with attention too (softmax attention is permutation equivariant).
+  TrainConfig c = tiny();
+  for (const std::string net_name : {"set", "attn"}) {
+    c.ppo.network = net_name;
+    const PolicyInfo shape = network_shape(c);
+    ActorCritic net(shape, false);  // LibTorch's default init: the attention output is not zero
+    torch::NoGradGuard ng;
+    auto x = torch::randn({1, shape.obs_size});
+    auto y = x.clone();
+    const int G = shape.global_size, F = shape.per_debris, n = 3;
+    y.narrow(1, G, F).copy_(x.narrow(1, G + 2 * F, F));
+    y.narrow(1, G + 2 * F, F).copy_(x.narrow(1, G, F));
+    const auto lx = net->policy_logits(x)[0], ly = net->policy_logits(y)[0];
+    for (int k : {0, n + 1, 2 * n + 1}) {
+      EXPECT_NEAR(lx[k].item<float>(), ly[k + 2].item<float>(), 1e-5) << net_name;
+      EXPECT_NEAR(lx[k + 1].item<float>(), ly[k + 1].item<float>(), 1e-5) << net_name;
+    }
+    EXPECT_NEAR(lx[n].item<float>(), ly[n].item<float>(), 1e-5) << net_name;
+    if (net_name == "attn") {  // and the attention changes the logits of a slot from the others'
+      auto z = x.clone();
+      z.narrow(1, G + 2 * F, F).add_(1.0);  // the third debris block only
+      const auto lz = net->policy_logits(z)[0];
+      EXPECT_GT(std::abs(lz[0].item<float>() - lx[0].item<float>()), 1e-6) << "slot 0 ignored slot 2";
+    }
+  }
+}
+
+TEST(Export, SetPolicyStartsAnAttentionNetworkAsTheSamePolicy) {
+  // import_weights of a "set" policy into an "attn" network (init_policy): the attention's output
+  // is zeroed, so the Eigen logits of the two policies agree; an "attn" policy is refused by a
+  // "set" network, naming the layer counts.
   TrainConfig c = tiny();
   c.ppo.network = "set";
-  const PolicyInfo shape = network_shape(c);
-  ActorCritic net(shape, false);
-  torch::NoGradGuard ng;
-  auto x = torch::randn({1, shape.obs_size});
-  auto y = x.clone();
-  const int G = shape.global_size, F = shape.per_debris, n = 3;
-  y.narrow(1, G, F).copy_(x.narrow(1, G + 2 * F, F));
-  y.narrow(1, G + 2 * F, F).copy_(x.narrow(1, G, F));
-  const auto lx = net->policy_logits(x)[0], ly = net->policy_logits(y)[0];
-  for (int k : {0, n + 1, 2 * n + 1}) {
-    EXPECT_NEAR(lx[k].item<float>(), ly[k + 2].item<float>(), 1e-6);
-    EXPECT_NEAR(lx[k + 1].item<float>(), ly[k + 1].item<float>(), 1e-6);
+  const PolicyInfo set_shape = network_shape(c);
+  ActorCritic set_net(set_shape, true);
+  {
+    torch::NoGradGuard ng;
+    for (auto& p : set_net->parameters()) p.copy_(torch::randn_like(p) * 0.3);
   }
-  EXPECT_NEAR(lx[n].item<float>(), ly[n].item<float>(), 1e-6);
+  MlpPolicy set_pol(set_shape);
+  export_weights(set_net, set_pol);
+  c.ppo.network = "attn";
+  const PolicyInfo attn_shape = network_shape(c);
+  ActorCritic attn_net(attn_shape, false);  // default init: a non-zero attention before the import
+  import_weights(set_pol, attn_net, "set.kpol");
+  MlpPolicy attn_pol(attn_shape);
+  export_weights(attn_net, attn_pol);
+  ASSERT_EQ(attn_pol.policy_layers().size(), 9u);
+  const auto x = torch::randn({4, set_shape.obs_size});
+  for (int b = 0; b < 4; ++b) {
+    const auto row = x[b].contiguous();
+    std::vector<float> a(set_shape.n_actions), s(set_shape.n_actions);
+    set_pol.logits(row.data_ptr<float>(), s.data());
+    attn_pol.logits(row.data_ptr<float>(), a.data());
+    for (int k = 0; k < set_shape.n_actions; ++k) EXPECT_FLOAT_EQ(a[k], s[k]) << k;
+  }
+  ActorCritic back(set_shape, false);
+  try {
+    import_weights(attn_pol, back, "attn.kpol");
+    ADD_FAILURE() << "an attn policy was imported into a set network";
+  } catch (const PolicyError& e) {
+    EXPECT_NE(std::string(e.what()).find("attn.kpol: not a set network (5 policy layers, the file has 9)"),
+              std::string::npos)
+        << e.what();
+  }
 }
 
 // ---- trainer ----

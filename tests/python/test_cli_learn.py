@@ -118,3 +118,30 @@ def test_expert_iteration_train_eval_report(kessler_bin, tmp_path):
     p = run([kessler_bin, "eval", "--policy", str(out / "policy.kpol"), "--strategies", "rl-mcts", "--cases", "1",
              "--trials", "1", "--out", str(tmp_path / "x"), "--quiet"], ok=False)
     assert p.returncode != 0 and "policy.kpol" in p.stderr, p.stderr
+
+
+def test_attention_network_from_a_set_policy(kessler_bin, tmp_path):
+    """network = "attn" through the command line: a run starts from a "set" policy (init_policy),
+    its policy drives rl-rl; an "attn" policy cannot start a "set" run (the network is named)."""
+    if not has_train(kessler_bin):
+        pytest.skip("built without LibTorch")
+    base = TINY.replace("[ppo]\n", '[ppo]\nnetwork = "set"\nset_hidden = 8\n')
+    set_cfg = tmp_path / "set.toml"
+    set_cfg.write_text(base)
+    run([kessler_bin, "train", "--config", str(set_cfg), "--steps", "64", "--out", str(tmp_path / "set"),
+         "--quiet", "--threads", "1"])
+    attn_cfg = tmp_path / "attn.toml"
+    attn_cfg.write_text(base.replace('network = "set"', 'network = "attn"') +
+                        f'init_policy = "{tmp_path / "set" / "policy.kpol"}"\n')
+    p = run([kessler_bin, "train", "--config", str(attn_cfg), "--steps", "128", "--out", str(tmp_path / "attn"),
+             "--threads", "1"])
+    assert "initial weights from" in p.stderr and "set/policy.kpol" in p.stderr
+    ev = tmp_path / "eval"
+    run([kessler_bin, "eval", "--config", str(attn_cfg), "--policy", str(tmp_path / "attn" / "policy.kpol"),
+         "--strategies", "rl-rl,rl-greedy", "--cases", "2", "--trials", "1", "--out", str(ev), "--quiet"])
+    assert {r["strategy"] for r in csv.DictReader(open(ev / "episodes.csv"))} == {"rl-rl", "rl-greedy"}
+    back = tmp_path / "back.toml"
+    back.write_text(base + f'init_policy = "{tmp_path / "attn" / "policy.kpol"}"\n')
+    p = run([kessler_bin, "train", "--config", str(back), "--steps", "64", "--out", str(tmp_path / "back"),
+             "--quiet"], ok=False)
+    assert p.returncode != 0 and "its network is attn, this run's set" in p.stderr, p.stderr

@@ -14,8 +14,8 @@
 namespace kessler::learn {
 
 // Separate policy and value networks. The value network is an MLP (`layers` x `hidden` tanh); the
-// policy is the same MLP (network "mlp", the paper's) or the shared per-debris scorer ("set"),
-// as described at PolicyInfo.
+// policy is the same MLP (network "mlp", the paper's), the shared per-debris scorer ("set") or
+// that scorer with one self-attention layer over the debris ("attn"), as described at PolicyInfo.
 struct ActorCriticImpl : torch::nn::Module {
   ActorCriticImpl(const PolicyInfo& shape, bool ortho_init);
   // logits [B, n_actions] (unmasked) and values [B]
@@ -24,6 +24,7 @@ struct ActorCriticImpl : torch::nn::Module {
   torch::Tensor policy_logits(const torch::Tensor& obs);
   torch::nn::Sequential pi{nullptr}, vf{nullptr};
   torch::nn::Linear s1{nullptr}, s1f{nullptr}, s2{nullptr}, s3{nullptr}, sr1{nullptr}, sr{nullptr};  // "set"
+  torch::nn::Linear aq{nullptr}, ak{nullptr}, av{nullptr}, ao{nullptr};  // "attn": query, key, value, output
   PolicyInfo shape;
 };
 TORCH_MODULE(ActorCritic);
@@ -34,7 +35,9 @@ TORCH_MODULE(ActorCritic);
 // Copies the network's weights into an inference policy of the same shape.
 void export_weights(ActorCritic& net, MlpPolicy& out);
 // The inverse: the network's weights from a policy of the same shape (the value network too when
-// the policy has one); throws PolicyError naming `source` and the first layer that differs.
+// the policy has one); throws PolicyError naming `source` and the first layer that differs. A
+// "set" policy also fills an "attn" network of its size: the attention's output layer is set to
+// zero, so the network computes the same policy and the attention is learned from there.
 void import_weights(const MlpPolicy& policy, ActorCritic& net, const std::string& source);
 
 // Masked categorical: invalid logits are set to -inf before the softmax. mask is bool [B, A].

@@ -27,13 +27,20 @@ class PolicyError : public std::runtime_error {
 // Networks. "mlp" (the paper's): logits = MLP(observation), `layers` x `hidden` tanh. "set": one
 // scorer shared by every debris slot: h_j = relu(W2 relu(W1 [g; f_j] + b1) + b2) (set_hidden
 // units) from the global entries g and debris j's block f_j; Visit(j), CA_Above(j), CA_Below(j)
-// logits = W3 h_j + b3; Refuel logit = w_r relu(W_r [g; mean_j h_j; max_j h_j] + b_r) + c_r. The
-// value network is the MLP in both cases.
+// logits = W3 h_j + b3; Refuel logit = w_r relu(W_r [g; mean_j h_j; max_j h_j] + b_r) + c_r.
+// "attn": the "set" scorer whose slots see each other: after the first layer, h1_j += W_o sum_k
+// a_jk (W_v h1_k + b_v) + b_o with a_j. = softmax_k((W_q h1_j + b_q) . (W_k h1_k + b_k) / sqrt H)
+// (one head, H = set_hidden). The value network is the MLP in every case.
+// The networks that score every debris slot with shared weights ("set", "attn").
+[[nodiscard]] inline bool is_set_network(const std::string& network) {
+  return network == "set" || network == "attn";
+}
+
 struct PolicyInfo {
   int observation_version = OBSERVATION_VERSION;
   int obs_size = 0, n_actions = 0;
   std::string network = "mlp";
-  int global_size = 0, per_debris = 0, set_hidden = 64;  // "set" only
+  int global_size = 0, per_debris = 0, set_hidden = 64;  // "set" and "attn" only
   int hidden = 256, layers = 2;
   bool norm_obs = false;
   // What the value network predicts: "discounted" (PPO's gamma-discounted return; files written
@@ -76,7 +83,8 @@ class MlpPolicy {
   // The FNV-1a 64 checksum of the whole file it was loaded from (0 for a policy not loaded): what
   // names the file in records.
   [[nodiscard]] std::uint64_t file_fnv1a64() const { return m_file_fnv1a64; }
-  // "mlp": hidden layers then the head; "set": W1, W2, W3 (3 x set_hidden), W_r, w_r (the refuel head)
+  // "mlp": hidden layers then the head; "set": W1, W2, W3 (3 x set_hidden), W_r, w_r (the refuel head);
+  // "attn": those of "set", then W_q, W_k, W_v, W_o
   std::vector<Layer>& policy_layers() { return m_pi; }
   std::vector<Layer>& value_layers() { return m_vf; }
   [[nodiscard]] const std::vector<Layer>& policy_layers() const { return m_pi; }
