@@ -149,7 +149,7 @@ void export_weights(ActorCritic& net, MlpPolicy& out) {
   };
   if (is_set_network(net->shape.network)) {
     auto& L = out.policy_layers();
-    const std::size_t want = net->shape.network == "attn" ? 9 : 5;
+    const std::size_t want = set_network_layers(net->shape.network);
     if (L.size() != want)
       throw PolicyError(fmt::format("export: the {} policy needs {} layers", net->shape.network, want));
     const int G = net->shape.global_size;
@@ -209,12 +209,16 @@ void import_weights(const MlpPolicy& policy, ActorCritic& net, const std::string
   };
   if (is_set_network(net->shape.network)) {
     const auto& L = pol.policy_layers();
+    const std::string& file_network = pol.info().network;
+    if (!imports_into(file_network, net->shape.network))
+      throw PolicyError(
+          fmt::format("{}: its network is {}, this one's {}", source, file_network, net->shape.network));
     // a "set" policy into an "attn" network: the attention's output starts at zero (same policy)
-    const bool widen = net->shape.network == "attn" && pol.info().network == "set";
-    const std::size_t want = net->shape.network == "attn" && !widen ? 9 : 5;
+    const bool widen = file_network != net->shape.network;
+    const std::size_t want = set_network_layers(file_network);
     if (L.size() != want)
-      throw PolicyError(fmt::format("{}: not a {} network ({} policy layers, the file has {})", source,
-                                    net->shape.network, want, L.size()));
+      throw PolicyError(fmt::format("{}: the {} network has {} policy layers, the file {}", source,
+                                    file_network, want, L.size()));
     const int G = net->shape.global_size;
     if (L[0].w.cols() <= G)
       throw PolicyError(fmt::format("{}: the first layer has {} inputs, fewer than the {} global entries",

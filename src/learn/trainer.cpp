@@ -623,8 +623,7 @@ void Trainer::init_from_policy(const std::string& path) {
     throw PolicyError(
         fmt::format("[ppo] init_policy = \"{}\": its {} is {}, this run's {}", path, what, file, here));
   };
-  if (a.network != b.network && !(a.network == "set" && b.network == "attn"))  // import_weights
-    differ("network", a.network, b.network);
+  if (!imports_into(a.network, b.network)) differ("network", a.network, b.network);
   if (is_set_network(a.network) && a.set_hidden != b.set_hidden)
     differ("set_hidden", std::to_string(a.set_hidden), std::to_string(b.set_hidden));
   if (a.hidden != b.hidden || a.layers != b.layers)  // the value network's (and the MLP policy's) shape

@@ -46,7 +46,10 @@ ObservationOptions recorded_observation(const std::string& config_toml) {
 }  // namespace
 
 MlpPolicy::MlpPolicy(const PolicyInfo& info)
-    : m_info(info), m_observation(recorded_observation(info.config_toml)) {
+    : m_info(info),
+      m_observation(recorded_observation(info.config_toml)),
+      m_set(is_set_network(info.network)),
+      m_attn(info.network == "attn") {
   if (info.obs_size < 1 || info.n_actions < 1 || info.hidden < 1 || info.layers < 1)
     throw PolicyError(fmt::format("policy shape must be positive (obs {}, actions {}, hidden {}, layers {})",
                                   info.obs_size, info.n_actions, info.hidden, info.layers));
@@ -61,8 +64,8 @@ MlpPolicy::MlpPolicy(const PolicyInfo& info)
     m_pi = make_net(G + F, H, 2, 3);
     m_pi.push_back({Eigen::MatrixXf::Zero(H, G + 2 * H), Eigen::VectorXf::Zero(H)});
     m_pi.push_back({Eigen::MatrixXf::Zero(1, H), Eigen::VectorXf::Zero(1)});
-    if (info.network == "attn")
-      for (int k = 0; k < 4; ++k) m_pi.push_back({Eigen::MatrixXf::Zero(H, H), Eigen::VectorXf::Zero(H)});
+    while (m_pi.size() < set_network_layers(info.network))
+      m_pi.push_back({Eigen::MatrixXf::Zero(H, H), Eigen::VectorXf::Zero(H)});
   } else {
     throw PolicyError("unknown policy network '" + info.network + "' (known: mlp, set, attn)");
   }
@@ -99,7 +102,7 @@ void MlpPolicy::set_logits(const Eigen::VectorXf& x, float* out) const {
   const Eigen::VectorXf shared = l1.w.leftCols(G) * x.head(G) + l1.b;
   const Eigen::Map<const Eigen::MatrixXf> blocks(x.data() + G, F, n);
   Eigen::MatrixXf h = ((l1.w.rightCols(F) * blocks).colwise() + shared).cwiseMax(0.0f);
-  if (m_info.network == "attn") {  // one self-attention layer over the debris columns
+  if (m_attn) {  // one self-attention layer over the debris columns
     const Layer &q = m_pi[5], &k = m_pi[6], &v = m_pi[7], &o = m_pi[8];
     const Eigen::MatrixXf Q = (q.w * h).colwise() + q.b, K = (k.w * h).colwise() + k.b,
                           V = (v.w * h).colwise() + v.b;
@@ -126,7 +129,7 @@ void MlpPolicy::set_logits(const Eigen::VectorXf& x, float* out) const {
 void MlpPolicy::logits(const float* obs, float* out) const {
   Eigen::VectorXf x;
   normalise(obs, x);
-  if (is_set_network(m_info.network)) set_logits(x, out);
+  if (m_set) set_logits(x, out);
   else (void)run(m_pi, x, out);
 }
 

@@ -339,7 +339,7 @@ TEST(Export, SetNetworksAreEquivariantToDebrisOrder) {
 TEST(Export, SetPolicyStartsAnAttentionNetworkAsTheSamePolicy) {
   // import_weights of a "set" policy into an "attn" network (init_policy): the attention's output
   // is zeroed, so the Eigen logits of the two policies agree; an "attn" policy is refused by a
-  // "set" network, naming the layer counts.
+  // "set" network, naming both networks.
   TrainConfig c = tiny();
   c.ppo.network = "set";
   const PolicyInfo set_shape = network_shape(c);
@@ -370,8 +370,7 @@ TEST(Export, SetPolicyStartsAnAttentionNetworkAsTheSamePolicy) {
     import_weights(attn_pol, back, "attn.kpol");
     ADD_FAILURE() << "an attn policy was imported into a set network";
   } catch (const PolicyError& e) {
-    EXPECT_NE(std::string(e.what()).find("attn.kpol: not a set network (5 policy layers, the file has 9)"),
-              std::string::npos)
+    EXPECT_NE(std::string(e.what()).find("attn.kpol: its network is attn, this one's set"), std::string::npos)
         << e.what();
   }
 }

@@ -35,6 +35,15 @@ class PolicyError : public std::runtime_error {
 [[nodiscard]] inline bool is_set_network(const std::string& network) {
   return network == "set" || network == "attn";
 }
+// The policy layers of a "set" (5) or "attn" (9) network, as policy_layers() lists them.
+[[nodiscard]] inline std::size_t set_network_layers(const std::string& network) {
+  return network == "attn" ? 9 : 5;
+}
+// Whether a policy file of network `file` can start a network `network`: the same network, or a
+// "set" policy for an "attn" network (the attention's output starts at zero: the same policy).
+[[nodiscard]] inline bool imports_into(const std::string& file, const std::string& network) {
+  return file == network || (file == "set" && network == "attn");
+}
 
 struct PolicyInfo {
   int observation_version = OBSERVATION_VERSION;
@@ -105,6 +114,7 @@ class MlpPolicy {
   std::vector<Layer> m_pi, m_vf;
   Eigen::VectorXf m_mean, m_var;
   std::uint64_t m_file_fnv1a64 = 0;
+  bool m_set = false, m_attn = false;  // the network, read once from m_info.network
 };
 
 // Which actions an RL planner decides among (the rest of a mode is decided by another planner).
