@@ -13,6 +13,9 @@
 #include <sstream>
 
 #include "kessler/learn/trainer.hpp"
+#include "kessler/eval/evaluate.hpp"
+#include "kessler/plan/episode.hpp"
+#include "kessler/util/rng.hpp"
 
 using namespace kessler;
 using namespace kessler::learn;
@@ -646,6 +649,47 @@ TEST(Cloning, TheClonedPolicyActsLikeGreedyOnNewScenarios) {
               cs.accuracy);
   EXPECT_LT(before, 0.6);
   EXPECT_GT(after, 0.8);
+}
+
+TEST(Cloning, TheTeacherPlansWithTheConfigurationsSearchTables) {
+  // bc_teacher "beam" and "mcts" plan with the training configuration's [beam] / [mcts] tables, not
+  // the planners' defaults. Reference: the same planner built from those tables and played here on
+  // the demonstrations' own seeds (the cloning stream of the run seed, episode k's training
+  // scenario raw % train_seeds, its default hazard seed); a teacher with the default tables
+  // visits a different number of debris on them, so the check tells the two apart.
+  auto replay = [](const TrainConfig& c, const std::string& strategy, int episodes) {
+    StrategyParams sp;
+    sp.mcts = c.mcts;
+    sp.beam = c.beam;
+    auto planner = make_planner(strategy, sp);
+    Env env(c);
+    const std::uint64_t base = derive_seed(options("", 0).seed, Stream::cloning);
+    double visited = 0.0;
+    for (int k = 0; k < episodes; ++k) {
+      const std::uint64_t raw = base + static_cast<std::uint64_t>(k);
+      env.reset(raw % static_cast<std::uint64_t>(c.ppo.train_seeds), Env::default_hazard_seed(raw));
+      (void)play_episode(env, *planner, raw, {});
+      visited += env.visited_count();
+    }
+    return visited / episodes;
+  };
+  for (const std::string teacher : {"beam", "mcts"}) {
+    TrainConfig c = cloning_config();
+    c.scenario.n_debris = 12;
+    c.ppo.bc_episodes = 12;
+    c.ppo.bc_epochs = 1;
+    c.ppo.bc_teacher = teacher;
+    const TrainConfig defaults = c;
+    c.beam.width = 1;
+    c.beam.depth = 1;
+    c.beam.completion = "none";
+    c.mcts.simulations = 4;
+    c.mcts.rollout_depth = 1;
+    Trainer t(c, options(fresh_dir("teacher-" + teacher), 0));
+    const double flown = t.clone_teacher().demo_debris;
+    EXPECT_DOUBLE_EQ(flown, replay(c, teacher, c.ppo.bc_episodes)) << teacher;
+    EXPECT_NE(flown, replay(defaults, teacher, c.ppo.bc_episodes)) << teacher;
+  }
 }
 
 TEST(Cloning, DaggerRoundsAreDeterministicRecordedAndNotRepeatedOnResume) {

@@ -35,7 +35,7 @@ struct PpoConfig {
   double target_kl = 0.0;                    // stop an update's epochs early above this KL (0: off)
   int train_seeds = 1000000;                 // distinct training scenarios (seeds wrap modulo this)
   int bc_episodes = 0;                       // demonstration episodes cloned before PPO (0: off)
-  std::string bc_teacher = "greedy-greedy";  // the planner cloned: "greedy-greedy" or "beam"
+  std::string bc_teacher = "greedy-greedy";  // the planner cloned: "greedy-greedy", "beam" or "mcts"
   int bc_epochs = 10;                        // passes over the demonstrations
   double bc_learning_rate = 1e-3;            // Adam step size of the cloning phase
   // DAgger after the cloning (Ross et al. 2011): rounds in which the network flies bc_dagger_episodes
