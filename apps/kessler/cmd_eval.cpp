@@ -249,8 +249,7 @@ int eval_command(const EvalArgs& a) {
   }
   const Config cfg = a.planner.apply(a.config.resolve());
   EvalOptions opt;
-  opt.params.mcts = cfg.mcts;
-  opt.params.beam = cfg.beam;
+  opt.params = search_params(cfg);
   if (rl) a.policy.load_into(opt.params, cfg);
   opt.jobs = a.jobs;
   opt.progress = !a.quiet;
@@ -305,8 +304,7 @@ int main_command(const MainArgs& a) {
   std::vector<EvalJob> js = {
       {"greedy-greedy", 100, 10}, {"beam", 100, 10}, {"mcts", 100, a.full ? 10 : 3}, {"random", 100, 10}};
   const Config cfg = a.planner.apply(a.config.resolve());
-  opt.params.mcts = cfg.mcts;
-  opt.params.beam = cfg.beam;
+  opt.params = search_params(cfg);
   PolicyOptions popt;
   if (popt.available()) {
     try {
@@ -349,9 +347,7 @@ struct PlanArgs {
 
 int plan_command(const PlanArgs& a) {
   const Config cfg = a.planner.apply(a.config.resolve());
-  StrategyParams params;
-  params.mcts = cfg.mcts;
-  params.beam = cfg.beam;
+  StrategyParams params = search_params(cfg);
   const auto cat = load_catalogue(cfg);
   Env proto(cfg, cat), fin(cfg, cat);
   if (needs_policy(a.strategy)) a.policy.load_into(params, cfg);

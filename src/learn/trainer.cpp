@@ -463,10 +463,8 @@ Trainer::Demonstrations Trainer::collect_demonstrations(int episodes, std::uint6
   auto collect = [&](int b, int e) {
     Env env(m_config, cat);
     env.set_recording(false);
-    StrategyParams sp;  // the teacher plans with the configuration's [mcts] / [beam] tables
-    sp.mcts = m_config.mcts;
-    sp.beam = m_config.beam;
-    auto teacher = make_planner(p.bc_teacher, sp);
+    // the teacher plans with the configuration's [mcts] / [beam] tables
+    auto teacher = make_planner(p.bc_teacher, search_params(m_config));
     std::unique_ptr<RlPlanner> flier = student ? std::make_unique<RlPlanner>(student, RlRole::all) : nullptr;
     std::vector<float> o(O), rew;
     for (int k = b; k < e; ++k) {

@@ -658,10 +658,7 @@ TEST(Cloning, TheTeacherPlansWithTheConfigurationsSearchTables) {
   // scenario raw % train_seeds, its default hazard seed); a teacher with the default tables
   // visits a different number of debris on them, so the check tells the two apart.
   auto replay = [](const TrainConfig& c, const std::string& strategy, int episodes) {
-    StrategyParams sp;
-    sp.mcts = c.mcts;
-    sp.beam = c.beam;
-    auto planner = make_planner(strategy, sp);
+    auto planner = make_planner(strategy, search_params(c));
     Env env(c);
     const std::uint64_t base = derive_seed(options("", 0).seed, Stream::cloning);
     double visited = 0.0;

@@ -22,6 +22,14 @@ struct StrategyParams {
   bool rl_sample = false;                   // sample the policy instead of its most likely action
 };
 
+// A configuration's search-planner settings (its [mcts] and [beam] tables), no policy.
+[[nodiscard]] inline StrategyParams search_params(const Config& c) {
+  StrategyParams p;
+  p.mcts = c.mcts;
+  p.beam = c.beam;
+  return p;
+}
+
 // Strategy names: rl-rl, rl-greedy, greedy-rl, rl-mcts (these need StrategyParams::policy), greedy-greedy,
 // mcts, beam, random.
 [[nodiscard]] std::vector<std::string> strategy_names();
