@@ -3,7 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <algorithm>
 #include <filesystem>
+#include <map>
 #include <numeric>
 
 #include "kessler/eval/evaluate.hpp"
@@ -216,4 +218,110 @@ TEST(Mcts, AnotherActionPlayedKeepsItsSubtree) {
   (void)env.step(m.root_visits().back().first);
   (void)m.choose(env);
   EXPECT_EQ(m.reused_visits(), 0);
+}
+
+namespace {
+// The policy's most likely affordable Visit or Refuel until nothing is affordable: written out here
+// (not policy_rollout) as the reference the rl-beam tests compare with.
+int reference_completion(Env& env, const MlpPolicy& pol) {
+  std::vector<float> obs(pol.info().obs_size), logits(pol.info().n_actions);
+  const int refuel = env.actions().refuel();
+  while (!env.done()) {
+    env.observe(obs.data());
+    pol.logits(obs.data(), logits.data());
+    int best = -1;
+    for (int a = 0; a <= refuel; ++a)
+      if (env.action_mask()[a] && env.affordable(a) && (best < 0 || logits[a] > logits[best])) best = a;
+    if (best < 0) break;
+    (void)env.step(best);
+  }
+  return env.visited_count();
+}
+
+BeamParams every_action_once() {
+  BeamParams p;
+  p.width = 1000;  // keep every first action
+  p.depth = 1;
+  return p;
+}
+}  // namespace
+
+// rl-beam at depth 1 with the width to keep every first action is the rollout algorithm over the
+// policy (Bertsekas, "Rollout algorithms for discrete optimization", 2013): the action it plays is
+// one whose hazard-free completion by the policy visits the most, recomputed here action by action.
+TEST(RlBeam, PlaysAnActionWhosePolicyCompletionVisitsMost) {
+  const Config c;
+  auto pol = std::make_shared<const MlpPolicy>(random_policy(c, 11));
+  BeamSearch rl_beam(every_action_once(), pol);
+  EXPECT_EQ(rl_beam.name(), "rl-beam");
+  int spread = 0;
+  for (std::uint64_t seed : {1000003ULL, 1000004ULL, 1000005ULL}) {
+    Env env = started(c, seed);
+    std::map<int, int> visits;  // first action -> debris visited after its completion
+    for (int a : affordable_actions(env)) {
+      if (a > env.actions().refuel()) continue;
+      Env x = env;
+      x.set_recording(false);
+      x.disable_hazards();
+      (void)x.step(a);
+      visits[a] = reference_completion(x, *pol);
+    }
+    ASSERT_GT(visits.size(), 2u);
+    int lo = 1 << 30, hi = -1;
+    for (const auto& [a, v] : visits) {
+      lo = std::min(lo, v);
+      hi = std::max(hi, v);
+    }
+    spread += hi - lo;
+    const int played = rl_beam.choose(env);
+    ASSERT_TRUE(visits.count(played)) << "played " << played << ", not an affordable Visit or Refuel";
+    EXPECT_EQ(visits[played], hi) << "seed " << seed;
+  }
+  EXPECT_GT(spread, 0) << "the completions all tie: the test would not see a wrong choice";
+}
+
+// The rollout algorithm's cost improvement: without hazards the model is the environment, the
+// policy's own first action is among those compared and its completion is the policy's episode,
+// so the mission rl-beam flies visits at least as many debris as the policy alone, every time.
+TEST(RlBeam, WithoutHazardsNeverVisitsFewerThanItsPolicy) {
+  Config c;
+  c.hazard.probability = 0.0;
+  auto pol = std::make_shared<const MlpPolicy>(random_policy(c, 12));
+  BeamSearch rl_beam(every_action_once(), pol);
+  int gained = 0;
+  for (std::uint64_t seed = 1000010; seed < 1000016; ++seed) {
+    Env base = started(c, seed);
+    const int alone = reference_completion(base, *pol);
+    Env env = started(c, seed);
+    while (!env.done()) (void)env.step(rl_beam.choose(env));
+    EXPECT_GE(env.visited_count(), alone) << "seed " << seed;
+    gained += env.visited_count() - alone;
+  }
+  EXPECT_GT(gained, 0) << "no improvement on any scenario: the comparison would not show a wrong search";
+}
+
+// rl-beam is a strategy of its own: it needs a policy, and `kessler eval` runs it only when named.
+TEST(RlBeam, StrategyNeedsAPolicyAndIsNotInTheDefaultList) {
+  StrategyParams p;
+  EXPECT_TRUE(needs_policy("rl-beam"));
+  EXPECT_THROW((void)make_planner("rl-beam", p), std::invalid_argument);
+  const auto all = strategy_names(), plain = default_strategy_names();
+  EXPECT_NE(std::find(all.begin(), all.end(), "rl-beam"), all.end());
+  EXPECT_EQ(std::find(plain.begin(), plain.end(), "rl-beam"), plain.end());
+  EXPECT_EQ(all.size(), plain.size() + 1);
+  // its own width and depth ([beam] rl_width, rl_depth); beam's stay beam's
+  BeamConfig bc;
+  bc.rl_width = 33;
+  bc.rl_depth = 2;
+  const BeamParams rp = rl_beam_params(bc);
+  EXPECT_EQ(rp.width, 33);
+  EXPECT_EQ(rp.depth, 2);
+  EXPECT_EQ(BeamConfig{}.rl_width, 64);
+  EXPECT_EQ(BeamConfig{}.rl_depth, 1);
+  const Config c;
+  p.policy = std::make_shared<const MlpPolicy>(random_policy(c, 13));
+  auto planner = make_planner("rl-beam", p);
+  EXPECT_EQ(planner->name(), "rl-beam");
+  Env env = started(c, 1000020);
+  EXPECT_TRUE(env.valid(planner->choose(env)));
 }

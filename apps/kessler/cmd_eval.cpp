@@ -157,6 +157,10 @@ int run_eval(const Config& cfg, std::vector<EvalJob> jobs, const EvalOptions& op
               fmt::format("- rl-mcts: {} simulations, leaf value {:g} x value network + {:g} x "
                           "rollout, widening {:g}\n",
                           m.rl_simulations, 1.0 - m.rl_value_mix, m.rl_value_mix, m.rl_widening));
+  if (std::any_of(jobs.begin(), jobs.end(), [](const EvalJob& j) { return j.strategy == "rl-beam"; }))
+    md.insert(md.size() - 1,
+              fmt::format("- rl-beam: width {}, depth {}, ranked by the policy's completion\n",
+                          opt.params.beam.rl_width, opt.params.beam.rl_depth));
   if (opt.params.policy &&
       std::any_of(jobs.begin(), jobs.end(), [](const EvalJob& j) { return needs_policy(j.strategy); }))
     md.insert(md.size() - 1, fmt::format("- policy: {}\n", PolicyOptions::label(opt.params.policy_source)));
@@ -233,7 +237,7 @@ struct EvalArgs {
 int eval_command(const EvalArgs& a) {
   std::string list = a.strategies;
   if (list.empty()) {
-    if (a.policy.available()) list = fmt::format("{}", fmt::join(strategy_names(), ","));
+    if (a.policy.available()) list = fmt::format("{}", fmt::join(default_strategy_names(), ","));
     else {
       list = "greedy-greedy,beam,mcts,random";
       if (dist::is_root())
@@ -263,7 +267,7 @@ void add_eval_command(CLI::App& app) {
   a->policy.add(sub);
   sub->add_option("--strategies", a->strategies,
                   fmt::format("Comma-separated: {} [default: all eight when a policy is available, "
-                              "else the four non-learned ones]",
+                              "else the four non-learned ones; rl-beam only when named]",
                               fmt::join(strategy_names(), ", ")));
   sub->add_option("--cases", a->cases, "Test cases (scenario seeds), at most 100 in the protocol")
       ->capture_default_str()

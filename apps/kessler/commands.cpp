@@ -149,6 +149,8 @@ void PlannerOptions::add(CLI::App* sub) {
        "rl-mcts leaf value: (1 - X) value network + X rollout ([mcts] rl_value_mix)", false},
       {"--beam-width", "beam.width", "Beam width ([beam] width)", false},
       {"--beam-depth", "beam.depth", "Beam depth, decisions looked ahead ([beam] depth)", false},
+      {"--rl-beam-width", "beam.rl_width", "rl-beam width ([beam] rl_width)", false},
+      {"--rl-beam-depth", "beam.rl_depth", "rl-beam depth before the policy's completion ([beam] rl_depth)", false},
   };
   for (const Opt& o : opts) {
     sub->add_option_function<std::string>(

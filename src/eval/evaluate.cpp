@@ -24,8 +24,14 @@
 
 namespace kessler {
 
-std::vector<std::string> strategy_names() {
+std::vector<std::string> default_strategy_names() {
   return {"rl-rl", "rl-greedy", "greedy-rl", "rl-mcts", "greedy-greedy", "mcts", "beam", "random"};
+}
+
+std::vector<std::string> strategy_names() {
+  auto all = default_strategy_names();
+  all.emplace_back("rl-beam");
+  return all;
 }
 
 std::unique_ptr<Planner> make_planner(const std::string& s, const StrategyParams& p) {
@@ -40,6 +46,7 @@ std::unique_ptr<Planner> make_planner(const std::string& s, const StrategyParams
       throw std::invalid_argument(fmt::format("strategy '{}' needs a trained policy (--policy FILE)", s));
     if (s == "rl-rl") return std::make_unique<RlPlanner>(p.policy, RlRole::all, p.rl_sample);
     if (s == "rl-mcts") return make_rl_mcts(p.policy, p.mcts, p.policy_source);
+    if (s == "rl-beam") return std::make_unique<BeamSearch>(rl_beam_params(p.beam), p.policy);
     if (s == "rl-greedy")
       return std::make_unique<Mode>(s, std::make_unique<RlPlanner>(p.policy, RlRole::sequence, p.rl_sample),
                                     std::make_unique<GreedyCA>());
@@ -50,8 +57,15 @@ std::unique_ptr<Planner> make_planner(const std::string& s, const StrategyParams
       fmt::format("unknown strategy '{}' (known: {})", s, fmt::join(strategy_names(), ", ")));
 }
 
+BeamParams rl_beam_params(const BeamConfig& c) {
+  BeamParams p = c;
+  p.width = c.rl_width;
+  p.depth = c.rl_depth;
+  return p;
+}
+
 bool needs_policy(const std::string& s) {
-  return s == "rl-rl" || s == "rl-greedy" || s == "greedy-rl" || s == "rl-mcts";
+  return s == "rl-rl" || s == "rl-greedy" || s == "greedy-rl" || s == "rl-mcts" || s == "rl-beam";
 }
 
 std::uint64_t test_scenario_seed(int c) { return TEST_SEED_BASE + static_cast<std::uint64_t>(c); }

@@ -316,6 +316,8 @@ std::vector<ConfigField> config_fields(Config& c) {
        0,
        "rank the deepest level by visits + a greedy completion (\"greedy\") or by the score (\"none\")",
        {"greedy", "none"}},
+      {"beam", "rl_width", &bm.rl_width, 1, 100000, "rl-beam: states kept per level", {}},
+      {"beam", "rl_depth", &bm.rl_depth, 1, 1000, "rl-beam: decisions looked ahead before the policy's completion", {}},
   };
 }
 

@@ -6,6 +6,9 @@
 #include <vector>
 
 #include "kessler/plan/evaluator.hpp"
+#include "kessler/plan/policy.hpp"
+
+#include <fmt/core.h>
 #include "kessler/plan/planner.hpp"
 #include "kessler/util/io.hpp"
 
@@ -296,7 +299,36 @@ bool better_resources(const Env& a, const Env& b) {
 }
 }  // namespace
 
+BeamSearch::BeamSearch(BeamParams p, std::shared_ptr<const MlpPolicy> completion)
+    : m_p(std::move(p)), m_policy(std::move(completion)) {
+  if (!m_policy) throw PolicyError("rl-beam needs a trained policy (--policy FILE)");
+  m_obs.resize(m_policy->info().obs_size);
+  m_logits.resize(m_policy->info().n_actions);
+}
+
+void policy_rollout(Env& env, const MlpPolicy& policy, std::vector<float>& obs, std::vector<float>& logits,
+                    int max_steps) {
+  const int refuel = env.actions().refuel();
+  for (int s = 0; s < max_steps && !env.done(); ++s) {
+    env.observe(obs.data(), policy.observation());
+    policy.logits(obs.data(), logits.data());
+    const auto& m = env.action_mask();
+    int best = -1;
+    for (int a = 0; a <= refuel; ++a)
+      if (m[a] && env.affordable(a) && (best < 0 || logits[a] > logits[best])) best = a;
+    if (best < 0) return;
+    (void)env.step(best);
+  }
+}
+
 int BeamSearch::choose(const Env& root) {
+  if (m_policy) {
+    const ObservationOptions& seen = m_policy->observation();
+    if (root.obs_size(seen) != m_policy->info().obs_size || root.n_actions() != m_policy->info().n_actions)
+      throw PolicyError(fmt::format("policy expects {} observations / {} actions, the environment has {} / {}",
+                                    m_policy->info().obs_size, m_policy->info().n_actions,
+                                    root.obs_size(seen), root.n_actions()));
+  }
   std::vector<BeamState> beam;
   beam.push_back({root, -1, 0.0});
   beam.front().env.set_recording(false);
@@ -318,10 +350,12 @@ int BeamSearch::choose(const Env& root) {
       next.push_back(std::move(c));
     };
     bool expanded = false;
+    // Visit and Refuel (the model has no hazards); rl-beam also weighs the root's pending detours
+    const int last = m_policy && level == 0 ? root.n_actions() - 1 : refuel;
     for (const BeamState& b : beam) {
       const auto& m = b.env.action_mask();
       bool any = false;
-      for (int a = 0; a <= refuel && !b.env.done(); ++a) {  // Visit and Refuel (the model has no hazards)
+      for (int a = 0; a <= last && !b.env.done(); ++a) {
         if (!m[a] || !b.env.affordable(a)) continue;
         BeamState c{b.env, b.first < 0 ? a : b.first, 0.0};
         (void)c.env.step(a);
@@ -339,11 +373,12 @@ int BeamSearch::choose(const Env& root) {
     next.erase(next.begin() + keep, next.end());
     beam = std::move(next);
   }
-  if (m_p.completion == "greedy") {
-    // rank the deepest level by the visits a greedy completion reaches (ties: the score)
+  if (m_policy || m_p.completion == "greedy") {
+    // rank the deepest level by the visits a greedy (or the policy's) completion reaches (ties: the score)
     for (BeamState& b : beam) {
       Env x = b.env;
-      (void)greedy_rollout(x, std::numeric_limits<int>::max());
+      if (m_policy) policy_rollout(x, *m_policy, m_obs, m_logits, std::numeric_limits<int>::max());
+      else (void)greedy_rollout(x, std::numeric_limits<int>::max());
       b.score = x.visited_count() + 1e-3 * std::tanh(b.score);
     }
     std::stable_sort(beam.begin(), beam.end(),
@@ -353,7 +388,8 @@ int BeamSearch::choose(const Env& root) {
   if (best.first >= 0 && root.valid(best.first)) return best.first;
   // nothing affordable: fall back to the greedy choice (which ends the episode as the model says)
   GreedySequence g;
-  return g.choose(root);
+  const int fallback = g.choose(root);
+  return root.valid(fallback) ? fallback : first_valid(root);
 }
 
 }  // namespace kessler

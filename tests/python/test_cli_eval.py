@@ -50,14 +50,17 @@ def test_report_takes_a_folder_name_with_quotes(kessler_bin, tmp_path):
 
 
 def test_tanker_preset_takes_its_bundled_policy(kessler_bin, tmp_path):
-    """Without --policy, the RL strategies on --preset tanker use models/tanker-attn.kpol (the summary names it)."""
+    """Without --policy, the RL strategies on --preset tanker use models/tanker-attn.kpol (the summary names it);
+    rl-beam runs when named, with its own width and depth."""
     out = tmp_path / "p"
-    p = run([kessler_bin, "eval", "--preset", "tanker", "--strategies", "rl-rl,rl-mcts", "--rl-mcts-sims", "10",
-             "--cases", "1", "--trials", "1", "--quiet", "--out", str(out)])
+    p = run([kessler_bin, "eval", "--preset", "tanker", "--strategies", "rl-rl,rl-mcts,rl-beam", "--rl-mcts-sims", "10",
+             "--rl-beam-width", "20", "--cases", "1", "--trials", "1", "--quiet", "--out", str(out)])
     rows = list(csv.DictReader(open(out / "episodes.csv")))
-    assert {r["strategy"] for r in rows} == {"rl-rl", "rl-mcts"}
+    assert {r["strategy"] for r in rows} == {"rl-rl", "rl-mcts", "rl-beam"}
     assert all(int(r["debris_visited"]) >= 10 for r in rows), rows
-    assert "- policy: models/tanker-attn.kpol (bundled)" in (out / "summary.md").read_text()
+    summary = (out / "summary.md").read_text()
+    assert "- policy: models/tanker-attn.kpol (bundled)" in summary
+    assert "- rl-beam: width 20, depth 1, ranked by the policy's completion" in summary
 
 
 def test_each_preset_takes_the_bundled_policy_that_fits(kessler_bin, tmp_path):

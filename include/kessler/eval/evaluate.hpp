@@ -30,11 +30,17 @@ struct StrategyParams {
   return p;
 }
 
-// Strategy names: rl-rl, rl-greedy, greedy-rl, rl-mcts (these need StrategyParams::policy), greedy-greedy,
-// mcts, beam, random.
+// Strategy names: rl-rl, rl-greedy, greedy-rl, rl-mcts, rl-beam (these need StrategyParams::policy),
+// greedy-greedy, mcts, beam, random. rl-beam is beam search (the [beam] table) whose deepest level is
+// ranked by the policy's own completion; it also decides while a detour is pending (a detour or
+// another target, as rl-rl may).
 [[nodiscard]] std::vector<std::string> strategy_names();
+// The eight that `kessler eval` runs when no list is given (all but rl-beam).
+[[nodiscard]] std::vector<std::string> default_strategy_names();
 [[nodiscard]] std::unique_ptr<Planner> make_planner(const std::string& strategy, const StrategyParams& p);
 [[nodiscard]] bool needs_policy(const std::string& strategy);
+// The search parameters rl-beam runs with: [beam] with rl_width and rl_depth in place of width and depth.
+[[nodiscard]] BeamParams rl_beam_params(const BeamConfig& c);
 
 // Test-set seeds: scenario seeds 1,000,000 + case (training uses seeds below 1,000,000) and
 // hazard seeds derived from (scenario seed, trial), identical for every strategy.

@@ -118,6 +118,10 @@ struct BeamConfig {
   // The deepest level's states are ranked by visits plus what a greedy completion to the end of the
   // episode adds ("greedy"), or by the score alone ("none").
   std::string completion = "greedy";
+  // rl-beam: the same search ranked by the policy's completion; at depth 1 with the width to keep
+  // every first action it is the rollout algorithm over the policy.
+  int rl_width = 64;
+  int rl_depth = 1;
 };
 
 struct Config {

@@ -46,6 +46,7 @@ class RandomPlanner : public Planner {
 
 using MctsParams = MctsConfig;
 class Evaluator;
+class MlpPolicy;
 
 // Monte Carlo tree search (MODEL.md section 8). Each simulation runs on a copy of the environment
 // whose hazard stream is reseeded from the planner's own generator (the planner never sees the
@@ -105,14 +106,27 @@ using BeamParams = BeamConfig;
 class BeamSearch : public Planner {
  public:
   explicit BeamSearch(BeamParams p = {}) : m_p(p) {}
-  [[nodiscard]] std::string name() const override { return "beam"; }
+  // With a policy the deepest level is ranked by the visits that the policy's own completion
+  // reaches (policy_rollout), whatever p.completion says, and the first level also expands the
+  // affordable detours of a pending hazard (so it decides every state): the search "rl-beam".
+  BeamSearch(BeamParams p, std::shared_ptr<const MlpPolicy> completion);
+  [[nodiscard]] std::string name() const override { return m_policy ? "rl-beam" : "beam"; }
   [[nodiscard]] int choose(const Env& env) override;
   // The score a state gets (the named weights of BeamConfig).
   [[nodiscard]] double score(const Env& env) const;
 
  private:
   BeamParams m_p;
+  std::shared_ptr<const MlpPolicy> m_policy;
+  std::vector<float> m_obs, m_logits;
 };
+
+// Flies `env` to its end with the policy's most likely affordable Visit or Refuel (the observation
+// the policy was trained on), stopping early where nothing is affordable (the model's episode would
+// end there with an unaffordable pick) or after max_steps. Meant for hazard-free copies (no CA
+// decision arises). obs and logits are scratch buffers of the policy's sizes.
+void policy_rollout(Env& env, const MlpPolicy& policy, std::vector<float>& obs, std::vector<float>& logits,
+                    int max_steps);
 
 // A mode: a sequence planner for Visit / Refuel decisions and a CA planner that picks between
 // detours while a hazard with a valid detour is pending (when none exists the sequence planner
