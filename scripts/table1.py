@@ -7,9 +7,10 @@ Usage: table1.py DIR/episodes.csv [CASE]   (CASE defaults to 0)
 import csv
 import sys
 
-ORDER = ["rl-rl", "rl-greedy", "greedy-rl", "greedy-greedy", "mcts", "rl-mcts", "beam", "random"]
+ORDER = ["rl-rl", "rl-greedy", "greedy-rl", "greedy-greedy", "mcts", "rl-mcts", "rl-beam", "beam", "random"]
 LABEL = {"rl-rl": "RL all", "rl-greedy": "RL + Greedy CA", "greedy-rl": "Greedy + RL CA",
-         "greedy-greedy": "Greedy + Greedy", "mcts": "MCTS", "rl-mcts": "RL-guided MCTS", "beam": "Beam",
+         "greedy-greedy": "Greedy + Greedy", "mcts": "MCTS", "rl-mcts": "RL-guided MCTS",
+         "rl-beam": "RL-completed beam", "beam": "Beam",
          "random": "Random"}
 
 
