@@ -83,8 +83,9 @@ std::vector<ConfigField> ppo_fields(PpoConfig& p) {
        &p.bc_teacher,
        0,
        0,
-       "planner whose decisions are cloned (with the [mcts] / [beam] tables' settings)",
-       {"greedy-greedy", "beam", "mcts"}},
+       "planner whose decisions are cloned (with the [mcts] / [beam] tables' settings; rl-beam searches "
+       "the completions of [ppo] init_policy)",
+       {"greedy-greedy", "beam", "mcts", "rl-beam"}},
       {"ppo", "bc_epochs", &p.bc_epochs, 1, 1000, "passes over the demonstrations", {}},
       {"ppo", "bc_learning_rate", &p.bc_learning_rate, 0, 1, "Adam step size of the cloning phase", {}},
       {"ppo",

@@ -90,6 +90,9 @@ Trainer::Trainer(const TrainConfig& config, TrainOptions opt) : m_config(config)
   m_optim = std::make_unique<torch::optim::Adam>(m_net->parameters(),
                                                  torch::optim::AdamOptions(p.learning_rate).eps(p.adam_eps));
   m_obs_stat.init(m_net->shape.obs_size);
+  if (p.bc_teacher == "rl-beam" && p.bc_episodes > 0 && p.init_policy.empty())
+    throw std::invalid_argument(
+        "[ppo] bc_teacher = \"rl-beam\" searches the completions of a trained policy: set [ppo] init_policy");
   if (!m_opt.resume && !p.init_policy.empty()) init_from_policy(p.init_policy);
   if (m_opt.resume) {
     load_checkpoint((dir / "checkpoint.kckpt").string());
@@ -460,11 +463,19 @@ Trainer::Demonstrations Trainer::collect_demonstrations(int episodes, std::uint6
   };
   std::vector<Episode> eps(episodes);
   const auto& cat = m_catalogue;
+  // the teacher plans with the configuration's [mcts] / [beam] tables; rl-beam searches over the
+  // completions of the initial policy (a fixed teacher: one step of policy iteration)
+  StrategyParams params = search_params(m_config);
+  if (p.bc_teacher == "rl-beam") {
+    auto pol = std::make_shared<const MlpPolicy>(MlpPolicy::load(p.init_policy));
+    pol->check_compatible(m_config, p.init_policy);
+    params.policy = std::move(pol);
+    params.policy_source = p.init_policy;
+  }
   auto collect = [&](int b, int e) {
     Env env(m_config, cat);
     env.set_recording(false);
-    // the teacher plans with the configuration's [mcts] / [beam] tables
-    auto teacher = make_planner(p.bc_teacher, search_params(m_config));
+    auto teacher = make_planner(p.bc_teacher, params);
     std::unique_ptr<RlPlanner> flier = student ? std::make_unique<RlPlanner>(student, RlRole::all) : nullptr;
     std::vector<float> o(O), rew;
     for (int k = b; k < e; ++k) {
