@@ -31,9 +31,9 @@ struct StrategyParams {
 }
 
 // Strategy names: rl-rl, rl-greedy, greedy-rl, rl-mcts, rl-beam (these need StrategyParams::policy),
-// greedy-greedy, mcts, beam, random. rl-beam is beam search (the [beam] table) whose deepest level is
-// ranked by the policy's own completion; it also decides while a detour is pending (a detour or
-// another target, as rl-rl may).
+// greedy-greedy, mcts, beam, random. rl-beam is beam search (the [beam] table with rl_width and
+// rl_depth) whose deepest level is ranked by the policy's own completion; it also decides while a
+// detour is pending (a detour or another target, as rl-rl may).
 [[nodiscard]] std::vector<std::string> strategy_names();
 // The eight that `kessler eval` runs when no list is given (all but rl-beam).
 [[nodiscard]] std::vector<std::string> default_strategy_names();
