@@ -310,13 +310,16 @@ RlPlanner::RlPlanner(std::shared_ptr<const MlpPolicy> policy, RlRole role, bool 
   m_logits.resize(m_policy->info().n_actions);
 }
 
-int RlPlanner::choose(const Env& env) {
-  const ObservationOptions& seen = m_policy->observation();
-  if (env.obs_size(seen) != m_policy->info().obs_size || env.n_actions() != m_policy->info().n_actions)
+void MlpPolicy::check_fits(const Env& env) const {
+  if (env.obs_size(m_observation) != m_info.obs_size || env.n_actions() != m_info.n_actions)
     throw PolicyError(fmt::format("policy expects {} observations / {} actions, the environment has {} / {}",
-                                  m_policy->info().obs_size, m_policy->info().n_actions, env.obs_size(seen),
+                                  m_info.obs_size, m_info.n_actions, env.obs_size(m_observation),
                                   env.n_actions()));
-  env.observe(m_obs.data(), seen);
+}
+
+int RlPlanner::choose(const Env& env) {
+  m_policy->check_fits(env);
+  env.observe(m_obs.data(), m_policy->observation());
   m_policy->logits(m_obs.data(), m_logits.data());
   const int n = env.n_debris();
   const auto& mask = env.action_mask();

@@ -6,10 +6,8 @@
 #include <vector>
 
 #include "kessler/plan/evaluator.hpp"
-#include "kessler/plan/policy.hpp"
-
-#include <fmt/core.h>
 #include "kessler/plan/planner.hpp"
+#include "kessler/plan/policy.hpp"
 #include "kessler/util/io.hpp"
 
 namespace kessler {
@@ -322,13 +320,7 @@ void policy_rollout(Env& env, const MlpPolicy& policy, std::vector<float>& obs, 
 }
 
 int BeamSearch::choose(const Env& root) {
-  if (m_policy) {
-    const ObservationOptions& seen = m_policy->observation();
-    if (root.obs_size(seen) != m_policy->info().obs_size || root.n_actions() != m_policy->info().n_actions)
-      throw PolicyError(fmt::format("policy expects {} observations / {} actions, the environment has {} / {}",
-                                    m_policy->info().obs_size, m_policy->info().n_actions,
-                                    root.obs_size(seen), root.n_actions()));
-  }
+  if (m_policy) m_policy->check_fits(root);
   std::vector<BeamState> beam;
   beam.push_back({root, -1, 0.0});
   beam.front().env.set_recording(false);
@@ -388,8 +380,7 @@ int BeamSearch::choose(const Env& root) {
   if (best.first >= 0 && root.valid(best.first)) return best.first;
   // nothing affordable: fall back to the greedy choice (which ends the episode as the model says)
   GreedySequence g;
-  const int fallback = g.choose(root);
-  return root.valid(fallback) ? fallback : first_valid(root);
+  return g.choose(root);
 }
 
 }  // namespace kessler

@@ -79,6 +79,8 @@ class MlpPolicy {
   // observation's optional blocks ([env] observe_transfers, observe_lookahead) are the policy's
   // own, not part of the mission: the planners observe with observation() whatever `config` says.
   void check_compatible(const Config& config, const std::string& source) const;
+  // Throws PolicyError unless env's observation (as this policy observes) and action sizes are its own.
+  void check_fits(const Env& env) const;
   // The observation blocks the policy was trained with (from its recorded configuration).
   [[nodiscard]] const ObservationOptions& observation() const { return m_observation; }
 
