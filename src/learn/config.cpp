@@ -186,6 +186,13 @@ void validate(const PpoConfig& p, const std::string& source) {
     fail(fmt::format("[ppo] minibatch ({}) must not exceed n_steps ({})", p.minibatch, p.n_steps));
   if (p.n_steps % p.num_envs != 0)
     fail(fmt::format("[ppo] n_steps ({}) must be a multiple of num_envs ({})", p.n_steps, p.num_envs));
+  if (const std::string why = rl_beam_teacher_problem(p); !why.empty()) fail(why);
+}
+
+std::string rl_beam_teacher_problem(const PpoConfig& p) {
+  if (p.bc_teacher == "rl-beam" && p.bc_episodes > 0 && p.init_policy.empty())
+    return "[ppo] bc_teacher = \"rl-beam\" searches the completions of a trained policy: set [ppo] init_policy";
+  return {};
 }
 
 TrainConfig train_config_from_toml(const std::string& text, const std::string& source, TrainConfig base) {

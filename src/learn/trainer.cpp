@@ -90,9 +90,7 @@ Trainer::Trainer(const TrainConfig& config, TrainOptions opt) : m_config(config)
   m_optim = std::make_unique<torch::optim::Adam>(m_net->parameters(),
                                                  torch::optim::AdamOptions(p.learning_rate).eps(p.adam_eps));
   m_obs_stat.init(m_net->shape.obs_size);
-  if (p.bc_teacher == "rl-beam" && p.bc_episodes > 0 && p.init_policy.empty())
-    throw std::invalid_argument(
-        "[ppo] bc_teacher = \"rl-beam\" searches the completions of a trained policy: set [ppo] init_policy");
+  if (const std::string why = rl_beam_teacher_problem(p); !why.empty()) throw std::invalid_argument(why);
   if (!m_opt.resume && !p.init_policy.empty()) init_from_policy(p.init_policy);
   if (m_opt.resume) {
     load_checkpoint((dir / "checkpoint.kckpt").string());

@@ -84,6 +84,8 @@ std::vector<ConfigField> expert_fields(ExpertConfig& e);
 [[nodiscard]] std::vector<std::string> learning_tables();
 // Cross-field checks of [ppo]; throws ConfigError naming the source.
 void validate(const PpoConfig& p, const std::string& source = "<config>");
+// Why bc_teacher = "rl-beam" cannot run (it needs init_policy), or "" when it can (or is not used).
+[[nodiscard]] std::string rl_beam_teacher_problem(const PpoConfig& p);
 // Both layers' tables from TOML text (errors name the source, line, table and key).
 [[nodiscard]] TrainConfig train_config_from_toml(const std::string& text, const std::string& source,
                                                  TrainConfig base = {});
