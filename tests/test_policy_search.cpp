@@ -325,3 +325,49 @@ TEST(RlBeam, StrategyNeedsAPolicyAndIsNotInTheDefaultList) {
   Env env = started(c, 1000020);
   EXPECT_TRUE(env.valid(planner->choose(env)));
 }
+
+// completion_values are the rollout algorithm's action values: with a policy, each affordable
+// Visit or Refuel's value is the visits of the policy's completion after it, recomputed here; every
+// other action has none. Without a policy the completion is greedy's, so greedy's own choice is
+// valued at greedy's whole hazard-free episode (a second route to the same number), and beam search
+// at depth 1 keeping every action plays a best-valued one.
+TEST(CompletionValues, AreThePolicysOrGreedysCompletionVisitsAfterEachAction) {
+  const Config c;
+  auto pol = std::make_shared<const MlpPolicy>(random_policy(c, 14));
+  BeamSearch beam(every_action_once());
+  int spread = 0;
+  for (std::uint64_t seed : {1000030ULL, 1000031ULL, 1000032ULL}) {
+    Env env = started(c, seed);
+    std::vector<double> q;
+    completion_values(env, pol.get(), q);
+    ASSERT_EQ(static_cast<int>(q.size()), env.n_actions());
+    int finite = 0;
+    for (int a = 0; a < env.n_actions(); ++a) {
+      const bool scored = a <= env.actions().refuel() && env.action_mask()[a] && env.affordable(a);
+      ASSERT_EQ(std::isfinite(q[a]), scored) << "action " << a;
+      if (!scored) continue;
+      ++finite;
+      Env x = env;
+      x.set_recording(false);
+      x.disable_hazards();
+      (void)x.step(a);
+      EXPECT_EQ(q[a], reference_completion(x, *pol)) << "seed " << seed << " action " << a;
+    }
+    ASSERT_GT(finite, 2);
+
+    completion_values(env, nullptr, q);
+    Env whole = env;
+    whole.set_recording(false);
+    whole.disable_hazards();
+    const int g = GreedySequence().choose(whole);
+    (void)greedy_rollout(whole, std::numeric_limits<int>::max());
+    EXPECT_EQ(q[g], whole.visited_count()) << "seed " << seed;
+    const double top = *std::max_element(q.begin(), q.end());
+    double lo = top;
+    for (double v : q)
+      if (std::isfinite(v)) lo = std::min(lo, v);
+    spread += static_cast<int>(top - lo);
+    EXPECT_EQ(q[beam.choose(env)], top) << "seed " << seed;
+  }
+  EXPECT_GT(spread, 0) << "every action ties: the test would not see a wrong value";
+}

@@ -442,10 +442,38 @@ UpdateStats Trainer::step_update() {
 // The teacher's decisions on training scenarios, concatenated in episode order.
 struct Trainer::Demonstrations {
   std::vector<float> obs, rets;
+  std::vector<float> targets;  // with bc_temperature > 0: the policy's target distributions [B, A]
   std::vector<std::uint8_t> masks;
   std::vector<std::int64_t> acts;
   double debris = 0.0;  // visits summed over the episodes
+
+  void append(Demonstrations&& more) {
+    obs.insert(obs.end(), more.obs.begin(), more.obs.end());
+    masks.insert(masks.end(), more.masks.begin(), more.masks.end());
+    acts.insert(acts.end(), more.acts.begin(), more.acts.end());
+    rets.insert(rets.end(), more.rets.begin(), more.rets.end());
+    targets.insert(targets.end(), more.targets.begin(), more.targets.end());
+    more = Demonstrations{};
+  }
 };
+
+void soft_cloning_target(const Env& env, const MlpPolicy* completion, double temperature, int label,
+                         std::vector<double>& q, float* out) {
+  const int A = env.n_actions();
+  std::fill(out, out + A, 0.0f);
+  if (!ca_decision_pending(env)) completion_values(env, completion, q);
+  else q.assign(A, -std::numeric_limits<double>::infinity());
+  const double top = *std::max_element(q.begin(), q.end());
+  if (!std::isfinite(top)) {
+    out[label] = 1.0f;
+    return;
+  }
+  double z = 0.0;
+  for (int a = 0; a < A; ++a)
+    if (std::isfinite(q[a])) z += std::exp((q[a] - top) / temperature);
+  for (int a = 0; a < A; ++a)
+    if (std::isfinite(q[a])) out[a] = static_cast<float>(std::exp((q[a] - top) / temperature) / z);
+}
 
 // Demonstrations: the teacher on training scenarios (a seed stream of its own), collected in
 // parallel and merged in episode order, so the result does not depend on the thread count.
@@ -454,7 +482,7 @@ Trainer::Demonstrations Trainer::collect_demonstrations(int episodes, std::uint6
   const auto& p = m_config.ppo;
   const int O = m_net->shape.obs_size;
   struct Episode {
-    std::vector<float> obs, ret;
+    std::vector<float> obs, ret, target;
     std::vector<std::uint8_t> mask;
     std::vector<std::int64_t> act;
     int visited = 0;
@@ -464,6 +492,8 @@ Trainer::Demonstrations Trainer::collect_demonstrations(int episodes, std::uint6
   // the teacher plans with the configuration's [mcts] / [beam] tables; rl-beam searches over the
   // completions of the initial policy (a fixed teacher: one step of policy iteration)
   StrategyParams params = search_params(m_config);
+  const int A = m_net->shape.n_actions;
+  const bool soft = p.bc_temperature > 0.0;
   if (p.bc_teacher == "rl-beam") {
     auto pol = std::make_shared<const MlpPolicy>(MlpPolicy::load(p.init_policy));
     pol->check_compatible(m_config, p.init_policy);
@@ -476,6 +506,7 @@ Trainer::Demonstrations Trainer::collect_demonstrations(int episodes, std::uint6
     auto teacher = make_planner(p.bc_teacher, params);
     std::unique_ptr<RlPlanner> flier = student ? std::make_unique<RlPlanner>(student, RlRole::all) : nullptr;
     std::vector<float> o(O), rew;
+    std::vector<double> q;
     for (int k = b; k < e; ++k) {
       Episode& ep = eps[k];
       const std::uint64_t raw = base + static_cast<std::uint64_t>(k);
@@ -488,6 +519,11 @@ Trainer::Demonstrations Trainer::collect_demonstrations(int episodes, std::uint6
         const auto& m = now.action_mask();
         ep.mask.insert(ep.mask.end(), m.begin(), m.end());
         ep.act.push_back(flier ? teacher->choose(now) : a);  // DAgger: the teacher's label
+        if (soft) {
+          ep.target.resize(ep.target.size() + A);
+          soft_cloning_target(now, params.policy.get(), p.bc_temperature, static_cast<int>(ep.act.back()), q,
+                      ep.target.data() + ep.target.size() - A);
+        }
       };
       hooks.after_step = [&](const StepResult& r) { rew.push_back(static_cast<float>(r.reward)); };
       if (flier) teacher->begin_episode(derive_seed(raw, Stream::planner));
@@ -511,6 +547,7 @@ Trainer::Demonstrations Trainer::collect_demonstrations(int episodes, std::uint6
     d.masks.insert(d.masks.end(), ep.mask.begin(), ep.mask.end());
     d.acts.insert(d.acts.end(), ep.act.begin(), ep.act.end());
     d.rets.insert(d.rets.end(), ep.ret.begin(), ep.ret.end());
+    d.targets.insert(d.targets.end(), ep.target.begin(), ep.target.end());
     d.debris += ep.visited;
     ep = Episode{};
   }
@@ -537,11 +574,7 @@ Trainer::CloneStats Trainer::clone_teacher() {
         p.bc_dagger_episodes, derive_seed(m_opt.seed, Stream::cloning, static_cast<std::uint64_t>(round)),
         student);
     const double flown = more.debris / std::max(1, p.bc_dagger_episodes);
-    d.obs.insert(d.obs.end(), more.obs.begin(), more.obs.end());
-    d.masks.insert(d.masks.end(), more.masks.begin(), more.masks.end());
-    d.acts.insert(d.acts.end(), more.acts.begin(), more.acts.end());
-    d.rets.insert(d.rets.end(), more.rets.begin(), more.rets.end());
-    more = Demonstrations{};
+    d.append(std::move(more));
     fit_demonstrations(d, p.bc_dagger_epochs, cs);
     cs.samples = static_cast<std::int64_t>(d.acts.size());
     m_dagger_rows.push_back(fmt::format("{},{},{:.4f},{:.4f},{:.4f},{:.4f},{:.1f}", round, cs.samples, flown,
@@ -577,6 +610,8 @@ void Trainer::fit_demonstrations(Demonstrations& d, int epochs, CloneStats& cs) 
   const auto b_mask = torch::from_blob(masks.data(), {B, A}, torch::kUInt8).to(torch::kBool);
   const auto b_act = torch::from_blob(acts.data(), {B}, torch::kInt64);
   const auto b_ret = torch::from_blob(rets.data(), {B}, torch::kFloat32);
+  const bool soft = !d.targets.empty();
+  const auto b_target = soft ? torch::from_blob(d.targets.data(), {B, A}, torch::kFloat32) : torch::Tensor();
   torch::optim::Adam opt(m_net->parameters(), torch::optim::AdamOptions(p.bc_learning_rate).eps(p.adam_eps));
   m_net->train();
   const int mb = std::min(p.minibatch, B);
@@ -591,7 +626,12 @@ void Trainer::fit_demonstrations(Demonstrations& d, int epochs, CloneStats& cs) 
       auto [logits, v] = m_net->forward(b_obs.index_select(0, idx));
       const auto lp = masked_log_softmax(logits, b_mask.index_select(0, idx));
       const auto a = b_act.index_select(0, idx);
-      const auto ce = -lp.gather(1, a.unsqueeze(1)).mean();
+      // the target's zeros cover the masked actions: their -inf log-probabilities are zeroed first
+      const auto ce = soft ? -(torch::where(b_mask.index_select(0, idx), lp, torch::zeros_like(lp)) *
+                               b_target.index_select(0, idx))
+                                  .sum(1)
+                                  .mean()
+                           : -lp.gather(1, a.unsqueeze(1)).mean();
       const auto vl = (v - b_ret.index_select(0, idx)).pow(2).mean();
       const auto loss = ce + p.vf_coef * vl;
       opt.zero_grad();
@@ -599,7 +639,13 @@ void Trainer::fit_demonstrations(Demonstrations& d, int epochs, CloneStats& cs) 
       if (p.max_grad_norm > 0) torch::nn::utils::clip_grad_norm_(m_net->parameters(), p.max_grad_norm);
       opt.step();
       loss_sum += ce.item<double>();
-      hit += (lp.argmax(1) == a).to(torch::kFloat64).mean().item<double>();
+      if (soft) {  // the network's choice is one of the best-valued actions
+        const auto t = b_target.index_select(0, idx);
+        const auto chosen = t.gather(1, lp.argmax(1).unsqueeze(1)).squeeze(1);
+        hit += (chosen >= std::get<0>(t.max(1)) - 1e-6f).to(torch::kFloat64).mean().item<double>();
+      } else {
+        hit += (lp.argmax(1) == a).to(torch::kFloat64).mean().item<double>();
+      }
       ++n;
     }
     cs.loss = loss_sum / std::max(1, n);

@@ -319,6 +319,28 @@ void policy_rollout(Env& env, const MlpPolicy& policy, std::vector<float>& obs, 
   }
 }
 
+void completion_values(const Env& root, const MlpPolicy* policy, std::vector<double>& q) {
+  q.assign(root.n_actions(), -std::numeric_limits<double>::infinity());
+  if (root.done()) return;
+  Env base = root;
+  base.set_recording(false);
+  base.disable_hazards();
+  std::vector<float> obs, logits;
+  if (policy) {
+    obs.resize(policy->info().obs_size);
+    logits.resize(policy->info().n_actions);
+  }
+  const auto& m = base.action_mask();
+  for (int a = 0; a <= base.actions().refuel(); ++a) {
+    if (!m[a] || !base.affordable(a)) continue;
+    Env x = base;
+    (void)x.step(a);
+    if (policy) policy_rollout(x, *policy, obs, logits, std::numeric_limits<int>::max());
+    else (void)greedy_rollout(x, std::numeric_limits<int>::max());
+    q[a] = x.visited_count();
+  }
+}
+
 int BeamSearch::choose(const Env& root) {
   if (m_policy) m_policy->check_fits(root);
   std::vector<BeamState> beam;

@@ -736,6 +736,93 @@ TEST(Cloning, TheRlBeamTeacherSearchesTheInitialPolicysCompletions) {
   }
 }
 
+TEST(Cloning, SoftTargetsAreTheSoftmaxOfTheCompletionValues) {
+  // [ppo] bc_temperature > 0: the policy's target at a state is softmax(q / T) over the actions
+  // that completion_values scores (the rollout algorithm's values), one-hot on the teacher's label
+  // at a pending detour. Checked here from the values: it sums to 1, is zero on unscored actions
+  // and the ratio of two actions' weights is exp((q_a - q_b) / T). A network cloned on them, on
+  // new scenarios, loses less than half the visits per decision (against the best value) that it
+  // lost before (0.83 -> 0.31 here; hard labels of the same teacher reach 0.41).
+  TrainConfig c = cloning_config();
+  const double T = 0.5;
+  Env env(c);
+  Mode greedy("greedy-greedy", std::make_unique<GreedySequence>(), std::make_unique<GreedyCA>());
+  std::vector<double> q;
+  std::vector<float> w(env.n_actions());
+  int checked = 0, detours = 0;
+  for (std::uint64_t s = 700000; s < 700020; ++s) {
+    env.reset(s, s);
+    while (!env.done()) {
+      const int label = greedy.choose(env);
+      soft_cloning_target(env, nullptr, T, label, q, w.data());
+      double sum = 0.0;
+      for (float x : w) sum += x;
+      EXPECT_NEAR(sum, 1.0, 1e-5);
+      if (ca_decision_pending(env)) {
+        EXPECT_EQ(w[label], 1.0f);
+        ++detours;
+      } else {
+        int first = -1;
+        for (int a = 0; a < env.n_actions(); ++a) {
+          if (!std::isfinite(q[a])) {
+            EXPECT_EQ(w[a], 0.0f) << "action " << a;
+            continue;
+          }
+          if (first < 0) first = a;
+          EXPECT_NEAR(w[a] / w[first], std::exp((q[a] - q[first]) / T), 1e-4 * std::exp((q[a] - q[first]) / T));
+          ++checked;
+        }
+      }
+      (void)env.step(label);
+    }
+  }
+  EXPECT_GT(checked, 100);
+  EXPECT_GT(detours, 0) << "no pending detour met: the one-hot case went untested";
+
+  c.scenario.n_debris = 12;  // enough debris that the values seldom all tie
+  c.ppo.set_hidden = 16;
+  c.ppo.bc_episodes = 150;
+  c.ppo.bc_epochs = 20;
+  c.ppo.minibatch = 64;
+  c.ppo.bc_teacher = "beam";
+  c.ppo.bc_temperature = 0.25;
+  auto regret = [&](const Trainer& t) {  // visits the network's picks lose against the best value
+    RlPlanner rl(std::make_shared<const MlpPolicy>(t.export_policy()), RlRole::all);
+    Env e(c);
+    double lost = 0.0;
+    int total = 0;
+    for (std::uint64_t s = 500000; s < 500040; ++s) {
+      e.reset(s, s);
+      while (!e.done()) {
+        const int a = rl.choose(e);
+        if (!ca_decision_pending(e)) {
+          completion_values(e, nullptr, q);
+          const double top = *std::max_element(q.begin(), q.end());
+          if (std::isfinite(top)) {  // something is affordable; an unaffordable pick ends the mission here
+            lost += std::isfinite(q[a]) ? top - q[a] : top - e.visited_count();
+            ++total;
+          }
+        }
+        (void)e.step(greedy.choose(e));
+      }
+    }
+    return lost / std::max(1, total);
+  };
+  auto train = [&](const std::string& dir, int threads) {
+    TrainOptions o = options(dir, 0);
+    o.threads = threads;
+    Trainer t(c, o);
+    const double before = regret(t);
+    (void)t.run();
+    const double after = regret(t);
+    EXPECT_LT(after, 0.5 * before) << "before " << before;
+    std::printf("soft-target cloning: regret %.3f visits per decision before, %.3f after\n", before, after);
+    return t.weights_checksum();
+  };
+  // bit-identical on one thread (the fit's sums are not, in general, across intra-op thread counts)
+  EXPECT_EQ(train(fresh_dir("soft-1"), 1), train(fresh_dir("soft-2"), 1));
+}
+
 TEST(Cloning, DaggerRoundsAreDeterministicRecordedAndNotRepeatedOnResume) {
   // [ppo] bc_dagger_rounds (Ross et al. 2011): after the cloning, rounds in which the network flies
   // and greedy-greedy labels the states it reaches. The rounds' episodes are merged in episode

@@ -44,6 +44,11 @@ struct PpoConfig {
   int bc_dagger_rounds = 0;
   int bc_dagger_episodes = 2000;
   int bc_dagger_epochs = 5;
+  // > 0: the policy is fitted to softmax(completion visits / this) over the affordable Visit and
+  // Refuel actions (completion_values: greedy's completion, or for bc_teacher = "rl-beam" the initial
+  // policy's) instead of the teacher's one choice; the teacher still flies the cloning episodes
+  // and labels pending detours. 0: the teacher's choice (one-hot).
+  double bc_temperature = 0.0;
   std::string init_policy;    // start from this .kpol's weights ("": fresh initialisation)
   int checkpoint_every = 50;  // updates between checkpoints
   int eval_every = 50;        // updates between validation evaluations (0: off)

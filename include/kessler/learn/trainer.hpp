@@ -79,6 +79,13 @@ struct ExpertStats {
   double search_s = 0.0, fit_s = 0.0, eval_s = 0.0;
 };
 
+// The cloning target at a state when [ppo] bc_temperature > 0 (writes env.n_actions() entries):
+// softmax(q / temperature) over the actions whose completion_values(env, completion) are finite,
+// or one-hot on the teacher's label where none is (a pending detour, nothing affordable). q is
+// scratch (left holding the values).
+void soft_cloning_target(const Env& env, const MlpPolicy* completion, double temperature, int label,
+                         std::vector<double>& q, float* out);
+
 class Trainer {
  public:
   // With opt.resume, the run folder's checkpoint and config.toml are loaded (config is ignored).

@@ -128,6 +128,13 @@ class BeamSearch : public Planner {
 void policy_rollout(Env& env, const MlpPolicy& policy, std::vector<float>& obs, std::vector<float>& logits,
                     int max_steps);
 
+// The rollout algorithm's action values at `root` (Bertsekas, "Rollout Algorithms for Discrete
+// Optimization", 2013): for each affordable Visit or Refuel, the visits that a hazard-free copy of
+// root reaches after that action and a completion (greedy's, or with a policy its policy_rollout);
+// -infinity for every other action. q gets root.n_actions() entries. Beam search at depth 1, at a
+// width of at least the action count, plays an action of the largest value.
+void completion_values(const Env& root, const MlpPolicy* policy, std::vector<double>& q);
+
 // A mode: a sequence planner for Visit / Refuel decisions and a CA planner that picks between
 // detours while a hazard with a valid detour is pending (when none exists the sequence planner
 // decides again).
