@@ -297,24 +297,27 @@ TEST(Eval, RlStrategiesNeedAPolicyAndRunWithOne) {
 }
 
 TEST(BundledPolicy, LoadsAndFitsThePaperPreset) {
-  // models/paper.kpol is what kessler eval uses by default.
-  const std::string path = data_path("../models/paper.kpol");
-  ASSERT_TRUE(fs::exists(path)) << path;
-  const MlpPolicy p = MlpPolicy::load(path);
-  EXPECT_EQ(p.info().observation_version, OBSERVATION_VERSION);
-  EXPECT_NO_THROW(p.check_compatible(preset("paper"), path));
-  EXPECT_THROW(p.check_compatible(preset("coplanar-depot"), path), PolicyError);
-  // it plays valid actions through a whole test episode
-  auto pol = std::make_shared<const MlpPolicy>(p);
-  RlPlanner rl(pol, RlRole::all);
-  Env e(preset("paper"), catalogue());
-  e.reset(test_scenario_seed(0), test_hazard_seed(0, 0));
-  while (!e.done()) {
-    const int a = rl.choose(e);
-    ASSERT_TRUE(e.valid(a));
-    (void)e.step(a);
+  // models/paper-dagger.kpol is what kessler eval uses by default for the paper preset; paper.kpol
+  // (the PPO policy before it) is kept and fits the same preset.
+  for (const char* name : {"../models/paper-dagger.kpol", "../models/paper.kpol"}) {
+    const std::string path = data_path(name);
+    ASSERT_TRUE(fs::exists(path)) << path;
+    const MlpPolicy p = MlpPolicy::load(path);
+    EXPECT_EQ(p.info().observation_version, OBSERVATION_VERSION);
+    EXPECT_NO_THROW(p.check_compatible(preset("paper"), path));
+    EXPECT_THROW(p.check_compatible(preset("coplanar-depot"), path), PolicyError);
+    // it plays valid actions through a whole test episode
+    auto pol = std::make_shared<const MlpPolicy>(p);
+    RlPlanner rl(pol, RlRole::all);
+    Env e(preset("paper"), catalogue());
+    e.reset(test_scenario_seed(0), test_hazard_seed(0, 0));
+    while (!e.done()) {
+      const int a = rl.choose(e);
+      ASSERT_TRUE(e.valid(a));
+      (void)e.step(a);
+    }
+    EXPECT_GT(e.visited_count(), 0) << path;
   }
-  EXPECT_GT(e.visited_count(), 0);
 }
 
 // Header fields are outside the payload's checksum, and a diverged run writes a well-formed file of

@@ -62,9 +62,10 @@ std::string& command_line() {
 }
 
 void PolicyOptions::add(CLI::App* sub) {
-  sub->add_option("--policy", file,
-                  "Trained policy (.kpol) for the RL strategies [default: the bundled policy trained for the "
-                  "configuration: models/paper.kpol, models/tanker-attn.kpol or models/coplanar-depot.kpol]");
+  sub->add_option(
+      "--policy", file,
+      "Trained policy (.kpol) for the RL strategies [default: the bundled policy trained for the "
+      "configuration: models/paper-dagger.kpol, models/tanker-attn.kpol or models/coplanar-depot.kpol]");
   sub->add_flag("--rl-sample", sample,
                 "RL planners sample from the masked policy instead of taking its most likely action");
 }
@@ -72,7 +73,7 @@ void PolicyOptions::add(CLI::App* sub) {
 namespace {
 // The bundled policies, one per preset it was trained for (models/README.md); the first is the
 // default and the one a configuration that none fits is compared with.
-constexpr const char* BUNDLED[] = {"paper.kpol", "tanker-attn.kpol", "coplanar-depot.kpol"};
+constexpr const char* BUNDLED[] = {"paper-dagger.kpol", "tanker-attn.kpol", "coplanar-depot.kpol"};
 std::string bundled_path(const char* name) { return kessler::data_path(std::string("../models/") + name); }
 }  // namespace
 
@@ -105,7 +106,7 @@ void PolicyOptions::load_into(kessler::StrategyParams& p, const kessler::Config&
         path = other_path;
         fits = true;
       } catch (const kessler::PolicyError&) {
-        // none fits: the error below names paper.kpol's first difference
+        // none fits: the error below names paper-dagger.kpol's first difference
       }
     }
   }
@@ -150,7 +151,8 @@ void PlannerOptions::add(CLI::App* sub) {
       {"--beam-width", "beam.width", "Beam width ([beam] width)", false},
       {"--beam-depth", "beam.depth", "Beam depth, decisions looked ahead ([beam] depth)", false},
       {"--rl-beam-width", "beam.rl_width", "rl-beam width ([beam] rl_width)", false},
-      {"--rl-beam-depth", "beam.rl_depth", "rl-beam depth before the policy's completion ([beam] rl_depth)", false},
+      {"--rl-beam-depth", "beam.rl_depth", "rl-beam depth before the policy's completion ([beam] rl_depth)",
+       false},
   };
   for (const Opt& o : opts) {
     sub->add_option_function<std::string>(

@@ -57,7 +57,7 @@ struct PolicyOptions {
   std::string file;
   bool sample = false;
   void add(CLI::App* sub);
-  [[nodiscard]] static std::string bundled();  // models/paper.kpol of the source tree
+  [[nodiscard]] static std::string bundled();  // models/paper-dagger.kpol of the source tree
   // Loads the policy into p and checks that it fits `config`; throws naming the file.
   void load_into(kessler::StrategyParams& p, const kessler::Config& config) const;
   [[nodiscard]] bool available() const;

@@ -199,7 +199,8 @@ void validate(const PpoConfig& p, const std::string& source) {
 
 std::string rl_beam_teacher_problem(const PpoConfig& p) {
   if (p.bc_teacher == "rl-beam" && p.bc_episodes > 0 && p.init_policy.empty())
-    return "[ppo] bc_teacher = \"rl-beam\" searches the completions of a trained policy: set [ppo] init_policy";
+    return "[ppo] bc_teacher = \"rl-beam\" searches the completions of a trained policy: set [ppo] "
+           "init_policy";
   return {};
 }
 

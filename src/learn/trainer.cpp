@@ -522,7 +522,7 @@ Trainer::Demonstrations Trainer::collect_demonstrations(int episodes, std::uint6
         if (soft) {
           ep.target.resize(ep.target.size() + A);
           soft_cloning_target(now, params.policy.get(), p.bc_temperature, static_cast<int>(ep.act.back()), q,
-                      ep.target.data() + ep.target.size() - A);
+                              ep.target.data() + ep.target.size() - A);
         }
       };
       hooks.after_step = [&](const StepResult& r) { rew.push_back(static_cast<float>(r.reward)); };

@@ -769,7 +769,8 @@ TEST(Cloning, SoftTargetsAreTheSoftmaxOfTheCompletionValues) {
             continue;
           }
           if (first < 0) first = a;
-          EXPECT_NEAR(w[a] / w[first], std::exp((q[a] - q[first]) / T), 1e-4 * std::exp((q[a] - q[first]) / T));
+          EXPECT_NEAR(w[a] / w[first], std::exp((q[a] - q[first]) / T),
+                      1e-4 * std::exp((q[a] - q[first]) / T));
           ++checked;
         }
       }

@@ -64,9 +64,9 @@ def test_tanker_preset_takes_its_bundled_policy(kessler_bin, tmp_path):
 
 
 def test_each_preset_takes_the_bundled_policy_that_fits(kessler_bin, tmp_path):
-    """paper -> models/paper.kpol, coplanar-depot -> models/coplanar-depot.kpol; a configuration that
-    no bundled policy fits is refused naming paper.kpol's first difference."""
-    for preset, name in (("paper", "paper.kpol"), ("coplanar-depot", "coplanar-depot.kpol")):
+    """paper -> models/paper-dagger.kpol, coplanar-depot -> models/coplanar-depot.kpol; a configuration
+    that no bundled policy fits is refused naming paper-dagger.kpol's first difference."""
+    for preset, name in (("paper", "paper-dagger.kpol"), ("coplanar-depot", "coplanar-depot.kpol")):
         out = tmp_path / preset
         run([kessler_bin, "eval", "--preset", preset, "--strategies", "rl-rl", "--cases", "1", "--trials", "1",
              "--quiet", "--out", str(out)])
@@ -75,7 +75,7 @@ def test_each_preset_takes_the_bundled_policy_that_fits(kessler_bin, tmp_path):
     cfg.write_text("[budget]\ndv_max_kms = 2.5\n")
     p = run([kessler_bin, "eval", "--config", str(cfg), "--strategies", "rl-rl", "--cases", "1", "--trials", "1",
              "--quiet", "--out", str(tmp_path / "o")], ok=False)
-    assert p.returncode != 0 and "paper.kpol" in p.stderr and "dv_max_kms" in p.stderr, p.stderr
+    assert p.returncode != 0 and "paper-dagger.kpol" in p.stderr and "dv_max_kms" in p.stderr, p.stderr
 
 
 def test_tanker_preset_runs_the_protocol(kessler_bin, tmp_path):
