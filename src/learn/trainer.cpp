@@ -624,13 +624,12 @@ void Trainer::fit_demonstrations(Demonstrations& d, int epochs, CloneStats& cs) 
     for (int s0 = 0; s0 + mb <= B; s0 += mb) {
       const auto idx = torch::from_blob(perm.data() + s0, {mb}, torch::kInt64);
       auto [logits, v] = m_net->forward(b_obs.index_select(0, idx));
-      const auto lp = masked_log_softmax(logits, b_mask.index_select(0, idx));
+      const auto m = b_mask.index_select(0, idx);
+      const auto lp = masked_log_softmax(logits, m);
       const auto a = b_act.index_select(0, idx);
+      const auto t = soft ? b_target.index_select(0, idx) : torch::Tensor();
       // the target's zeros cover the masked actions: their -inf log-probabilities are zeroed first
-      const auto ce = soft ? -(torch::where(b_mask.index_select(0, idx), lp, torch::zeros_like(lp)) *
-                               b_target.index_select(0, idx))
-                                  .sum(1)
-                                  .mean()
+      const auto ce = soft ? -(torch::where(m, lp, torch::zeros_like(lp)) * t).sum(1).mean()
                            : -lp.gather(1, a.unsqueeze(1)).mean();
       const auto vl = (v - b_ret.index_select(0, idx)).pow(2).mean();
       const auto loss = ce + p.vf_coef * vl;
@@ -640,7 +639,6 @@ void Trainer::fit_demonstrations(Demonstrations& d, int epochs, CloneStats& cs) 
       opt.step();
       loss_sum += ce.item<double>();
       if (soft) {  // the network's choice is one of the best-valued actions
-        const auto t = b_target.index_select(0, idx);
         const auto chosen = t.gather(1, lp.argmax(1).unsqueeze(1)).squeeze(1);
         hit += (chosen >= std::get<0>(t.max(1)) - 1e-6f).to(torch::kFloat64).mean().item<double>();
       } else {
