@@ -7,10 +7,12 @@
 #include <filesystem>
 #include <map>
 #include <numeric>
+#include <set>
 
 #include "kessler/eval/evaluate.hpp"
 #include "kessler/plan/episode.hpp"
 #include "kessler/plan/policy_search.hpp"
+#include "test_paths.hpp"
 
 using namespace kessler;
 namespace fs = std::filesystem;
@@ -71,10 +73,11 @@ TEST(PolicyEvaluator, PriorIsTheSoftmaxOfTheLogitsOverTheAffordableActions) {
   EXPECT_NEAR(std::accumulate(prior.begin(), prior.end(), 0.0), 1.0, 1e-12);
 }
 
-// value mix 0 is the network's value clamped to [0, unvisited]; mix 1 is the rollout evaluator's
-// value exactly (same generator state); mix 0.5 their mean.
+// value mix 0 is the network's value clamped to [0, unvisited]; with rl_rollout "greedy" mix 1 is
+// the rollout evaluator's value exactly (same generator state); mix 0.5 their mean.
 TEST(PolicyEvaluator, ValueMixesTheNetworkAndTheRolloutEvaluator) {
-  const Config c;
+  Config c;
+  c.mcts.rl_rollout = "greedy";  // the rollout evaluator's (the default, "best", is tested below)
   auto pol = std::make_shared<const MlpPolicy>(random_policy(c, 4));
   Env env = started(c, 1000002);
   std::vector<float> obs(env.obs_size());
@@ -134,6 +137,25 @@ TEST(RlMcts, PlaysRepeatablyAndRecordsItsRootVisits) {
   EXPECT_GT(a.size(), 2u);
   const auto x = run(1000), y = run(1000);
   EXPECT_EQ(x, y);  // exploration draws from the planner's seeded generator
+}
+
+// rl-mcts's own budget, widening and exploration constant replace the [mcts] planner's; the rest
+// (rollout depth, tree reuse) is shared.
+TEST(RlMcts, ParamsTakeTheRlKeys) {
+  MctsConfig c;
+  c.simulations = 200;
+  c.widening = 0.3;
+  c.c_uct = 1.5;
+  c.rl_simulations = 123;
+  c.rl_widening = 0.7;
+  c.rl_c_uct = 5.0;
+  c.rollout_depth = 9;
+  const MctsParams p = rl_mcts_params(c);
+  EXPECT_EQ(p.simulations, 123);
+  EXPECT_EQ(p.widening, 0.7);
+  EXPECT_EQ(p.c_uct, 5.0);
+  EXPECT_EQ(p.rollout_depth, 9);
+  EXPECT_EQ(p.reuse_tree, c.reuse_tree);
 }
 
 // The strategy: refuses a policy without a value network naming its file; runs with one; two
@@ -245,6 +267,74 @@ BeamParams every_action_once() {
   return p;
 }
 }  // namespace
+
+// rl_rollout "policy": the rollout below a leaf is the policy's own hazard-free completion to the
+// episode's end, recomputed here with reference_completion (visits x the visit reward, as no step
+// of a hazard-free completion earns anything else); the leaf's state is left as it was, mix 0.5 is
+// the mean with the network's value; "best" takes the larger of that and greedy's completion (the
+// rollout algorithm with several base heuristics, Bertsekas 2013, "Rollout algorithms for discrete
+// optimization: a survey"); an unknown rollout is refused.
+TEST(PolicyEvaluator, PolicyRolloutIsThePolicysHazardFreeCompletion) {
+  Config c;
+  c.reward.visit = 2.0;  // the value is in rewards, not visits
+  c.mcts.rl_rollout = "policy";
+  auto pol = std::make_shared<const MlpPolicy>(random_policy(c, 13));
+  PolicyEvaluator roll(pol, c.mcts, 1.0), half(pol, c.mcts, 0.5);
+  std::set<double> seen;
+  for (std::uint64_t seed : {1000020ULL, 1000021ULL, 1000022ULL}) {
+    Env env = started(c, seed);
+    // a few greedy steps first, so that the leaf is not a fresh episode
+    auto greedy = make_planner("greedy-greedy", StrategyParams{});
+    for (int s = 0; s < 3 && !env.done(); ++s) (void)env.step(greedy->choose(env));
+    ASSERT_FALSE(env.done());
+    const int before = env.visited_count();
+    const double fuel = env.fuel(), time = env.time();
+    Env x = env;
+    x.set_recording(false);
+    x.disable_hazards();
+    const double expected = c.reward.visit * (reference_completion(x, *pol) - before);
+    Rng r(5);
+    const double v = roll.value(env, r);
+    EXPECT_DOUBLE_EQ(v, expected) << "seed " << seed;
+    EXPECT_EQ(env.visited_count(), before);
+    EXPECT_EQ(env.fuel(), fuel);
+    EXPECT_EQ(env.time(), time);
+    EXPECT_NEAR(half.value(env, r), 0.5 * half.network_value(env) + 0.5 * expected, 1e-12);
+    seen.insert(v);
+  }
+  EXPECT_GT(seen.size(), 1u) << "every leaf had the same completion: the test would not see a wrong one";
+  // "best": the larger of that completion and greedy's whole hazard-free episode from the leaf
+  // (flown here by the greedy-greedy planner, a second route to greedy's completion), with the
+  // bundled paper policy so that each side of the max wins somewhere
+  Config cb = preset("paper");
+  cb.mcts.rl_rollout = "best";
+  auto paper = std::make_shared<const MlpPolicy>(
+      MlpPolicy::load(kessler_test::data_path("../models/paper-dagger.kpol")));
+  PolicyEvaluator best(paper, cb.mcts, 1.0);
+  int greedy_won = 0, policy_won = 0;
+  auto greedy = make_planner("greedy-greedy", StrategyParams{});
+  for (std::uint64_t seed = 1000030; seed < 1000050; ++seed) {
+    Env env = started(cb, seed);
+    for (int s = 0; s < 2 && !env.done(); ++s) (void)env.step(greedy->choose(env));
+    const int before = env.visited_count();
+    Env x = env, y = env;
+    x.set_recording(false);
+    x.disable_hazards();
+    y.disable_hazards();
+    const double by_policy = cb.reward.visit * (reference_completion(x, *paper) - before);
+    while (!y.done()) (void)y.step(greedy->choose(y));
+    const double by_greedy = cb.reward.visit * (y.visited_count() - before);
+    Rng r(6);
+    EXPECT_DOUBLE_EQ(best.value(env, r), std::max(by_policy, by_greedy)) << "seed " << seed;
+    greedy_won += by_greedy > by_policy;
+    policy_won += by_policy > by_greedy;
+  }
+  EXPECT_GT(greedy_won, 0) << "the policy's completion always won: the test would not see a missing max";
+  EXPECT_GT(policy_won, 0) << "greedy's completion always won: the test would not see a missing max";
+  MctsConfig bad = c.mcts;
+  bad.rl_rollout = "beam";
+  EXPECT_THROW(PolicyEvaluator(pol, bad, 1.0), std::invalid_argument);
+}
 
 // rl-beam at depth 1 with the width to keep every first action is the rollout algorithm over the
 // policy (Bertsekas, "Rollout algorithms for discrete optimization", 2013): the action it plays is

@@ -155,8 +155,9 @@ int run_eval(const Config& cfg, std::vector<EvalJob> jobs, const EvalOptions& op
   if (std::any_of(jobs.begin(), jobs.end(), [](const EvalJob& j) { return j.strategy == "rl-mcts"; }))
     md.insert(md.size() - 1,
               fmt::format("- rl-mcts: {} simulations, leaf value {:g} x value network + {:g} x "
-                          "rollout, widening {:g}\n",
-                          m.rl_simulations, 1.0 - m.rl_value_mix, m.rl_value_mix, m.rl_widening));
+                          "{} rollout, widening {:g}, c = {:g}\n",
+                          m.rl_simulations, 1.0 - m.rl_value_mix, m.rl_value_mix, m.rl_rollout, m.rl_widening,
+                          m.rl_c_uct));
   if (std::any_of(jobs.begin(), jobs.end(), [](const EvalJob& j) { return j.strategy == "rl-beam"; }))
     md.insert(md.size() - 1,
               fmt::format("- rl-beam: width {}, depth {}, ranked by the policy's completion\n",

@@ -282,7 +282,7 @@ std::vector<ConfigField> config_fields(Config& c) {
        &m.rl_value_mix,
        0,
        1,
-       "rl-mcts: leaf value = (1 - this) x value network + this x rollout evaluator",
+       "rl-mcts: leaf value = (1 - this) x value network + this x rollout (rl_rollout)",
        {}},
       {"mcts",
        "rl_widening",
@@ -291,6 +291,15 @@ std::vector<ConfigField> config_fields(Config& c) {
        1,
        "rl-mcts: progressive widening exponent over edges ordered by the policy (0: all)",
        {}},
+      {"mcts", "rl_c_uct", &m.rl_c_uct, 0, 1e6, "rl-mcts: exploration constant (in place of c_uct)", {}},
+      {"mcts",
+       "rl_rollout",
+       &m.rl_rollout,
+       0,
+       0,
+       "rl-mcts: rollout below a leaf, \"greedy\" (rollout_policy, rollout_depth), \"policy\" (the "
+       "policy's own completion to the end) or \"best\" (the better of the policy's and greedy's)",
+       {"greedy", "policy", "best"}},
       {"beam", "width", &bm.width, 1, 100000, "states kept per level", {}},
       {"beam", "depth", &bm.depth, 1, 10000, "decisions looked ahead", {}},
       {"beam", "visit_weight", &bm.visit_weight, 0, 1e6, "score per visit", {}},
@@ -317,7 +326,13 @@ std::vector<ConfigField> config_fields(Config& c) {
        "rank the deepest level by visits + a greedy completion (\"greedy\") or by the score (\"none\")",
        {"greedy", "none"}},
       {"beam", "rl_width", &bm.rl_width, 1, 100000, "rl-beam: states kept per level", {}},
-      {"beam", "rl_depth", &bm.rl_depth, 1, 1000, "rl-beam: decisions looked ahead before the policy's completion", {}},
+      {"beam",
+       "rl_depth",
+       &bm.rl_depth,
+       1,
+       1000,
+       "rl-beam: decisions looked ahead before the policy's completion",
+       {}},
   };
 }
 
@@ -332,6 +347,8 @@ Config preset(const std::string& name) {
   }
   if (name == "tanker") {
     c.depot.refuel = "tanker";
+    // rl-mcts's completions are three times longer here (docs/learning.md): fewer simulations
+    c.mcts.rl_simulations = 60;
     return c;
   }
   throw ConfigError(fmt::format("unknown preset '{}' (known: {})", name, fmt::join(preset_names(), ", ")));

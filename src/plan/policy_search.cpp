@@ -10,8 +10,15 @@ namespace kessler {
 
 PolicyEvaluator::PolicyEvaluator(std::shared_ptr<const MlpPolicy> policy, const MctsConfig& c,
                                  double value_mix)
-    : m_policy(std::move(policy)), m_mix(value_mix), m_rollout(c) {
+    : m_policy(std::move(policy)),
+      m_mix(value_mix),
+      m_completion(c.rl_rollout != "greedy"),
+      m_best_of_two(c.rl_rollout == "best"),
+      m_rollout(c) {
   if (!m_policy) throw PolicyError("PolicyEvaluator needs a policy");
+  if (c.rl_rollout != "greedy" && c.rl_rollout != "policy" && c.rl_rollout != "best")
+    throw std::invalid_argument(
+        fmt::format("[mcts] rl_rollout: '{}' is not one of: greedy, policy, best", c.rl_rollout));
   if (!m_policy->has_value()) throw PolicyError("PolicyEvaluator: the policy has no value network");
   if (!(m_mix >= 0.0 && m_mix <= 1.0))
     throw std::invalid_argument(fmt::format("value mix {} outside [0, 1]", m_mix));
@@ -30,8 +37,18 @@ double PolicyEvaluator::network_value(const Env& env) {
 double PolicyEvaluator::value(const Env& env, Rng& rng) {
   if (env.done() || !any_affordable(env)) return 0.0;
   const double net = m_mix < 1.0 ? network_value(env) : 0.0;
-  const double roll = m_mix > 0.0 ? m_rollout.value(env, rng) : 0.0;
+  const double roll = m_mix <= 0.0 ? 0.0 : m_completion ? completion(env) : m_rollout.value(env, rng);
   return (1.0 - m_mix) * net + m_mix * roll;
+}
+
+double PolicyEvaluator::completion(const Env& env) {
+  Env x = env;
+  x.set_recording(false);
+  x.disable_hazards();
+  if (!m_best_of_two) return policy_rollout(x, *m_policy, m_obs, m_logits, std::numeric_limits<int>::max());
+  Env y = x;
+  const double by_policy = policy_rollout(x, *m_policy, m_obs, m_logits, std::numeric_limits<int>::max());
+  return std::max(by_policy, greedy_rollout(y, std::numeric_limits<int>::max()).reward);
 }
 
 bool PolicyEvaluator::prior(const Env& env, std::span<const int> actions, std::span<double> out) {
@@ -51,6 +68,7 @@ MctsParams rl_mcts_params(const MctsConfig& c) {
   MctsParams p = c;
   p.simulations = c.rl_simulations;
   p.widening = c.rl_widening;
+  p.c_uct = c.rl_c_uct;
   return p;
 }
 

@@ -304,9 +304,10 @@ BeamSearch::BeamSearch(BeamParams p, std::shared_ptr<const MlpPolicy> completion
   m_logits.resize(m_policy->info().n_actions);
 }
 
-void policy_rollout(Env& env, const MlpPolicy& policy, std::vector<float>& obs, std::vector<float>& logits,
-                    int max_steps) {
+double policy_rollout(Env& env, const MlpPolicy& policy, std::vector<float>& obs, std::vector<float>& logits,
+                      int max_steps) {
   const int refuel = env.actions().refuel();
+  double ret = 0.0;
   for (int s = 0; s < max_steps && !env.done(); ++s) {
     env.observe(obs.data(), policy.observation());
     policy.logits(obs.data(), logits.data());
@@ -314,9 +315,10 @@ void policy_rollout(Env& env, const MlpPolicy& policy, std::vector<float>& obs, 
     int best = -1;
     for (int a = 0; a <= refuel; ++a)
       if (m[a] && env.affordable(a) && (best < 0 || logits[a] > logits[best])) best = a;
-    if (best < 0) return;
-    (void)env.step(best);
+    if (best < 0) return ret;
+    ret += env.step(best).reward;
   }
+  return ret;
 }
 
 void completion_values(const Env& root, const MlpPolicy* policy, std::vector<double>& q) {

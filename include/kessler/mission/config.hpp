@@ -100,9 +100,17 @@ struct MctsConfig {
   // rl-mcts: the same search guided by a trained policy (its masked distribution is the PUCT
   // prior, its value network the leaf value), with a budget and widening of its own. A leaf's
   // value is (1 - rl_value_mix) x the value network + rl_value_mix x the rollout evaluator's.
-  int rl_simulations = 100;
-  double rl_value_mix = 0.5;
+  // The defaults are docs/learning.md's measured choice ("rl-mcts on the completions"); the
+  // tanker preset lowers rl_simulations to keep a decision within 50 ms.
+  int rl_simulations = 200;
+  double rl_value_mix = 0.8;
   double rl_widening = 0.5;
+  double rl_c_uct = 5.0;  // rl-mcts's exploration constant, in place of c_uct
+  // rl-mcts's rollout below a leaf: "greedy" (the rollout evaluator above, rollout_policy and
+  // rollout_depth), "policy" (the policy's own most likely affordable Visit or Refuel at every
+  // step of a hazard-free copy, to the episode's end: the completion that rl-beam ranks by) or
+  // "best" (the larger of that completion's rewards and greedy's hazard-free completion's).
+  std::string rl_rollout = "best";
 };
 
 // Beam search over the hazard-free model (MODEL.md section 8); score = visit_weight * visits +

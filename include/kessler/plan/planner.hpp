@@ -124,9 +124,10 @@ class BeamSearch : public Planner {
 // Flies `env` to its end with the policy's most likely affordable Visit or Refuel (the observation
 // the policy was trained on), stopping early where nothing is affordable (the model's episode would
 // end there with an unaffordable pick) or after max_steps. Meant for hazard-free copies (no CA
-// decision arises). obs and logits are scratch buffers of the policy's sizes.
-void policy_rollout(Env& env, const MlpPolicy& policy, std::vector<float>& obs, std::vector<float>& logits,
-                    int max_steps);
+// decision arises). obs and logits are scratch buffers of the policy's sizes. Returns the rewards
+// of the steps flown.
+double policy_rollout(Env& env, const MlpPolicy& policy, std::vector<float>& obs, std::vector<float>& logits,
+                      int max_steps);
 
 // The rollout algorithm's action values at `root` (Bertsekas, "Rollout Algorithms for Discrete
 // Optimization", 2013): for each affordable Visit or Refuel, the visits that a hazard-free copy of

@@ -16,8 +16,12 @@ namespace kessler {
 
 // Prior: the softmax of the policy's logits over the affordable actions only. Value: the value
 // network's estimate of the rewards still to come, clamped to [0, visit reward x unvisited
-// debris], mixed with the rollout evaluator's value: (1 - mix) x network + mix x rollout (mix 0:
-// the network alone, no rollout is run). Throws PolicyError when the policy has no value network.
+// debris], mixed with a rollout's value: (1 - mix) x network + mix x rollout (mix 0: the network
+// alone, no rollout is run). The rollout is the rollout evaluator's (c.rl_rollout "greedy") or the
+// policy's own completion of a hazard-free copy to the episode's end ("policy": policy_rollout,
+// rl-beam's ranking), or the better of that and greedy's hazard-free completion ("best": the
+// rollout algorithm with several base heuristics, Bertsekas 2013). Throws PolicyError when the
+// policy has no value network.
 class PolicyEvaluator : public Evaluator {
  public:
   PolicyEvaluator(std::shared_ptr<const MlpPolicy> policy, const MctsConfig& c, double value_mix);
@@ -26,16 +30,20 @@ class PolicyEvaluator : public Evaluator {
   [[nodiscard]] bool orders_edges() const override { return true; }
   // The network's value alone (clamped), for diagnostics.
   [[nodiscard]] double network_value(const Env& env);
+  // The rewards of the policy's hazard-free completion of env (the "policy" rollout), or the
+  // larger of those and greedy's ("best").
+  [[nodiscard]] double completion(const Env& env);
 
  private:
   std::shared_ptr<const MlpPolicy> m_policy;
   double m_mix;
+  bool m_completion, m_best_of_two;
   RolloutEvaluator m_rollout;
   std::vector<float> m_obs, m_logits;
 };
 
-// The search parameters rl-mcts runs with: [mcts] with rl_simulations and rl_widening in place
-// of simulations and widening.
+// The search parameters rl-mcts runs with: [mcts] with rl_simulations, rl_widening and rl_c_uct
+// in place of simulations, widening and c_uct.
 [[nodiscard]] MctsParams rl_mcts_params(const MctsConfig& c);
 
 // rl-mcts: MCTS with a PolicyEvaluator (named "rl-mcts"). `source` names the policy in errors:
