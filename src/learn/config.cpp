@@ -119,6 +119,14 @@ std::vector<ConfigField> ppo_fields(PpoConfig& p) {
        "completion; rl-beam: init_policy's) instead of the teacher's choice; 0: the teacher's choice",
        {}},
       {"ppo",
+       "bc_prior",
+       &p.bc_prior,
+       0,
+       0,
+       "with bc_temperature > 0: the target is init_policy's distribution times exp(completion visits / "
+       "bc_temperature), normalised; at a pending detour its own distribution (needs init_policy)",
+       {}},
+      {"ppo",
        "init_policy",
        &p.init_policy,
        0,
@@ -200,6 +208,9 @@ void validate(const PpoConfig& p, const std::string& source) {
 std::string rl_beam_teacher_problem(const PpoConfig& p) {
   if (p.bc_teacher == "rl-beam" && p.bc_episodes > 0 && p.init_policy.empty())
     return "[ppo] bc_teacher = \"rl-beam\" searches the completions of a trained policy: set [ppo] "
+           "init_policy";
+  if (p.bc_prior && p.bc_temperature > 0.0 && p.bc_episodes > 0 && p.init_policy.empty())
+    return "[ppo] bc_prior = true weights the soft target by the initial policy's distribution: set [ppo] "
            "init_policy";
   return {};
 }

@@ -457,22 +457,43 @@ struct Trainer::Demonstrations {
   }
 };
 
-void soft_cloning_target(const Env& env, const MlpPolicy* completion, double temperature, int label,
-                         std::vector<double>& q, float* out) {
+bool soft_cloning_target(const Env& env, const MlpPolicy* completion, double temperature, int label,
+                         std::vector<double>& q, float* out, const MlpPolicy* prior) {
   const int A = env.n_actions();
-  std::fill(out, out + A, 0.0f);
   if (!ca_decision_pending(env)) completion_values(env, completion, q);
   else q.assign(A, -std::numeric_limits<double>::infinity());
-  const double top = *std::max_element(q.begin(), q.end());
-  if (!std::isfinite(top)) {
+  const bool valued = std::isfinite(*std::max_element(q.begin(), q.end()));
+  const bool detour = ca_decision_pending(env);
+  if (!valued && !(prior && detour)) {
+    if (label < 0) return false;
+    std::fill(out, out + A, 0.0f);
     out[label] = 1.0f;
-    return;
+    return true;
   }
+  // the exponent of each valued action: q / T, plus the prior's logit (its log-probability up to
+  // the normalisation, which cancels); at a pending detour with a prior, the prior's own
+  // distribution over the valid actions (the completions value no detour)
+  std::vector<double> e(A, -std::numeric_limits<double>::infinity());
+  if (prior) {
+    std::vector<float> obs(prior->info().obs_size), logits(prior->info().n_actions);
+    env.observe(obs.data(), prior->observation());
+    prior->logits(obs.data(), logits.data());
+    const auto& m = env.action_mask();
+    for (int a = 0; a < A; ++a)
+      if (valued ? std::isfinite(q[a]) : m[a] != 0)
+        e[a] = static_cast<double>(logits[a]) + (valued ? q[a] / temperature : 0.0);
+  } else {
+    for (int a = 0; a < A; ++a)
+      if (std::isfinite(q[a])) e[a] = q[a] / temperature;
+  }
+  const double top = *std::max_element(e.begin(), e.end());
   double z = 0.0;
   for (int a = 0; a < A; ++a)
-    if (std::isfinite(q[a])) z += std::exp((q[a] - top) / temperature);
+    if (std::isfinite(e[a])) z += std::exp(e[a] - top);
+  std::fill(out, out + A, 0.0f);
   for (int a = 0; a < A; ++a)
-    if (std::isfinite(q[a])) out[a] = static_cast<float>(std::exp((q[a] - top) / temperature) / z);
+    if (std::isfinite(e[a])) out[a] = static_cast<float>(std::exp(e[a] - top) / z);
+  return true;
 }
 
 // Demonstrations: the teacher on training scenarios (a seed stream of its own), collected in
@@ -494,11 +515,15 @@ Trainer::Demonstrations Trainer::collect_demonstrations(int episodes, std::uint6
   StrategyParams params = search_params(m_config);
   const int A = m_net->shape.n_actions;
   const bool soft = p.bc_temperature > 0.0;
-  if (p.bc_teacher == "rl-beam") {
+  std::shared_ptr<const MlpPolicy> prior;
+  if (p.bc_teacher == "rl-beam" || (soft && p.bc_prior)) {
     auto pol = std::make_shared<const MlpPolicy>(MlpPolicy::load(p.init_policy));
     pol->check_compatible(m_config, p.init_policy);
-    params.policy = std::move(pol);
-    params.policy_source = p.init_policy;
+    if (p.bc_prior) prior = pol;
+    if (p.bc_teacher == "rl-beam") {
+      params.policy = std::move(pol);
+      params.policy_source = p.init_policy;
+    }
   }
   auto collect = [&](int b, int e) {
     Env env(m_config, cat);
@@ -518,12 +543,20 @@ Trainer::Demonstrations Trainer::collect_demonstrations(int episodes, std::uint6
         ep.obs.insert(ep.obs.end(), o.begin(), o.end());
         const auto& m = now.action_mask();
         ep.mask.insert(ep.mask.end(), m.begin(), m.end());
-        ep.act.push_back(flier ? teacher->choose(now) : a);  // DAgger: the teacher's label
-        if (soft) {
-          ep.target.resize(ep.target.size() + A);
-          soft_cloning_target(now, params.policy.get(), p.bc_temperature, static_cast<int>(ep.act.back()), q,
-                              ep.target.data() + ep.target.size() - A);
+        if (!soft) {
+          ep.act.push_back(flier ? teacher->choose(now) : a);  // DAgger: the teacher's label
+          return;
         }
+        // soft targets: the teacher's label is needed only where no completion is valued (a
+        // pending detour), so under DAgger it is asked only there
+        ep.target.resize(ep.target.size() + A);
+        float* t = ep.target.data() + ep.target.size() - A;
+        int label = flier ? -1 : a;
+        if (!soft_cloning_target(now, params.policy.get(), p.bc_temperature, label, q, t, prior.get())) {
+          label = teacher->choose(now);
+          (void)soft_cloning_target(now, params.policy.get(), p.bc_temperature, label, q, t, prior.get());
+        }
+        ep.act.push_back(label < 0 ? static_cast<int>(std::max_element(t, t + A) - t) : label);
       };
       hooks.after_step = [&](const StepResult& r) { rew.push_back(static_cast<float>(r.reward)); };
       if (flier) teacher->begin_episode(derive_seed(raw, Stream::planner));

@@ -824,6 +824,90 @@ TEST(Cloning, SoftTargetsAreTheSoftmaxOfTheCompletionValues) {
   EXPECT_EQ(train(fresh_dir("soft-1"), 1), train(fresh_dir("soft-2"), 1));
 }
 
+TEST(Cloning, PriorTargetsKeepTheInitialPolicysPreferenceWhereTheValuesTie) {
+  // [ppo] bc_prior: the target is pi(a) exp(q(a) / T) normalised over the valued actions (MPO's
+  // KL-regularised improvement step, Abdolmaleki et al. 2018). Checked against two references on
+  // the bundled paper-dagger.kpol over 20 paper scenarios: (1) at a huge T the target is the
+  // policy's own distribution over those actions, and its argmax is the action rl-rl plays (a
+  // second route: RlPlanner) wherever that action is valued; (2) at a tiny T it lies on the
+  // best-valued actions only, shared among ties in the ratio of (1); (3) at T = 0.5 each ratio is
+  // (1)'s ratio times exp((q_a - q_b) / T); (4) at a pending detour it is the policy's own
+  // distribution over the valid actions (the completions value no detour), whose argmax is rl-rl's
+  // detour.
+  const Config paper = preset("paper");
+  const auto policy = std::make_shared<const MlpPolicy>(
+      MlpPolicy::load(std::string(KESSLER_DATA_DIR) + "/../models/paper-dagger.kpol"));
+  RlPlanner rl(policy, RlRole::all);
+  Env env(paper);
+  std::vector<double> q;
+  const int A = env.n_actions();
+  std::vector<float> flat(A), sharp(A), mid(A);
+  int argmax_checked = 0, ties = 0, states = 0, detours = 0;
+  for (std::uint64_t s = 2100000; s < 2100020; ++s) {
+    env.reset(s, Env::default_hazard_seed(s));
+    while (!env.done()) {
+      const int played = rl.choose(env);
+      if (ca_decision_pending(env)) {  // the prior's own distribution over the valid actions
+        ASSERT_TRUE(soft_cloning_target(env, policy.get(), 0.5, -1, q, mid.data(), policy.get()));
+        EXPECT_EQ(std::max_element(mid.begin(), mid.end()) - mid.begin(), played) << "seed " << s;
+        for (int a = 0; a < A; ++a)
+          if (!env.action_mask()[a]) EXPECT_EQ(mid[a], 0.0f) << "invalid action " << a;
+        ++detours;
+      } else if (soft_cloning_target(env, policy.get(), 1e6, -1, q, flat.data(), policy.get())) {
+        (void)soft_cloning_target(env, policy.get(), 1e-3, -1, q, sharp.data(), policy.get());
+        (void)soft_cloning_target(env, policy.get(), 0.5, -1, q, mid.data(), policy.get());
+        ++states;
+        const double top = *std::max_element(q.begin(), q.end());
+        if (std::isfinite(q[played])) {
+          EXPECT_EQ(std::max_element(flat.begin(), flat.end()) - flat.begin(), played) << "seed " << s;
+          ++argmax_checked;
+        }
+        int first_best = -1, first = -1, best_count = 0;
+        double sum = 0.0;
+        for (int a = 0; a < A; ++a) {
+          sum += sharp[a];
+          if (!std::isfinite(q[a])) {
+            EXPECT_EQ(flat[a] + sharp[a] + mid[a], 0.0f) << "action " << a;
+            continue;
+          }
+          if (first < 0) first = a;
+          const double r = (static_cast<double>(flat[a]) / flat[first]) * std::exp((q[a] - q[first]) / 0.5);
+          EXPECT_NEAR(mid[a] / mid[first], r, 1e-3 * r + 1e-30) << "action " << a;
+          if (q[a] < top) {
+            EXPECT_LT(sharp[a], 1e-30f) << "a worse-valued action kept weight";
+            continue;
+          }
+          ++best_count;
+          if (first_best < 0) first_best = a;
+          else
+            EXPECT_NEAR(sharp[a] / sharp[first_best], flat[a] / flat[first_best],
+                        1e-3 * flat[a] / flat[first_best]);
+        }
+        EXPECT_NEAR(sum, 1.0, 1e-5);
+        ties += best_count > 1;
+      }
+      (void)env.step(played);
+    }
+  }
+  EXPECT_GT(states, 100);
+  EXPECT_GT(argmax_checked, 100);
+  EXPECT_GT(ties, 10) << "too few tied values met: the shared-weight case went untested";
+  EXPECT_GT(detours, 0) << "no pending detour met: the prior's detour target went untested";
+
+  // the prior is the initial policy: without one the run is refused naming the key
+  TrainConfig c = cloning_config();
+  c.ppo.bc_episodes = 4;
+  c.ppo.bc_temperature = 0.25;
+  c.ppo.bc_prior = true;
+  try {
+    validate(c.ppo, "prior.toml");
+    FAIL() << "bc_prior without init_policy was accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("prior.toml: [ppo] bc_prior"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("init_policy"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Cloning, DaggerRoundsAreDeterministicRecordedAndNotRepeatedOnResume) {
   // [ppo] bc_dagger_rounds (Ross et al. 2011): after the cloning, rounds in which the network flies
   // and greedy-greedy labels the states it reaches. The rounds' episodes are merged in episode

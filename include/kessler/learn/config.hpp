@@ -49,6 +49,11 @@ struct PpoConfig {
   // policy's) instead of the teacher's one choice; the teacher still flies the cloning episodes
   // and labels pending detours. 0: the teacher's choice (one-hot).
   double bc_temperature = 0.0;
+  // With bc_temperature > 0: weight the soft target by init_policy's own distribution over the same
+  // actions, pi_init(a) exp(q(a) / T) normalised (the KL-regularised improvement step of MPO,
+  // Abdolmaleki et al. 2018): where the completions tie, the initial policy's preference stays the
+  // target, and only a completion that visits more moves it. Needs init_policy.
+  bool bc_prior = false;
   std::string init_policy;    // start from this .kpol's weights ("": fresh initialisation)
   int checkpoint_every = 50;  // updates between checkpoints
   int eval_every = 50;        // updates between validation evaluations (0: off)
@@ -89,7 +94,8 @@ std::vector<ConfigField> expert_fields(ExpertConfig& e);
 [[nodiscard]] std::vector<std::string> learning_tables();
 // Cross-field checks of [ppo]; throws ConfigError naming the source.
 void validate(const PpoConfig& p, const std::string& source = "<config>");
-// Why bc_teacher = "rl-beam" cannot run (it needs init_policy), or "" when it can (or is not used).
+// Why bc_teacher = "rl-beam" or bc_prior cannot run (they need init_policy), or "" when they can (or
+// are not used).
 [[nodiscard]] std::string rl_beam_teacher_problem(const PpoConfig& p);
 // Both layers' tables from TOML text (errors name the source, line, table and key).
 [[nodiscard]] TrainConfig train_config_from_toml(const std::string& text, const std::string& source,

@@ -81,10 +81,15 @@ struct ExpertStats {
 
 // The cloning target at a state when [ppo] bc_temperature > 0 (writes env.n_actions() entries):
 // softmax(q / temperature) over the actions whose completion_values(env, completion) are finite,
-// or one-hot on the teacher's label where none is (a pending detour, nothing affordable). q is
-// scratch (left holding the values).
-void soft_cloning_target(const Env& env, const MlpPolicy* completion, double temperature, int label,
-                         std::vector<double>& q, float* out);
+// or, with a prior ([ppo] bc_prior), softmax(prior's logit + q / temperature) over them: the
+// prior's distribution over those actions times exp(q / temperature), normalised. At a pending
+// detour a prior's target is its own distribution over the valid actions. Where no value is finite
+// otherwise (a pending detour without a prior, nothing affordable) it is one-hot on the teacher's
+// label; with label < 0 it then writes nothing and returns false (the caller asks the teacher and
+// calls again).
+// q is scratch (left holding the values). Returns true when the target was written.
+bool soft_cloning_target(const Env& env, const MlpPolicy* completion, double temperature, int label,
+                         std::vector<double>& q, float* out, const MlpPolicy* prior = nullptr);
 
 class Trainer {
  public:
