@@ -460,10 +460,10 @@ struct Trainer::Demonstrations {
 bool soft_cloning_target(const Env& env, const MlpPolicy* completion, double temperature, int label,
                          std::vector<double>& q, float* out, const MlpPolicy* prior) {
   const int A = env.n_actions();
-  if (!ca_decision_pending(env)) completion_values(env, completion, q);
+  const bool detour = ca_decision_pending(env);
+  if (!detour) completion_values(env, completion, q);
   else q.assign(A, -std::numeric_limits<double>::infinity());
   const bool valued = std::isfinite(*std::max_element(q.begin(), q.end()));
-  const bool detour = ca_decision_pending(env);
   if (!valued && !(prior && detour)) {
     if (label < 0) return false;
     std::fill(out, out + A, 0.0f);
