@@ -16,6 +16,7 @@
 #include "kessler/eval/evaluate.hpp"
 #include "kessler/plan/episode.hpp"
 #include "kessler/util/rng.hpp"
+#include "../test_paths.hpp"
 
 using namespace kessler;
 using namespace kessler::learn;
@@ -836,7 +837,7 @@ TEST(Cloning, PriorTargetsKeepTheInitialPolicysPreferenceWhereTheValuesTie) {
   // detour.
   const Config paper = preset("paper");
   const auto policy = std::make_shared<const MlpPolicy>(
-      MlpPolicy::load(std::string(KESSLER_DATA_DIR) + "/../models/paper-dagger.kpol"));
+      MlpPolicy::load(kessler_test::data_path("../models/paper-dagger.kpol")));
   RlPlanner rl(policy, RlRole::all);
   Env env(paper);
   std::vector<double> q;
