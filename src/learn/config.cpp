@@ -131,7 +131,8 @@ std::vector<ConfigField> ppo_fields(PpoConfig& p) {
        &p.init_policy,
        0,
        0,
-       "policy file (.kpol) whose weights a new run starts from (same network and mission); \"\": fresh",
+       "policy file (.kpol) whose weights a new run starts from (same network and mission; a \"set\" policy "
+       "starts an \"attn\" network, a smaller set_hidden a larger one); \"\": fresh",
        {}},
       {"ppo", "checkpoint_every", &p.checkpoint_every, 1, 1000000, "updates between checkpoints", {}},
       {"ppo", "eval_every", &p.eval_every, 0, 1000000, "updates between validation evaluations (0: off)", {}},

@@ -181,6 +181,72 @@ void export_weights(ActorCritic& net, MlpPolicy& out) {
   copy(linears(net->vf), out.value_layers());
 }
 
+namespace {
+// Copies the file's layer w (r x c) and bias b into the r leading rows of lin (R x C), scaled:
+// file column j goes to column col(j), the other columns of those rows become zero (no input from
+// a new unit); the rows past r keep lin's values, or become zero with zero_new_rows.
+template <class Col>
+void embed(const Eigen::MatrixXf& w, const Eigen::VectorXf* b, torch::nn::Linear& lin, Col col, float scale,
+           bool zero_new_rows, const std::string& source, const char* what) {
+  using RowMajor = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  const auto R = lin->weight.size(0), C = lin->weight.size(1);
+  const auto r = w.rows(), c = w.cols();
+  if (r > R || c == 0 || col(static_cast<int>(c) - 1) >= C)
+    throw PolicyError(fmt::format("{}: layer {} is {} x {} in the file and does not fit {} x {}", source,
+                                  what, r, c, R, C));
+  const torch::Tensor cur = lin->weight.detach().to(torch::kFloat32).contiguous();
+  RowMajor t = Eigen::Map<const RowMajor>(cur.data_ptr<float>(), R, C);
+  t.topRows(r).setZero();
+  for (Eigen::Index i = 0; i < r; ++i)
+    for (Eigen::Index j = 0; j < c; ++j) t(i, col(static_cast<int>(j))) = scale * w(i, j);
+  if (zero_new_rows) t.bottomRows(R - r).setZero();
+  lin->weight.copy_(torch::from_blob(t.data(), {R, C}, torch::kFloat32).to(lin->weight.dtype()));
+  if (b) {
+    if (!lin->bias.defined()) throw PolicyError(fmt::format("{}: layer {} has no bias here", source, what));
+    const torch::Tensor cb = lin->bias.detach().to(torch::kFloat32).contiguous();
+    Eigen::VectorXf v = Eigen::Map<const Eigen::VectorXf>(cb.data_ptr<float>(), R);
+    v.head(r) = scale * (*b);
+    if (zero_new_rows) v.tail(R - r).setZero();
+    lin->bias.copy_(torch::from_blob(v.data(), {R}, torch::kFloat32).to(lin->bias.dtype()));
+  }
+}
+
+// A "set" or "attn" policy of h units per debris slot into a network of H > h (function-preserving
+// widening, Net2WiderNet of Chen, Goodfellow & Shlens 2016, with zero outgoing weights in place of
+// split ones): the file's units are the first h, the new units keep their fresh incoming weights,
+// and every weight from a new unit into an old unit or an output is zero. The network computes the
+// file's policy, and the new units' activations are not zero, so their outgoing weights learn from
+// the first gradient step. The attention keeps its scores: its scale is 1 / sqrt(H), so the old
+// queries are scaled by sqrt(H / h), and the new keys are zero (their queries are then free).
+void widen_set_layers(const std::vector<MlpPolicy::Layer>& L, ActorCritic& net, bool zero_attention,
+                      const std::string& source) {
+  const int G = net->shape.global_size, H = net->shape.set_hidden;
+  const int h = static_cast<int>(L[1].w.rows());
+  const auto same = [](int j) { return j; };
+  // the refuel head reads [g; mean h2; max h2]: the file's max block moves up by H - h
+  const auto pooled = [&](int j) { return j < G + h ? j : j + (H - h); };
+  const int F = static_cast<int>(L[0].w.cols()) - G;
+  embed(L[0].w.leftCols(G), &L[0].b, net->s1, same, 1.0f, false, source, "set 0 (global part)");
+  embed(L[0].w.rightCols(F), nullptr, net->s1f, same, 1.0f, false, source, "set 0 (debris part)");
+  embed(L[1].w, &L[1].b, net->s2, same, 1.0f, false, source, "set 1");
+  embed(L[2].w, &L[2].b, net->s3, same, 1.0f, false, source, "set 2");
+  embed(L[3].w, &L[3].b, net->sr1, pooled, 1.0f, false, source, "refuel 0");
+  embed(L[4].w, &L[4].b, net->sr, same, 1.0f, false, source, "refuel 1");
+  if (net->shape.network != "attn") return;
+  if (zero_attention) {  // a "set" policy: the attention's output starts at zero
+    torch::NoGradGuard ng;
+    torch::nn::init::zeros_(net->ao->weight);
+    torch::nn::init::zeros_(net->ao->bias);
+    return;
+  }
+  const auto q_scale = static_cast<float>(std::sqrt(static_cast<double>(H) / h));
+  embed(L[5].w, &L[5].b, net->aq, same, q_scale, false, source, "attention query");
+  embed(L[6].w, &L[6].b, net->ak, same, 1.0f, true, source, "attention key");
+  embed(L[7].w, &L[7].b, net->av, same, 1.0f, false, source, "attention value");
+  embed(L[8].w, &L[8].b, net->ao, same, 1.0f, true, source, "attention output");
+}
+}  // namespace
+
 void import_weights(const MlpPolicy& policy, ActorCritic& net, const std::string& source) {
   torch::NoGradGuard ng;
   const MlpPolicy& pol = policy;
@@ -223,6 +289,17 @@ void import_weights(const MlpPolicy& policy, ActorCritic& net, const std::string
     if (L[0].w.cols() <= G)
       throw PolicyError(fmt::format("{}: the first layer has {} inputs, fewer than the {} global entries",
                                     source, L[0].w.cols(), G));
+    const int h = static_cast<int>(L[1].w.rows()), H = net->shape.set_hidden;
+    if (h > H)
+      throw PolicyError(
+          fmt::format("{}: its set_hidden is {}, this network's {}: a policy starts a network "
+                      "as wide or wider, not a narrower one",
+                      source, h, H));
+    if (h < H) {
+      widen_set_layers(L, net, widen, source);
+      if (policy.has_value()) copy(linears(net->vf), pol.value_layers(), "value");
+      return;
+    }
     set(L[0].w.leftCols(G), &L[0].b, net->s1, "set 0 (global part)");
     set(L[0].w.rightCols(L[0].w.cols() - G), nullptr, net->s1f, "set 0 (debris part)");
     set(L[1].w, &L[1].b, net->s2, "set 1");

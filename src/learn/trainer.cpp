@@ -691,8 +691,8 @@ void Trainer::fit_demonstrations(Demonstrations& d, int epochs, CloneStats& cs) 
 }
 
 // A warm start: the weights (and observation statistics) of a trained policy of the same network
-// (or a "set" policy for an "attn" network) and mission configuration. A policy without a value network
-// leaves the fresh value network.
+// (or a "set" policy for an "attn" network, and a narrower set_hidden for a wider one) and mission
+// configuration. A policy without a value network leaves the fresh value network.
 void Trainer::init_from_policy(const std::string& path) {
   const MlpPolicy pol = MlpPolicy::load(path);
   pol.check_compatible(m_config, path);
@@ -710,8 +710,9 @@ void Trainer::init_from_policy(const std::string& path) {
         fmt::format("[ppo] init_policy = \"{}\": its {} is {}, this run's {}", path, what, file, here));
   };
   if (!imports_into(a.network, b.network)) differ("network", a.network, b.network);
-  if (is_set_network(a.network) && a.set_hidden != b.set_hidden)
-    differ("set_hidden", std::to_string(a.set_hidden), std::to_string(b.set_hidden));
+  if (is_set_network(a.network) && a.set_hidden > b.set_hidden)  // a narrower one is widened
+    differ("set_hidden", std::to_string(a.set_hidden),
+           fmt::format("{} (a policy starts a network as wide or wider)", b.set_hidden));
   if (a.hidden != b.hidden || a.layers != b.layers)  // the value network's (and the MLP policy's) shape
     differ(is_set_network(a.network) ? "value network" : "MLP shape",
            fmt::format("{} x {}", a.layers, a.hidden), fmt::format("{} x {}", b.layers, b.hidden));
@@ -957,7 +958,9 @@ TrainSummary Trainer::run() {
         fmt::print(stderr, "validation after cloning: {:.2f} debris\n", sum.last_validation);
     }
   }
+  bool written = false;
   auto checkpoint = [&] {
+    written = true;
     if (m_rank != 0) return;  // the root writes the run's files
     save_checkpoint((dir / "checkpoint.kckpt").string());
     export_policy().save((dir / "policy.kpol").string());
@@ -1040,6 +1043,9 @@ TrainSummary Trainer::run() {
           last);
     }
   }
+  // a run that trained nothing (--steps 0 without cloning or expert rounds) still writes its
+  // files: the initial network as a policy (init_policy's weights, widened where set_hidden grew)
+  if (!written) checkpoint();
   if (m_ranks > 1) {  // every rank must end with the root's network
     sum.weights_checksum = weights_checksum();
     const auto all = dist::gather(fmt::format("{:016x}", sum.weights_checksum));

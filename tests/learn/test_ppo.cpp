@@ -379,6 +379,55 @@ TEST(Export, SetPolicyStartsAnAttentionNetworkAsTheSamePolicy) {
   }
 }
 
+TEST(Export, NarrowerPolicyWidensIntoTheSamePolicy) {
+  // import_weights into a larger set_hidden (function-preserving widening): the Eigen logits of
+  // the widened network equal the file's (a second inference of the same function) on random
+  // observations; the new units are live (the loss has a gradient on their zero outgoing weights);
+  // a wider policy is refused by a narrower network, naming the file and both widths.
+  for (const std::string net_name : {"set", "attn"}) {
+    TrainConfig c = tiny();
+    c.ppo.network = net_name;
+    c.ppo.set_hidden = 8;
+    const PolicyInfo narrow = network_shape(c);
+    ActorCritic small(narrow, true);
+    {
+      torch::NoGradGuard ng;
+      for (auto& p : small->parameters()) p.copy_(torch::randn_like(p) * 0.5);
+    }
+    MlpPolicy file(narrow);
+    export_weights(small, file);
+    c.ppo.set_hidden = 20;
+    const PolicyInfo wide = network_shape(c);
+    ActorCritic big(wide, true);
+    import_weights(file, big, "narrow.kpol");
+    MlpPolicy widened(wide);
+    export_weights(big, widened);
+    const auto x = torch::randn({6, narrow.obs_size});
+    for (int b = 0; b < 6; ++b) {
+      const auto row = x[b].contiguous();
+      std::vector<float> want(narrow.n_actions), got(narrow.n_actions);
+      file.logits(row.data_ptr<float>(), want.data());
+      widened.logits(row.data_ptr<float>(), got.data());
+      for (int k = 0; k < narrow.n_actions; ++k)
+        EXPECT_NEAR(got[k], want[k], 1e-5f * std::max(1.0f, std::abs(want[k]))) << net_name << " " << k;
+      EXPECT_FLOAT_EQ(widened.value(row.data_ptr<float>()), file.value(row.data_ptr<float>())) << net_name;
+    }
+    big->zero_grad();
+    big->policy_logits(x).pow(2).sum().backward();
+    const auto new_cols = big->s3->weight.grad().narrow(1, 8, 12);
+    EXPECT_GT(new_cols.abs().sum().item<float>(), 0.0f) << net_name << ": the new units are dead";
+    ActorCritic back(narrow, false);
+    try {
+      import_weights(widened, back, "wide.kpol");
+      ADD_FAILURE() << net_name << ": a wider policy was imported into a narrower network";
+    } catch (const PolicyError& e) {
+      EXPECT_NE(std::string(e.what()).find("wide.kpol: its set_hidden is 20, this network's 8"),
+                std::string::npos)
+          << e.what();
+    }
+  }
+}
+
 // ---- trainer ----
 TEST(Trainer, OneThreadRunsAreBitIdentical) {
   auto run = [](const std::string& dir) {
@@ -450,6 +499,48 @@ TEST(Trainer, InitPolicyStartsFromTheFilesWeightsAndRefusesAnotherShape) {
     ADD_FAILURE() << "a missing init policy was accepted";
   } catch (const std::exception& e) {
     EXPECT_NE(std::string(e.what()).find("none.kpol"), std::string::npos) << e.what();
+  }
+}
+
+// init_policy with a smaller set_hidden: a --steps 0 run (no cloning) writes the widened network as
+// its policy.kpol, and that file computes the narrow policy's logits (the narrow file's Eigen
+// inference is the reference); a larger set_hidden in the file is refused, naming both widths.
+TEST(Trainer, StepsZeroRunWritesTheWidenedInitialPolicy) {
+  TrainConfig c = tiny();
+  c.ppo.network = "attn";
+  c.ppo.set_hidden = 8;
+  const std::string narrow_dir = fresh_dir("widen-narrow");
+  {
+    Trainer t(c, options(narrow_dir, 256));
+    (void)t.run();
+  }
+  const MlpPolicy narrow = MlpPolicy::load(narrow_dir + "/policy.kpol");
+  c.ppo.init_policy = narrow_dir + "/policy.kpol";
+  c.ppo.set_hidden = 24;
+  const std::string wide_dir = fresh_dir("widen-wide");
+  {
+    Trainer t(c, options(wide_dir, 0));
+    (void)t.run();
+  }
+  const MlpPolicy wide = MlpPolicy::load(wide_dir + "/policy.kpol");
+  EXPECT_EQ(wide.info().set_hidden, 24);
+  Rng rng(5);
+  std::vector<float> x(narrow.info().obs_size), want(narrow.info().n_actions), got(want.size());
+  for (int s = 0; s < 5; ++s) {
+    for (auto& v : x) v = static_cast<float>(rng.uniform() * 2.0 - 1.0);
+    narrow.logits(x.data(), want.data());
+    wide.logits(x.data(), got.data());
+    for (std::size_t k = 0; k < want.size(); ++k)
+      EXPECT_NEAR(got[k], want[k], 1e-5f * std::max(1.0f, std::abs(want[k]))) << k;
+  }
+  c.ppo.init_policy = wide_dir + "/policy.kpol";
+  c.ppo.set_hidden = 8;
+  try {
+    Trainer t(c, options(fresh_dir("widen-back"), 0));
+    ADD_FAILURE() << "a wider policy initialised a narrower network";
+  } catch (const PolicyError& e) {
+    EXPECT_NE(std::string(e.what()).find("its set_hidden is 24, this run's 8"), std::string::npos)
+        << e.what();
   }
 }
 

@@ -37,7 +37,9 @@ void export_weights(ActorCritic& net, MlpPolicy& out);
 // The inverse: the network's weights from a policy of the same shape (the value network too when
 // the policy has one); throws PolicyError naming `source` and the first layer that differs. A
 // "set" policy also fills an "attn" network of its size: the attention's output layer is set to
-// zero, so the network computes the same policy and the attention is learned from there.
+// zero, so the network computes the same policy and the attention is learned from there. A "set"
+// or "attn" policy also fills a network with a larger set_hidden (function-preserving widening:
+// the file's units first, the new units' outgoing weights zero); a smaller one is refused.
 void import_weights(const MlpPolicy& policy, ActorCritic& net, const std::string& source);
 
 // Masked categorical: invalid logits are set to -inf before the softmax. mask is bool [B, A].
