@@ -943,7 +943,7 @@ TEST(Cloning, PriorTargetsKeepTheInitialPolicysPreferenceWhereTheValuesTie) {
         ASSERT_TRUE(soft_cloning_target(env, policy.get(), 0.5, -1, q, mid.data(), policy.get()));
         EXPECT_EQ(std::max_element(mid.begin(), mid.end()) - mid.begin(), played) << "seed " << s;
         for (int a = 0; a < A; ++a)
-          if (!env.action_mask()[a]) EXPECT_EQ(mid[a], 0.0f) << "invalid action " << a;
+          if (!env.action_mask()[a]) { EXPECT_EQ(mid[a], 0.0f) << "invalid action " << a; }
         ++detours;
       } else if (soft_cloning_target(env, policy.get(), 1e6, -1, q, flat.data(), policy.get())) {
         (void)soft_cloning_target(env, policy.get(), 1e-3, -1, q, sharp.data(), policy.get());
