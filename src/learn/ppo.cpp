@@ -218,8 +218,7 @@ void embed(const Eigen::MatrixXf& w, const Eigen::VectorXf* b, torch::nn::Linear
 // file's policy, and the new units' activations are not zero, so their outgoing weights learn from
 // the first gradient step. The attention keeps its scores: its scale is 1 / sqrt(H), so the old
 // queries are scaled by sqrt(H / h), and the new keys are zero (their queries are then free).
-void widen_set_layers(const std::vector<MlpPolicy::Layer>& L, ActorCritic& net, bool zero_attention,
-                      const std::string& source) {
+void widen_set_layers(const std::vector<MlpPolicy::Layer>& L, ActorCritic& net, const std::string& source) {
   const int G = net->shape.global_size, H = net->shape.set_hidden;
   const int h = static_cast<int>(L[1].w.rows());
   const auto same = [](int j) { return j; };
@@ -232,13 +231,7 @@ void widen_set_layers(const std::vector<MlpPolicy::Layer>& L, ActorCritic& net, 
   embed(L[2].w, &L[2].b, net->s3, same, 1.0f, false, source, "set 2");
   embed(L[3].w, &L[3].b, net->sr1, pooled, 1.0f, false, source, "refuel 0");
   embed(L[4].w, &L[4].b, net->sr, same, 1.0f, false, source, "refuel 1");
-  if (net->shape.network != "attn") return;
-  if (zero_attention) {  // a "set" policy: the attention's output starts at zero
-    torch::NoGradGuard ng;
-    torch::nn::init::zeros_(net->ao->weight);
-    torch::nn::init::zeros_(net->ao->bias);
-    return;
-  }
+  if (L.size() < 9) return;  // a "set" file: import_weights zeroes the attention's output
   const auto q_scale = static_cast<float>(std::sqrt(static_cast<double>(H) / h));
   embed(L[5].w, &L[5].b, net->aq, same, q_scale, false, source, "attention query");
   embed(L[6].w, &L[6].b, net->ak, same, 1.0f, true, source, "attention key");
@@ -296,20 +289,19 @@ void import_weights(const MlpPolicy& policy, ActorCritic& net, const std::string
                       "as wide or wider, not a narrower one",
                       source, h, H));
     if (h < H) {
-      widen_set_layers(L, net, widen, source);
-      if (policy.has_value()) copy(linears(net->vf), pol.value_layers(), "value");
-      return;
+      widen_set_layers(L, net, source);
+    } else {
+      set(L[0].w.leftCols(G), &L[0].b, net->s1, "set 0 (global part)");
+      set(L[0].w.rightCols(L[0].w.cols() - G), nullptr, net->s1f, "set 0 (debris part)");
+      set(L[1].w, &L[1].b, net->s2, "set 1");
+      set(L[2].w, &L[2].b, net->s3, "set 2");
+      set(L[3].w, &L[3].b, net->sr1, "refuel 0");
+      set(L[4].w, &L[4].b, net->sr, "refuel 1");
     }
-    set(L[0].w.leftCols(G), &L[0].b, net->s1, "set 0 (global part)");
-    set(L[0].w.rightCols(L[0].w.cols() - G), nullptr, net->s1f, "set 0 (debris part)");
-    set(L[1].w, &L[1].b, net->s2, "set 1");
-    set(L[2].w, &L[2].b, net->s3, "set 2");
-    set(L[3].w, &L[3].b, net->sr1, "refuel 0");
-    set(L[4].w, &L[4].b, net->sr, "refuel 1");
     if (widen) {
       torch::nn::init::zeros_(net->ao->weight);
       torch::nn::init::zeros_(net->ao->bias);
-    } else if (net->shape.network == "attn") {
+    } else if (net->shape.network == "attn" && h == H) {
       set(L[5].w, &L[5].b, net->aq, "attention query");
       set(L[6].w, &L[6].b, net->ak, "attention key");
       set(L[7].w, &L[7].b, net->av, "attention value");

@@ -958,9 +958,7 @@ TrainSummary Trainer::run() {
         fmt::print(stderr, "validation after cloning: {:.2f} debris\n", sum.last_validation);
     }
   }
-  bool written = false;
   auto checkpoint = [&] {
-    written = true;
     if (m_rank != 0) return;  // the root writes the run's files
     save_checkpoint((dir / "checkpoint.kckpt").string());
     export_policy().save((dir / "policy.kpol").string());
@@ -1045,7 +1043,7 @@ TrainSummary Trainer::run() {
   }
   // a run that trained nothing (--steps 0 without cloning or expert rounds) still writes its
   // files: the initial network as a policy (init_policy's weights, widened where set_hidden grew)
-  if (!written) checkpoint();
+  if (!clone_now && sum.expert_rounds == 0 && sum.updates == 0) checkpoint();
   if (m_ranks > 1) {  // every rank must end with the root's network
     sum.weights_checksum = weights_checksum();
     const auto all = dist::gather(fmt::format("{:016x}", sum.weights_checksum));
