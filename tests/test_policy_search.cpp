@@ -12,6 +12,7 @@
 #include "kessler/eval/evaluate.hpp"
 #include "kessler/plan/episode.hpp"
 #include "kessler/plan/policy_search.hpp"
+#include "kessler/util/rng.hpp"
 #include "test_paths.hpp"
 
 using namespace kessler;
@@ -460,4 +461,70 @@ TEST(CompletionValues, AreThePolicysOrGreedysCompletionVisitsAfterEachAction) {
     EXPECT_EQ(q[beam.choose(env)], top) << "seed " << seed;
   }
   EXPECT_GT(spread, 0) << "every action ties: the test would not see a wrong value";
+}
+
+// hazard_completion_values: the `top` best actions by the hazard-free completions, each valued by
+// the mean visits of `seeds` completions that fly with hazards. Without hazards the values are
+// completion_values' own wherever the completion flies as greedy_rollout does (greedy-greedy: its
+// hazard-free episode is greedy's rollout, a second route), and -infinity past the top. With
+// hazards, each value is recomputed here from its definition (the copies' hazard streams
+// derive_seed(seed, r), the same for every action), the call is repeatable, and the hazards change
+// some values (else the test would not see them ignored).
+TEST(CompletionValues, WithHazardsTheTopActionsAreValuedByCompletionsThatMeetThem) {
+  const Config on;
+  Config off = on;
+  off.hazard.probability = 0.0;
+  Mode greedy("greedy-greedy", std::make_unique<GreedySequence>(), std::make_unique<GreedyCA>());
+  const int K = 3, top = 4;
+  int compared = 0, cut = 0, changed = 0, recomputed = 0;
+  for (std::uint64_t seed : {1000040ULL, 1000041ULL, 1000042ULL}) {
+    for (const Config* c : {static_cast<const Config*>(&off), static_cast<const Config*>(&on)}) {
+      Env env = started(*c, seed);
+      for (int step = 0; step < 6 && !env.done(); ++step) {
+        std::vector<double> q0, q1, again;
+        completion_values(env, nullptr, q0);
+        hazard_completion_values(env, nullptr, greedy, K, top, seed + step, q1);
+        hazard_completion_values(env, nullptr, greedy, K, top, seed + step, again);
+        EXPECT_EQ(q1, again) << "seed " << seed << " step " << step;
+        std::vector<int> ranked;
+        for (int a = 0; a < env.n_actions(); ++a)
+          if (std::isfinite(q0[a])) ranked.push_back(a);
+        std::stable_sort(ranked.begin(), ranked.end(), [&](int x, int y) { return q0[x] > q0[y]; });
+        const std::set<int> kept(ranked.begin(), ranked.begin() + std::min<int>(top, ranked.size()));
+        for (int a = 0; a < env.n_actions(); ++a) {
+          if (!kept.count(a)) {
+            EXPECT_FALSE(std::isfinite(q1[a])) << "action " << a;
+            cut += std::isfinite(q0[a]) ? 1 : 0;
+            continue;
+          }
+          if (c == &off) {
+            EXPECT_EQ(q1[a], q0[a]) << "seed " << seed << " step " << step << " action " << a;
+            ++compared;
+            continue;
+          }
+          double sum = 0.0;
+          for (int r = 0; r < K; ++r) {
+            Env x = env;
+            x.reseed_hazards(derive_seed(seed + step, static_cast<std::uint64_t>(r)));
+            (void)x.step(a);
+            greedy.begin_episode(derive_seed(seed + step, static_cast<std::uint64_t>(r)));
+            while (!x.done()) (void)x.step(greedy.choose(x));
+            sum += x.visited_count();
+          }
+          EXPECT_DOUBLE_EQ(q1[a], sum / K) << "seed " << seed << " step " << step << " action " << a;
+          ++recomputed;
+          changed += q1[a] != q0[a] ? 1 : 0;
+        }
+        (void)env.step(greedy.choose(env));
+      }
+    }
+  }
+  EXPECT_GT(compared, 20);
+  EXPECT_GT(recomputed, 20);
+  EXPECT_GT(cut, 20) << "the top cut was never met";
+  EXPECT_GT(changed, 0) << "the hazards changed no value: the test would not see them ignored";
+  std::vector<double> q;
+  Env env = started(on, 1000040);
+  EXPECT_THROW(hazard_completion_values(env, nullptr, greedy, 0, top, 1, q), std::invalid_argument);
+  EXPECT_THROW(hazard_completion_values(env, nullptr, greedy, K, 0, 1, q), std::invalid_argument);
 }

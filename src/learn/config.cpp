@@ -127,6 +127,23 @@ std::vector<ConfigField> ppo_fields(PpoConfig& p) {
        "bc_temperature), normalised; at a pending detour its own distribution (needs init_policy)",
        {}},
       {"ppo",
+       "bc_hazard_seeds",
+       &p.bc_hazard_seeds,
+       0,
+       1000,
+       "with bc_temperature > 0: value the bc_hazard_top best actions again by the mean visits of this many "
+       "completions flown with hazards (their own detours), the target covering only them; 0: the "
+       "hazard-free completions",
+       {}},
+      {"ppo",
+       "bc_hazard_top",
+       &p.bc_hazard_top,
+       1,
+       1000,
+       "with bc_hazard_seeds > 0: actions valued again with hazards (the best by the hazard-free "
+       "completions)",
+       {}},
+      {"ppo",
        "init_policy",
        &p.init_policy,
        0,
@@ -204,6 +221,9 @@ void validate(const PpoConfig& p, const std::string& source) {
   if (p.n_steps % p.num_envs != 0)
     fail(fmt::format("[ppo] n_steps ({}) must be a multiple of num_envs ({})", p.n_steps, p.num_envs));
   if (const std::string why = rl_beam_teacher_problem(p); !why.empty()) fail(why);
+  if (p.bc_hazard_seeds > 0 && !(p.bc_temperature > 0.0))
+    fail(fmt::format("[ppo] bc_hazard_seeds = {} values the soft target: set [ppo] bc_temperature > 0",
+                     p.bc_hazard_seeds));
 }
 
 std::string rl_beam_teacher_problem(const PpoConfig& p) {

@@ -458,10 +458,15 @@ struct Trainer::Demonstrations {
 };
 
 bool soft_cloning_target(const Env& env, const MlpPolicy* completion, double temperature, int label,
-                         std::vector<double>& q, float* out, const MlpPolicy* prior) {
+                         std::vector<double>& q, float* out, const MlpPolicy* prior,
+                         const LabelHazards* hazards) {
   const int A = env.n_actions();
   const bool detour = ca_decision_pending(env);
-  if (!detour) completion_values(env, completion, q);
+  if (!detour && hazards)
+    hazard_completion_values(
+        env, completion, *hazards->completion, hazards->seeds, hazards->top,
+        derive_seed(env.hazard_seed(), Stream::label_hazard, static_cast<std::uint64_t>(env.steps())), q);
+  else if (!detour) completion_values(env, completion, q);
   else q.assign(A, -std::numeric_limits<double>::infinity());
   const bool valued = std::isfinite(*std::max_element(q.begin(), q.end()));
   if (!valued && !(prior && detour)) {
@@ -530,6 +535,15 @@ Trainer::Demonstrations Trainer::collect_demonstrations(int episodes, std::uint6
     env.set_recording(false);
     auto teacher = make_planner(p.bc_teacher, params);
     std::unique_ptr<RlPlanner> flier = student ? std::make_unique<RlPlanner>(student, RlRole::all) : nullptr;
+    // bc_hazard_seeds: the completions that fly with hazards (the initial policy's, or greedy-greedy)
+    std::unique_ptr<Planner> hazard_flier;
+    LabelHazards hz;
+    if (soft && p.bc_hazard_seeds > 0) {
+      hazard_flier = params.policy ? std::make_unique<RlPlanner>(params.policy, RlRole::all)
+                                   : make_planner("greedy-greedy", params);
+      hz = {hazard_flier.get(), p.bc_hazard_seeds, p.bc_hazard_top};
+    }
+    const LabelHazards* hazards = hazard_flier ? &hz : nullptr;
     std::vector<float> o(O), rew;
     std::vector<double> q;
     for (int k = b; k < e; ++k) {
@@ -552,9 +566,11 @@ Trainer::Demonstrations Trainer::collect_demonstrations(int episodes, std::uint6
         ep.target.resize(ep.target.size() + A);
         float* t = ep.target.data() + ep.target.size() - A;
         int label = flier ? -1 : a;
-        if (!soft_cloning_target(now, params.policy.get(), p.bc_temperature, label, q, t, prior.get())) {
+        if (!soft_cloning_target(now, params.policy.get(), p.bc_temperature, label, q, t, prior.get(),
+                                 hazards)) {
           label = teacher->choose(now);
-          (void)soft_cloning_target(now, params.policy.get(), p.bc_temperature, label, q, t, prior.get());
+          (void)soft_cloning_target(now, params.policy.get(), p.bc_temperature, label, q, t, prior.get(),
+                                    hazards);
         }
         ep.act.push_back(label < 0 ? static_cast<int>(std::max_element(t, t + A) - t) : label);
       };

@@ -1,4 +1,6 @@
 // The search planners: MCTS on a pluggable leaf evaluator, and beam search with state merging.
+#include <fmt/core.h>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -9,6 +11,7 @@
 #include "kessler/plan/planner.hpp"
 #include "kessler/plan/policy.hpp"
 #include "kessler/util/io.hpp"
+#include "kessler/util/rng.hpp"
 
 namespace kessler {
 
@@ -340,6 +343,33 @@ void completion_values(const Env& root, const MlpPolicy* policy, std::vector<dou
     if (policy) policy_rollout(x, *policy, obs, logits, std::numeric_limits<int>::max());
     else (void)greedy_rollout(x, std::numeric_limits<int>::max());
     q[a] = x.visited_count();
+  }
+}
+
+void hazard_completion_values(const Env& root, const MlpPolicy* policy, Planner& completion, int seeds,
+                              int top, std::uint64_t seed, std::vector<double>& q) {
+  if (seeds < 1 || top < 1)
+    throw std::invalid_argument(
+        fmt::format("hazard_completion_values: seeds {} and top {} must be >= 1", seeds, top));
+  completion_values(root, policy, q);
+  std::vector<int> ranked;
+  for (int a = 0; a < static_cast<int>(q.size()); ++a)
+    if (std::isfinite(q[a])) ranked.push_back(a);
+  std::stable_sort(ranked.begin(), ranked.end(), [&](int x, int y) { return q[x] > q[y]; });
+  if (static_cast<int>(ranked.size()) > top) ranked.resize(top);
+  std::fill(q.begin(), q.end(), -std::numeric_limits<double>::infinity());
+  for (int a : ranked) {
+    double sum = 0.0;
+    for (int r = 0; r < seeds; ++r) {
+      Env x = root;
+      x.set_recording(false);
+      x.reseed_hazards(derive_seed(seed, static_cast<std::uint64_t>(r)));
+      (void)x.step(a);
+      completion.begin_episode(derive_seed(seed, static_cast<std::uint64_t>(r)));
+      while (!x.done()) (void)x.step(completion.choose(x));
+      sum += x.visited_count();
+    }
+    q[a] = sum / seeds;
   }
 }
 

@@ -998,6 +998,63 @@ TEST(Cloning, PriorTargetsKeepTheInitialPolicysPreferenceWhereTheValuesTie) {
     EXPECT_NE(std::string(e.what()).find("prior.toml: [ppo] bc_prior"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("init_policy"), std::string::npos) << e.what();
   }
+  // hazard-valued targets value the soft target: without bc_temperature they are refused
+  c.ppo.bc_prior = false;
+  c.ppo.bc_temperature = 0.0;
+  c.ppo.bc_hazard_seeds = 4;
+  try {
+    validate(c.ppo, "hz.toml");
+    FAIL() << "bc_hazard_seeds without bc_temperature was accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("hz.toml: [ppo] bc_hazard_seeds = 4"), std::string::npos)
+        << e.what();
+    EXPECT_NE(std::string(e.what()).find("bc_temperature"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Cloning, HazardValuedTargetsCoverTheTopActionsWithTheStatesOwnValues) {
+  // [ppo] bc_hazard_seeds: the target's values are hazard_completion_values with the state's own
+  // seed (env.hazard_seed(), env.steps()), so the soft target covers at most bc_hazard_top actions,
+  // is the softmax of those values, and comes out the same when the state is labelled again.
+  TrainConfig c = cloning_config();
+  const double T = 0.5;
+  Env env(c);
+  Mode greedy("greedy-greedy", std::make_unique<GreedySequence>(), std::make_unique<GreedyCA>());
+  LabelHazards hz{&greedy, 2, 3};
+  std::vector<double> q, ref;
+  std::vector<float> w(env.n_actions()), again(env.n_actions());
+  int checked = 0;
+  for (std::uint64_t s = 700000; s < 700004; ++s) {
+    env.reset(s, s);
+    while (!env.done()) {
+      const int label = greedy.choose(env);
+      ASSERT_TRUE(soft_cloning_target(env, nullptr, T, label, q, w.data(), nullptr, &hz));
+      ASSERT_TRUE(soft_cloning_target(env, nullptr, T, label, q, again.data(), nullptr, &hz));
+      EXPECT_EQ(w, again);
+      if (!ca_decision_pending(env)) {
+        hazard_completion_values(
+            env, nullptr, greedy, 2, 3,
+            derive_seed(env.hazard_seed(), Stream::label_hazard, static_cast<std::uint64_t>(env.steps())),
+            ref);
+        EXPECT_EQ(q, ref);
+        int covered = 0, first = -1;
+        for (int a = 0; a < env.n_actions(); ++a) {
+          if (!std::isfinite(ref[a])) {
+            EXPECT_EQ(w[a], 0.0f) << "action " << a;
+            continue;
+          }
+          ++covered;
+          if (first < 0) first = a;
+          EXPECT_NEAR(w[a] / w[first], std::exp((ref[a] - ref[first]) / T),
+                      1e-4 * std::exp((ref[a] - ref[first]) / T));
+        }
+        EXPECT_LE(covered, 3);
+        checked += covered > 1 ? 1 : 0;
+      }
+      (void)env.step(label);
+    }
+  }
+  EXPECT_GT(checked, 10);
 }
 
 TEST(Cloning, DaggerRoundsAreDeterministicRecordedAndNotRepeatedOnResume) {

@@ -54,6 +54,13 @@ struct PpoConfig {
   // Abdolmaleki et al. 2018): where the completions tie, the initial policy's preference stays the
   // target, and only a completion that visits more moves it. Needs init_policy.
   bool bc_prior = false;
+  // With bc_temperature > 0 and bc_hazard_seeds = K > 0: the bc_hazard_top actions of the largest
+  // completion values are valued again by the mean visits of K completions that fly with hazards
+  // (hazard_completion_values: fresh hazard streams, the completion's own detours; rl-beam: the
+  // initial policy flies them, otherwise greedy-greedy), and the target covers only those actions.
+  // The hazard-free completions rank a detour-free future; these value the one the policy meets.
+  int bc_hazard_seeds = 0;
+  int bc_hazard_top = 8;
   std::string init_policy;    // start from this .kpol's weights ("": fresh initialisation)
   int checkpoint_every = 50;  // updates between checkpoints
   int eval_every = 50;        // updates between validation evaluations (0: off)

@@ -87,9 +87,17 @@ struct ExpertStats {
 // otherwise (a pending detour without a prior, nothing affordable) it is one-hot on the teacher's
 // label; with label < 0 it then writes nothing and returns false (the caller asks the teacher and
 // calls again).
+// With `hazards` ([ppo] bc_hazard_seeds > 0) the values are hazard_completion_values(env, completion,
+// *hazards->completion, hazards->seeds, hazards->top, derive_seed(env.hazard_seed(),
+// Stream::label_hazard, env.steps())) instead: the same state gets the same values.
 // q is scratch (left holding the values). Returns true when the target was written.
+struct LabelHazards {
+  Planner* completion = nullptr;  // flies the hazard completions (detours included)
+  int seeds = 0, top = 0;
+};
 bool soft_cloning_target(const Env& env, const MlpPolicy* completion, double temperature, int label,
-                         std::vector<double>& q, float* out, const MlpPolicy* prior = nullptr);
+                         std::vector<double>& q, float* out, const MlpPolicy* prior = nullptr,
+                         const LabelHazards* hazards = nullptr);
 
 class Trainer {
  public:

@@ -136,6 +136,15 @@ double policy_rollout(Env& env, const MlpPolicy& policy, std::vector<float>& obs
 // width of at least the action count, plays an action of the largest value.
 void completion_values(const Env& root, const MlpPolicy* policy, std::vector<double>& q);
 
+// completion_values re-estimated where the episode goes on: the `top` actions of the largest
+// hazard-free values (ties in action order) get the mean visits of `seeds` copies of root that fly
+// the action and then `completion` to the episode's end with hazards on (its detours included), copy
+// r's hazard stream reseeded to derive_seed(seed, r), the same `seeds` streams for every action
+// (common random numbers); -infinity for every other action. With no hazards (probability 0) the
+// values are the hazard-free ones wherever `completion` flies as the policy_rollout (or greedy) does.
+void hazard_completion_values(const Env& root, const MlpPolicy* policy, Planner& completion, int seeds,
+                              int top, std::uint64_t seed, std::vector<double>& q);
+
 // A mode: a sequence planner for Visit / Refuel decisions and a CA planner that picks between
 // detours while a hazard with a valid detour is pending (when none exists the sequence planner
 // decides again).
