@@ -36,8 +36,7 @@ enum class Stream : std::uint64_t {
   cloning = 0xBC,             // behaviour-cloning demonstrations (run seed)
   search = 0x5EA5C4,          // a search planner's simulations (planner seed)
   expert = 0xE7E7000,         // + round: expert iteration's self-play episodes (run seed)
-  label_hazard =
-      0x1A8E1000,  // + steps: the hazard streams of the completions valuing a cloning label (hazard seed)
+  label_hazard = 0x1A8E1000,  // + steps: hazard streams valuing a cloning label (hazard seed)
 };
 
 inline std::uint64_t derive_seed(std::uint64_t seed, Stream stream, std::uint64_t index = 0) {
