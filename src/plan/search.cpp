@@ -7,6 +7,7 @@
 #include <unordered_map>
 #include <vector>
 
+#include "kessler/plan/episode.hpp"
 #include "kessler/plan/evaluator.hpp"
 #include "kessler/plan/planner.hpp"
 #include "kessler/plan/policy.hpp"
@@ -361,12 +362,12 @@ void hazard_completion_values(const Env& root, const MlpPolicy* policy, Planner&
   for (int a : ranked) {
     double sum = 0.0;
     for (int r = 0; r < seeds; ++r) {
+      const std::uint64_t stream = derive_seed(seed, static_cast<std::uint64_t>(r));
       Env x = root;
       x.set_recording(false);
-      x.reseed_hazards(derive_seed(seed, static_cast<std::uint64_t>(r)));
+      x.reseed_hazards(stream);
       (void)x.step(a);
-      completion.begin_episode(derive_seed(seed, static_cast<std::uint64_t>(r)));
-      while (!x.done()) (void)x.step(completion.choose(x));
+      (void)play_episode(x, completion, stream);
       sum += x.visited_count();
     }
     q[a] = sum / seeds;
