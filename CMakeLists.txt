@@ -14,6 +14,7 @@ option(KESSLER_WITH_TORCH "Build the learning library (LibTorch) and the RL stra
 option(KESSLER_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(KESSLER_BUILD_BENCH "Build the Google Benchmark suite" ON)
 option(KESSLER_BUILD_PYTHON "Build the Python module" ON)
+option(KESSLER_BUILD_RECORDS "Build the measuring programs of docs/results (build/records/) and their smoke tests" ON)
 option(KESSLER_FUZZ "Build the libFuzzer targets in fuzz/ (clang; scripts/fuzz.sh)" OFF)
 # Open MPI (docs/cluster.md): on when found; every command still runs as one process without mpirun.
 find_package(MPI COMPONENTS CXX QUIET)
@@ -119,6 +120,47 @@ if(KESSLER_BUILD_TESTS)
   endif()
 endif()
 
+# ---- record programs ----
+# The small measuring programs kept with the records (docs/results/<folder>/<name>.cpp), built as
+# build/records/<folder>/<name> so that a change of the core API that breaks one fails the build.
+# A line "// smoke: ARGS" in a program makes a CTest test that runs it with those arguments from
+# the source root (@BUILD@ stands for the build folder) and expects exit status 0.
+if(KESSLER_BUILD_RECORDS)
+  file(GLOB KESSLER_RECORD_SOURCES CONFIGURE_DEPENDS docs/results/*/*.cpp)
+  foreach(src ${KESSLER_RECORD_SOURCES})
+    get_filename_component(name ${src} NAME_WE)
+    get_filename_component(dir ${src} DIRECTORY)
+    get_filename_component(folder ${dir} NAME)
+    set(target record_${folder}_${name})
+    string(REPLACE "-" "_" target ${target})
+    add_executable(${target} ${src})
+    target_link_libraries(${target} PRIVATE kessler_core fmt::fmt tomlplusplus::tomlplusplus)
+    set_target_properties(${target} PROPERTIES OUTPUT_NAME ${name}
+                          RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/records/${folder})
+    file(STRINGS ${src} smoke REGEX "^// smoke: ")
+    if(KESSLER_BUILD_TESTS AND smoke)
+      list(GET smoke 0 smoke)
+      string(REGEX REPLACE "^// smoke: " "" smoke "${smoke}")
+      string(REPLACE "@BUILD@" "${CMAKE_BINARY_DIR}" smoke "${smoke}")
+      separate_arguments(smoke_args UNIX_COMMAND "${smoke}")
+      add_test(NAME record.${folder}.${name} COMMAND ${target} ${smoke_args}
+               WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+    endif()
+  endforeach()
+  # The experiments kept as patches (docs/results/<folder>/<name>.patch) must still apply to the tree.
+  find_package(Git QUIET)
+  file(GLOB KESSLER_RECORD_PATCHES CONFIGURE_DEPENDS docs/results/*/*.patch)
+  if(KESSLER_BUILD_TESTS AND GIT_FOUND)
+    foreach(patch ${KESSLER_RECORD_PATCHES})
+      get_filename_component(name ${patch} NAME_WE)
+      get_filename_component(dir ${patch} DIRECTORY)
+      get_filename_component(folder ${dir} NAME)
+      add_test(NAME record.${folder}.${name}.patch COMMAND ${GIT_EXECUTABLE} apply --check ${patch}
+               WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+    endforeach()
+  endif()
+endif()
+
 # ---- benchmarks ----
 if(KESSLER_BUILD_BENCH)
   find_package(benchmark REQUIRED)
@@ -128,4 +170,5 @@ if(KESSLER_BUILD_BENCH)
 endif()
 
 message(STATUS "Kessler ${PROJECT_VERSION}: build type ${CMAKE_BUILD_TYPE}, torch ${KESSLER_WITH_TORCH}, "
-               "mpi ${KESSLER_WITH_MPI}, tests ${KESSLER_BUILD_TESTS}, bench ${KESSLER_BUILD_BENCH}, python ${KESSLER_BUILD_PYTHON}")
+               "mpi ${KESSLER_WITH_MPI}, tests ${KESSLER_BUILD_TESTS}, bench ${KESSLER_BUILD_BENCH}, python ${KESSLER_BUILD_PYTHON}, "
+               "records ${KESSLER_BUILD_RECORDS}")

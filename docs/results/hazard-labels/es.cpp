@@ -1,4 +1,5 @@
 // Experiment (docs/results/hazard-labels/README.md): antithetic evolution strategies on the policy layers, common random numbers.
+// smoke: models/tanker-attn.kpol @BUILD@/records/hazard-labels/es-smoke.kpol 1 1 1 0.03 0.003 1 100000
 #include <algorithm>
 #include <cmath>
 #include <cstdio>

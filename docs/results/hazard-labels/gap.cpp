@@ -1,5 +1,6 @@
 // Experiment (docs/results/hazard-labels/README.md): is the hazard-free completion gap between the best-valued action and the policy's
 // choice still there when the completions fly with hazards (the evaluation's conditions)?
+// smoke: models/tanker-attn.kpol 1 1
 #include <cmath>
 #include <cstdio>
 #include <memory>

@@ -1,5 +1,6 @@
 // Experiment (docs/results/hazard-labels/README.md): how often the bc_prior target (T = 0.1, 0.02) over the
 // hazard values keeps the initial policy's choice where another action has the larger hazard value.
+// smoke: models/tanker-attn.kpol 1
 #include <cmath>
 #include <cstdio>
 #include <memory>

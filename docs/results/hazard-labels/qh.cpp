@@ -1,5 +1,6 @@
 // Experiment (docs/results/hazard-labels/README.md): one step of policy improvement by hazard-free completions (Q_free) against completions
 // that fly with hazards (Q_h, K hazard seeds over the top-m actions by Q_free); detours: the policy's.
+// smoke: models/tanker-attn.kpol 1 2 1 1
 #include <algorithm>
 #include <cmath>
 #include <cstdio>

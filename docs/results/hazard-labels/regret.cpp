@@ -1,4 +1,5 @@
 // Experiment (docs/results/hazard-labels/README.md): where the policy's choice and the best completion value disagree (tanker).
+// smoke: models/tanker-attn.kpol 1
 #include <cmath>
 #include <cstdio>
 #include <limits>
