@@ -144,6 +144,14 @@ std::vector<ConfigField> ppo_fields(PpoConfig& p) {
        "completions)",
        {}},
       {"ppo",
+       "bc_margin",
+       &p.bc_margin,
+       0,
+       100,
+       "with bc_prior: > 0 moves the target off init_policy only where a valued action beats its own choice "
+       "by at least this many visits; elsewhere the target is init_policy's own distribution; 0: everywhere",
+       {}},
+      {"ppo",
        "init_policy",
        &p.init_policy,
        0,
@@ -221,6 +229,11 @@ void validate(const PpoConfig& p, const std::string& source) {
   if (p.n_steps % p.num_envs != 0)
     fail(fmt::format("[ppo] n_steps ({}) must be a multiple of num_envs ({})", p.n_steps, p.num_envs));
   if (const std::string why = rl_beam_teacher_problem(p); !why.empty()) fail(why);
+  if (p.bc_margin > 0.0 && !(p.bc_temperature > 0.0 && p.bc_prior))
+    fail(
+        fmt::format("[ppo] bc_margin = {} compares with the initial policy's choice: set [ppo] bc_prior = "
+                    "true and bc_temperature > 0",
+                    p.bc_margin));
   if (p.bc_hazard_seeds > 0 && !(p.bc_temperature > 0.0))
     fail(fmt::format("[ppo] bc_hazard_seeds = {} values the soft target: set [ppo] bc_temperature > 0",
                      p.bc_hazard_seeds));

@@ -459,7 +459,7 @@ struct Trainer::Demonstrations {
 
 bool soft_cloning_target(const Env& env, const MlpPolicy* completion, double temperature, int label,
                          std::vector<double>& q, float* out, const MlpPolicy* prior,
-                         const LabelHazards* hazards) {
+                         const LabelHazards* hazards, double margin) {
   const int A = env.n_actions();
   const bool detour = ca_decision_pending(env);
   if (!detour && hazards)
@@ -477,16 +477,25 @@ bool soft_cloning_target(const Env& env, const MlpPolicy* completion, double tem
   }
   // the exponent of each valued action: q / T, plus the prior's logit (its log-probability up to
   // the normalisation, which cancels); at a pending detour with a prior, the prior's own
-  // distribution over the valid actions (the completions value no detour)
+  // distribution over the valid actions (the completions value no detour), and likewise with a
+  // margin where no valued action beats the prior's own choice by that margin
   std::vector<double> e(A, -std::numeric_limits<double>::infinity());
   if (prior) {
     std::vector<float> obs(prior->info().obs_size), logits(prior->info().n_actions);
     env.observe(obs.data(), prior->observation());
     prior->logits(obs.data(), logits.data());
     const auto& m = env.action_mask();
+    bool improve = valued;
+    if (valued && margin > 0.0) {
+      int own = -1;  // the prior's own choice: its most probable valid action
+      for (int a = 0; a < A; ++a)
+        if (m[a] != 0 && (own < 0 || logits[a] > logits[own])) own = a;
+      const double best = *std::max_element(q.begin(), q.end());
+      improve = std::isfinite(q[own]) && best - q[own] >= margin;
+    }
     for (int a = 0; a < A; ++a)
-      if (valued ? std::isfinite(q[a]) : m[a] != 0)
-        e[a] = static_cast<double>(logits[a]) + (valued ? q[a] / temperature : 0.0);
+      if (improve ? std::isfinite(q[a]) : m[a] != 0)
+        e[a] = static_cast<double>(logits[a]) + (improve ? q[a] / temperature : 0.0);
   } else {
     for (int a = 0; a < A; ++a)
       if (std::isfinite(q[a])) e[a] = q[a] / temperature;
@@ -567,10 +576,10 @@ Trainer::Demonstrations Trainer::collect_demonstrations(int episodes, std::uint6
         float* t = ep.target.data() + ep.target.size() - A;
         int label = flier ? -1 : a;
         if (!soft_cloning_target(now, params.policy.get(), p.bc_temperature, label, q, t, prior.get(),
-                                 hazards)) {
+                                 hazards, p.bc_margin)) {
           label = teacher->choose(now);
           (void)soft_cloning_target(now, params.policy.get(), p.bc_temperature, label, q, t, prior.get(),
-                                    hazards);
+                                    hazards, p.bc_margin);
         }
         ep.act.push_back(label < 0 ? static_cast<int>(std::max_element(t, t + A) - t) : label);
       };

@@ -1057,6 +1057,74 @@ TEST(Cloning, HazardValuedTargetsCoverTheTopActionsWithTheStatesOwnValues) {
   EXPECT_GT(checked, 10);
 }
 
+TEST(Cloning, MarginTargetsLeaveThePriorOnlyWhereAValuedActionBeatsItsChoice) {
+  // [ppo] bc_margin = m: the prior-weighted target of bc_prior where some valued action beats the
+  // prior's own choice by at least m visits, else the prior's own distribution over the valid
+  // actions. Checked on the bundled paper-dagger.kpol over 12 paper scenarios against two second
+  // routes: the prior's choice is the action rl-rl plays (RlPlanner), and its own distribution is
+  // the masked softmax of its logits computed here. The hazard-free completion values are whole
+  // visits, so m = 1 separates "beats by one" (moved) from a tie (kept): a strict comparison fails.
+  const Config paper = preset("paper");
+  const auto policy = std::make_shared<const MlpPolicy>(
+      MlpPolicy::load(kessler_test::data_path("../models/paper-dagger.kpol")));
+  RlPlanner rl(policy, RlRole::all);
+  Env env(paper);
+  std::vector<double> q;
+  const int A = env.n_actions();
+  std::vector<float> plain(A), margin(A), never(A), obs(policy->info().obs_size), logits(A);
+  int moved = 0, kept = 0, beaten_by_one = 0;
+  for (std::uint64_t s = 2100100; s < 2100112; ++s) {
+    env.reset(s, Env::default_hazard_seed(s));
+    while (!env.done()) {
+      const int played = rl.choose(env);
+      if (!ca_decision_pending(env) &&
+          soft_cloning_target(env, policy.get(), 0.5, -1, q, plain.data(), policy.get())) {
+        ASSERT_TRUE(
+            soft_cloning_target(env, policy.get(), 0.5, -1, q, margin.data(), policy.get(), nullptr, 1.0));
+        ASSERT_TRUE(
+            soft_cloning_target(env, policy.get(), 0.5, -1, q, never.data(), policy.get(), nullptr, 1e6));
+        // the prior's own distribution over the valid actions
+        env.observe(obs.data(), policy->observation());
+        policy->logits(obs.data(), logits.data());
+        const auto& m = env.action_mask();
+        double top = -1e300, z = 0.0;
+        for (int a = 0; a < A; ++a)
+          if (m[a]) top = std::max(top, static_cast<double>(logits[a]));
+        for (int a = 0; a < A; ++a)
+          if (m[a]) z += std::exp(logits[a] - top);
+        const double best = *std::max_element(q.begin(), q.end());
+        const bool beats = std::isfinite(q[played]) && best - q[played] >= 1.0;
+        for (int a = 0; a < A; ++a) {
+          const double own = m[a] ? std::exp(logits[a] - top) / z : 0.0;
+          EXPECT_NEAR(never[a], own, 1e-5) << "seed " << s << " action " << a;
+          if (beats) EXPECT_EQ(margin[a], plain[a]) << "seed " << s << " action " << a;
+          else EXPECT_NEAR(margin[a], own, 1e-5) << "seed " << s << " action " << a;
+        }
+        moved += beats;
+        kept += !beats;
+        beaten_by_one += beats && best - q[played] == 1.0;
+      }
+      (void)env.step(played);
+    }
+  }
+  EXPECT_GT(moved, 10);
+  EXPECT_GT(kept, 100);
+  EXPECT_GT(beaten_by_one, 0) << "no gain of exactly the margin met: the boundary went untested";
+
+  // the margin compares with the prior's choice: without bc_prior it is refused naming the key
+  TrainConfig c = cloning_config();
+  c.ppo.bc_temperature = 0.25;
+  c.ppo.bc_margin = 0.5;
+  try {
+    validate(c.ppo, "margin.toml");
+    FAIL() << "bc_margin without bc_prior was accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("margin.toml: [ppo] bc_margin = 0.5"), std::string::npos)
+        << e.what();
+    EXPECT_NE(std::string(e.what()).find("bc_prior"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Cloning, DaggerRoundsAreDeterministicRecordedAndNotRepeatedOnResume) {
   // [ppo] bc_dagger_rounds (Ross et al. 2011): after the cloning, rounds in which the network flies
   // and greedy-greedy labels the states it reaches. The rounds' episodes are merged in episode

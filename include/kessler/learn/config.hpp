@@ -61,6 +61,11 @@ struct PpoConfig {
   // The hazard-free completions rank a detour-free future; these value the one the policy meets.
   int bc_hazard_seeds = 0;
   int bc_hazard_top = 8;
+  // With bc_prior: > 0 moves the target off the initial policy only where a valued action beats the
+  // policy's own choice by at least this many visits (and that choice is valued); elsewhere the
+  // target is the policy's own distribution. An imitation that misses part of its labels then
+  // errs towards the initial policy, not towards another action (docs/learning.md).
+  double bc_margin = 0.0;
   std::string init_policy;    // start from this .kpol's weights ("": fresh initialisation)
   int checkpoint_every = 50;  // updates between checkpoints
   int eval_every = 50;        // updates between validation evaluations (0: off)

@@ -90,6 +90,9 @@ struct ExpertStats {
 // With `hazards` ([ppo] bc_hazard_seeds > 0) the values are hazard_completion_values(env, completion,
 // *hazards->completion, hazards->seeds, hazards->top, derive_seed(env.hazard_seed(),
 // Stream::label_hazard, env.steps())) instead: the same state gets the same values.
+// With a prior and margin > 0 ([ppo] bc_margin) the target moves off the prior only where the
+// prior's own choice (its most probable valid action) is valued and some valued action beats it
+// by at least `margin` visits; elsewhere it is the prior's own distribution over the valid actions.
 // q is scratch (left holding the values). Returns true when the target was written.
 struct LabelHazards {
   Planner* completion = nullptr;  // flies the hazard completions (detours included)
@@ -97,7 +100,7 @@ struct LabelHazards {
 };
 bool soft_cloning_target(const Env& env, const MlpPolicy* completion, double temperature, int label,
                          std::vector<double>& q, float* out, const MlpPolicy* prior = nullptr,
-                         const LabelHazards* hazards = nullptr);
+                         const LabelHazards* hazards = nullptr, double margin = 0.0);
 
 class Trainer {
  public:
