@@ -123,8 +123,8 @@ endif()
 # ---- record programs ----
 # The small measuring programs kept with the records (docs/results/<folder>/<name>.cpp), built as
 # build/records/<folder>/<name> so that a change of the core API that breaks one fails the build.
-# A line "// smoke: ARGS" in a program makes a CTest test that runs it with those arguments from
-# the source root (@BUILD@ stands for the build folder) and expects exit status 0.
+# Each program carries a line "// smoke: ARGS": a CTest test runs it with those arguments from the
+# source root (@BUILD@ stands for the build folder) and expects exit status 0.
 if(KESSLER_BUILD_RECORDS)
   file(GLOB KESSLER_RECORD_SOURCES CONFIGURE_DEPENDS docs/results/*/*.cpp)
   foreach(src ${KESSLER_RECORD_SOURCES})
@@ -138,7 +138,10 @@ if(KESSLER_BUILD_RECORDS)
     set_target_properties(${target} PROPERTIES OUTPUT_NAME ${name}
                           RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/records/${folder})
     file(STRINGS ${src} smoke REGEX "^// smoke: ")
-    if(KESSLER_BUILD_TESTS AND smoke)
+    if(NOT smoke)
+      message(FATAL_ERROR "${src}: a record program needs a line \"// smoke: ARGS\" (its CTest smoke run)")
+    endif()
+    if(KESSLER_BUILD_TESTS)
       list(GET smoke 0 smoke)
       string(REGEX REPLACE "^// smoke: " "" smoke "${smoke}")
       string(REPLACE "@BUILD@" "${CMAKE_BINARY_DIR}" smoke "${smoke}")

@@ -916,6 +916,16 @@ TEST(Cloning, SoftTargetsAreTheSoftmaxOfTheCompletionValues) {
   EXPECT_EQ(train(fresh_dir("soft-1"), 1), train(fresh_dir("soft-2"), 1));
 }
 
+// The prior tests' setup: the bundled paper-dagger.kpol, its rl-rl planner and a paper environment.
+struct PaperPrior {
+  std::shared_ptr<const MlpPolicy> policy = std::make_shared<const MlpPolicy>(
+      MlpPolicy::load(kessler_test::data_path("../models/paper-dagger.kpol")));
+  RlPlanner rl{policy, RlRole::all};
+  Env env{preset("paper")};
+  std::vector<double> q;  // the completion values' scratch
+  int A = env.n_actions();
+};
+
 TEST(Cloning, PriorTargetsKeepTheInitialPolicysPreferenceWhereTheValuesTie) {
   // [ppo] bc_prior: the target is pi(a) exp(q(a) / T) normalised over the valued actions (MPO's
   // KL-regularised improvement step, Abdolmaleki et al. 2018). Checked against two references on
@@ -926,13 +936,8 @@ TEST(Cloning, PriorTargetsKeepTheInitialPolicysPreferenceWhereTheValuesTie) {
   // (1)'s ratio times exp((q_a - q_b) / T); (4) at a pending detour it is the policy's own
   // distribution over the valid actions (the completions value no detour), whose argmax is rl-rl's
   // detour.
-  const Config paper = preset("paper");
-  const auto policy = std::make_shared<const MlpPolicy>(
-      MlpPolicy::load(kessler_test::data_path("../models/paper-dagger.kpol")));
-  RlPlanner rl(policy, RlRole::all);
-  Env env(paper);
-  std::vector<double> q;
-  const int A = env.n_actions();
+  PaperPrior f;
+  auto& [policy, rl, env, q, A] = f;
   std::vector<float> flat(A), sharp(A), mid(A);
   int argmax_checked = 0, ties = 0, states = 0, detours = 0;
   for (std::uint64_t s = 2100000; s < 2100020; ++s) {
@@ -1064,13 +1069,8 @@ TEST(Cloning, MarginTargetsLeaveThePriorOnlyWhereAValuedActionBeatsItsChoice) {
   // routes: the prior's choice is the action rl-rl plays (RlPlanner), and its own distribution is
   // the masked softmax of its logits computed here. The hazard-free completion values are whole
   // visits, so m = 1 separates "beats by one" (moved) from a tie (kept): a strict comparison fails.
-  const Config paper = preset("paper");
-  const auto policy = std::make_shared<const MlpPolicy>(
-      MlpPolicy::load(kessler_test::data_path("../models/paper-dagger.kpol")));
-  RlPlanner rl(policy, RlRole::all);
-  Env env(paper);
-  std::vector<double> q;
-  const int A = env.n_actions();
+  PaperPrior f;
+  auto& [policy, rl, env, q, A] = f;
   std::vector<float> plain(A), margin(A), never(A), obs(policy->info().obs_size), logits(A);
   int moved = 0, kept = 0, beaten_by_one = 0;
   for (std::uint64_t s = 2100100; s < 2100112; ++s) {
