@@ -359,19 +359,24 @@ void hazard_completion_values(const Env& root, const MlpPolicy* policy, Planner&
   std::stable_sort(ranked.begin(), ranked.end(), [&](int x, int y) { return q[x] > q[y]; });
   if (static_cast<int>(ranked.size()) > top) ranked.resize(top);
   std::fill(q.begin(), q.end(), -std::numeric_limits<double>::infinity());
-  for (int a : ranked) {
-    double sum = 0.0;
-    for (int r = 0; r < seeds; ++r) {
-      const std::uint64_t stream = derive_seed(seed, static_cast<std::uint64_t>(r));
-      Env x = root;
-      x.set_recording(false);
-      x.reseed_hazards(stream);
-      (void)x.step(a);
-      (void)play_episode(x, completion, stream);
-      sum += x.visited_count();
-    }
-    q[a] = sum / seeds;
+  for (int a : ranked) q[a] = hazard_completion_value(root, a, completion, seeds, seed);
+}
+
+double hazard_completion_value(const Env& root, int action, Planner& completion, int seeds,
+                               std::uint64_t seed) {
+  if (seeds < 1)
+    throw std::invalid_argument(fmt::format("hazard_completion_value: seeds {} must be >= 1", seeds));
+  double sum = 0.0;
+  for (int r = 0; r < seeds; ++r) {
+    const std::uint64_t stream = derive_seed(seed, static_cast<std::uint64_t>(r));
+    Env x = root;
+    x.set_recording(false);
+    x.reseed_hazards(stream);
+    (void)x.step(action);
+    (void)play_episode(x, completion, stream);
+    sum += x.visited_count();
   }
+  return sum / seeds;
 }
 
 int BeamSearch::choose(const Env& root) {

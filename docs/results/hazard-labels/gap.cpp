@@ -22,7 +22,7 @@ int main(int argc, char** argv) {
   RlPlanner pl(pol, RlRole::all), fl(pol, RlRole::all);
   const int refuel = env.actions().refuel();
   std::vector<double> q;
-  double n = 0, free_gap = 0, haz_gap = 0, haz_gap2 = 0, sq = 0; int states = 0;
+  double n = 0, free_gap = 0, haz_gap = 0, sq = 0; int states = 0;
   auto fly = [&](const Env& s, int a, std::uint64_t h) {
     Env x = s; x.reseed_hazards(h); (void)x.step(a);
     while (!x.done()) (void)x.step(fl.choose(x));

@@ -13,7 +13,6 @@
 #include "kessler/env/env.hpp"
 #include "kessler/mission/config.hpp"
 #include "kessler/mission/scenario.hpp"
-#include "kessler/plan/episode.hpp"
 #include "kessler/plan/planner.hpp"
 #include "kessler/plan/policy.hpp"
 #include "kessler/util/rng.hpp"
@@ -47,20 +46,8 @@ int main(int argc, char** argv) {
         if (!std::isfinite(best)) return;
         // the chosen action's value by the same definition, also where it is not among the top 8
         double qchosen = qt[a];
-        if (!std::isfinite(qchosen)) {
-          const std::uint64_t seed = derive_seed(ss * 131 + 13, step);
-          double sum = 0.0;
-          for (int r = 0; r < 32; ++r) {
-            const std::uint64_t stream = derive_seed(seed, static_cast<std::uint64_t>(r));
-            Env x = env;
-            x.set_recording(false);
-            x.reseed_hazards(stream);
-            (void)x.step(a);
-            (void)play_episode(x, fl, stream);
-            sum += x.visited_count();
-          }
-          qchosen = sum / 32;
-        }
+        if (!std::isfinite(qchosen))
+          qchosen = hazard_completion_value(env, a, fl, 32, derive_seed(ss * 131 + 13, step));
         std::lock_guard<std::mutex> g(mu);
         ++n;
         agreeAB += ia == ib;

@@ -64,7 +64,7 @@ int main(int argc, char** argv) {
       }
     }
   });
-  double s[3] = {0, 0, 0}, d1 = 0, d2 = 0, d2s = 0;
+  double s[3] = {0, 0, 0}, d2 = 0, d2s = 0;
   for (int c = 0; c < C; ++c) { for (int m = 0; m < 3; ++m) s[m] += res[3 * c + m]; double d = res[3*c+2]-res[3*c+1]; d2 += d; d2s += d*d; }
   double md = d2 / C, sd = std::sqrt(d2s / C - md * md);
   std::printf("cases %d-%d (trial 0): policy %.2f, argmax Q_free %.2f, argmax Q_h (top %d, %d seeds) %.2f; Q_h - Q_free %.2f (t = %.1f)\n", first, first + C - 1, s[0] / C, s[1] / C, M, K, s[2] / C, md, md / (sd / std::sqrt(C)));

@@ -144,6 +144,10 @@ void completion_values(const Env& root, const MlpPolicy* policy, std::vector<dou
 // values are the hazard-free ones wherever `completion` flies as the policy_rollout (or greedy) does.
 void hazard_completion_values(const Env& root, const MlpPolicy* policy, Planner& completion, int seeds,
                               int top, std::uint64_t seed, std::vector<double>& q);
+// One action's value as hazard_completion_values computes it (the same streams): the mean visits of
+// `seeds` copies of root that fly `action` and then `completion` with hazards on.
+[[nodiscard]] double hazard_completion_value(const Env& root, int action, Planner& completion, int seeds,
+                                             std::uint64_t seed);
 
 // A mode: a sequence planner for Visit / Refuel decisions and a CA planner that picks between
 // detours while a hazard with a valid detour is pending (when none exists the sequence planner
