@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <algorithm>
 #include <filesystem>
 #include <map>
@@ -399,7 +400,7 @@ TEST(RlBeam, StrategyNeedsAPolicyAndIsNotInTheDefaultList) {
   const auto all = strategy_names(), plain = default_strategy_names();
   EXPECT_NE(std::find(all.begin(), all.end(), "rl-beam"), all.end());
   EXPECT_EQ(std::find(plain.begin(), plain.end(), "rl-beam"), plain.end());
-  EXPECT_EQ(all.size(), plain.size() + 1);
+  EXPECT_EQ(all.size(), plain.size() + 2);  // rl-beam and rl-rollout
   // its own width and depth ([beam] rl_width, rl_depth); beam's stay beam's
   BeamConfig bc;
   bc.rl_width = 33;
@@ -527,4 +528,197 @@ TEST(CompletionValues, WithHazardsTheTopActionsAreValuedByCompletionsThatMeetThe
   Env env = started(on, 1000040);
   EXPECT_THROW(hazard_completion_values(env, nullptr, greedy, 0, top, 1, q), std::invalid_argument);
   EXPECT_THROW(hazard_completion_values(env, nullptr, greedy, K, 0, 1, q), std::invalid_argument);
+}
+
+namespace {
+// Whether action a ends the mission at once: it does not fit the fuel or the time left, or, flown
+// with no new hazard drawn, it meets a pending zone.
+bool ends_at_once(const Env& env, int a) {
+  if (!env.affordable(a)) return true;
+  Env x = env;
+  x.disable_hazards();
+  (void)x.step(a);
+  return x.done() && x.reason() == Reason::collision;
+}
+
+// The bundled paper policy: whole missions of some ten visits, where a random policy's end early.
+MlpPolicy trained_policy() { return MlpPolicy::load(kessler_test::data_path("../models/paper-dagger.kpol")); }
+
+// rl-rollout's rule recomputed from the parts: the hazard-free completion values, ranked here (ties
+// in action order), the top ones valued one by one with hazard_completion_value on the documented
+// streams, and the best played only where it beats the policy's own choice by the margin.
+int rollout_rule(const Env& env, const MlpPolicy& pol, int own, const RolloutConfig& rc, std::uint64_t stream,
+                 Planner& completion) {
+  if (ca_decision_pending(env)) {
+    if (!ends_at_once(env, own)) return own;
+    std::vector<float> obs = env.observation(), lg(static_cast<std::size_t>(env.n_actions()));
+    pol.logits(obs.data(), lg.data());
+    int safe = own;
+    for (int a = 0; a < env.n_actions(); ++a)
+      if (env.valid(a) && !ends_at_once(env, a) && (safe == own || lg[a] > lg[safe])) safe = a;
+    return safe;
+  }
+  std::vector<double> q0;
+  completion_values(env, &pol, q0);
+  std::vector<int> ranked;
+  for (int a = 0; a < env.n_actions(); ++a)
+    if (std::isfinite(q0[a])) ranked.push_back(a);
+  std::stable_sort(ranked.begin(), ranked.end(), [&](int x, int y) { return q0[x] > q0[y]; });
+  ranked.resize(std::min<std::size_t>(ranked.size(), static_cast<std::size_t>(rc.top)));
+  std::sort(ranked.begin(), ranked.end());  // a tie goes to the lower action; none to a tie with own
+  const bool valued = std::find(ranked.begin(), ranked.end(), own) != ranked.end();
+  if (!valued && (!ends_at_once(env, own) || ranked.empty())) return own;
+  // an own choice that does not fit is worth less than any valued action
+  const double mine =
+      valued ? hazard_completion_value(env, own, completion, rc.hazard_seeds, stream) : -1e300;
+  int best = own;
+  double top = mine;
+  for (int a : ranked)
+    if (const double v = hazard_completion_value(env, a, completion, rc.hazard_seeds, stream); v > top)
+      best = a, top = v;
+  return top - mine >= rc.margin ? best : own;
+}
+}  // namespace
+
+// rl-rollout plays the rule its header states: at every decision without a pending detour, the best
+// hazard value among the policy's top actions where it beats the policy's own choice by the margin,
+// the policy's choice elsewhere. Recomputed here from completion_values and hazard_completion_value
+// at each state of its own episodes; the episodes must contain both branches.
+TEST(RlRollout, PlaysTheBestHazardValueOnlyWhereItBeatsThePolicysChoiceByTheMargin) {
+  const Config c;
+  auto pol = std::make_shared<const MlpPolicy>(trained_policy());
+  RolloutConfig rc;
+  rc.hazard_seeds = 4;
+  rc.top = 5;
+  rc.margin = 0.5;  // a gain of two completions' visits in four: exactly the margin, which moves
+  PolicyRollout ro(pol, rc);
+  RlPlanner own(pol, RlRole::all), completion(pol, RlRole::all);
+  int moved = 0, kept = 0, detours = 0;
+  for (std::uint64_t seed : {1000050ULL, 1000051ULL, 1000052ULL}) {
+    Env env = started(c, seed);
+    const std::uint64_t planner_seed = derive_seed(seed, 77);
+    ro.begin_episode(planner_seed);
+    int moves = 0;
+    for (std::uint64_t decision = 0; !env.done(); ++decision) {
+      const int mine = own.choose(env);
+      const int want = rollout_rule(env, *pol, mine, rc, derive_seed(planner_seed, decision), completion);
+      const int a = ro.choose(env);
+      ASSERT_EQ(a, want) << "seed " << seed << " decision " << decision;
+      if (ca_decision_pending(env)) ++detours;
+      (a == mine ? kept : moved) += 1;
+      moves += a != mine;
+      (void)env.step(a);
+    }
+    EXPECT_EQ(ro.moves(), moves) << "seed " << seed;
+  }
+  EXPECT_GT(moved, 0) << "the rule never moved: the test would not see a wrong move";
+  EXPECT_GT(kept, moved) << "the margin kept no choice of the policy's";
+  EXPECT_GT(detours, 0) << "no pending detour met";
+}
+
+// With a margin no value can reach, rl-rollout is rl-rl wherever the policy's choice does not end
+// the mission at once; where it would (it does not fit the fuel or the time left, or it flies into a
+// pending zone) it plays an action that does not. A random policy makes such choices often; on
+// `tanker` (a Refuel coasts on through the zones ahead) case 61's episode has one that flies into a
+// zone.
+TEST(RlRollout, WithAnUnreachableMarginItIsThePolicyWhereItsChoiceDoesNotEndTheMission) {
+  const Config c = preset("tanker");
+  auto pol = std::make_shared<const MlpPolicy>(random_policy(c, 22));
+  RolloutConfig rc;
+  rc.margin = 1000.0;
+  int same = 0, overruled = 0, into_a_zone = 0;
+  for (std::uint64_t seed : {1000054ULL, 1000055ULL, 1000061ULL}) {
+    Env env = started(c, seed);
+    PolicyRollout ro(pol, rc);
+    RlPlanner rl(pol, RlRole::all);
+    ro.begin_episode(5);
+    int moves = 0;
+    while (!env.done()) {
+      const int own = rl.choose(env), a = ro.choose(env);
+      if (!ends_at_once(env, own)) {
+        ASSERT_EQ(a, own) << "seed " << seed;
+        ++same;
+      } else {
+        bool any = false;
+        for (int x = 0; x < env.n_actions(); ++x) any = any || (env.valid(x) && !ends_at_once(env, x));
+        ASSERT_EQ(!ends_at_once(env, a), any) << "seed " << seed;
+        moves += a != own;
+        ++overruled;
+        into_a_zone += env.affordable(own);
+      }
+      (void)env.step(a);
+    }
+    EXPECT_EQ(ro.moves(), moves);
+  }
+  EXPECT_GT(same, 0);
+  EXPECT_GT(overruled, 0) << "the policy's choice always fitted: the fallback was not exercised";
+  EXPECT_GT(into_a_zone, 0) << "no choice flew into a pending zone: that branch was not exercised";
+}
+
+// The planner never sees the real future draws (MODEL.md section 8): its choice at a state does not
+// change when the environment's own hazard stream is reseeded, and it repeats with the same seed.
+TEST(RlRollout, DoesNotSeeTheRealHazardDrawsAndRepeats) {
+  const Config c;
+  auto pol = std::make_shared<const MlpPolicy>(trained_policy());
+  RolloutConfig rc;
+  rc.margin = 0.0;
+  int states = 0;
+  for (std::uint64_t seed : {1000056ULL, 1000057ULL}) {
+    Env env = started(c, seed);
+    PolicyRollout flier(pol, rc);
+    flier.begin_episode(9);
+    for (std::uint64_t decision = 0; !env.done() && decision < 6; ++decision) {
+      Env other = env;
+      other.reseed_hazards(derive_seed(seed, 1234));
+      PolicyRollout p(pol, rc), q(pol, rc);
+      p.begin_episode(9);
+      q.begin_episode(9);
+      for (std::uint64_t d = 0; d < decision; ++d) (void)p.choose(env), (void)q.choose(env);  // same index
+      const int a = p.choose(env);
+      EXPECT_EQ(q.choose(other), a) << "seed " << seed << " decision " << decision;
+      ++states;
+      (void)env.step(flier.choose(env));
+    }
+  }
+  EXPECT_GE(states, 8);
+  Env a = started(c, 1000058), b = a;
+  PolicyRollout x(pol, rc), y(pol, rc);
+  (void)play_episode(a, x, 3);
+  (void)play_episode(b, y, 3);
+  EXPECT_EQ(a.log().mission_string(), b.log().mission_string());
+}
+
+// The strategy: needs a policy, is named only on request, takes the [rollout] table (its keys checked
+// and out-of-range values refused naming the key), and its settings are refused when impossible.
+TEST(RlRollout, StrategyTakesTheRolloutTableAndNeedsAPolicy) {
+  StrategyParams p;
+  EXPECT_TRUE(needs_policy("rl-rollout"));
+  EXPECT_THROW((void)make_planner("rl-rollout", p), std::invalid_argument);
+  const auto all = strategy_names(), plain = default_strategy_names();
+  EXPECT_NE(std::find(all.begin(), all.end(), "rl-rollout"), all.end());
+  EXPECT_EQ(std::find(plain.begin(), plain.end(), "rl-rollout"), plain.end());
+  const Config c = config_from_toml("[rollout]\nhazard_seeds = 2\ntop = 3\nmargin = 0.25\n", "t.toml");
+  EXPECT_EQ(c.rollout.hazard_seeds, 2);
+  EXPECT_EQ(c.rollout.top, 3);
+  EXPECT_EQ(c.rollout.margin, 0.25);
+  EXPECT_EQ(search_params(c).rollout.top, 3);
+  try {
+    (void)config_from_toml("[rollout]\nhazard_seeds = 0\n", "t.toml");
+    ADD_FAILURE() << "hazard_seeds = 0 accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("hazard_seeds"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW((void)config_from_toml("[rollout]\nmargin = -1\n", "t.toml"), ConfigError);
+  EXPECT_THROW((void)config_from_toml("[rollout]\nseeds = 4\n", "t.toml"), ConfigError);  // unknown key
+  // the planner tables are not the mission's: a policy's recorded configuration leaves them out
+  EXPECT_EQ(config_to_toml(c, true).find("[rollout]"), std::string::npos);
+  EXPECT_NE(config_to_toml(c).find("[rollout]"), std::string::npos);
+  p.policy = std::make_shared<const MlpPolicy>(random_policy(Config{}, 24));
+  RolloutConfig bad;
+  bad.top = 0;
+  EXPECT_THROW((void)PolicyRollout(p.policy, bad), std::invalid_argument);
+  auto planner = make_planner("rl-rollout", p);
+  EXPECT_EQ(planner->name(), "rl-rollout");
+  Env env = started(Config{}, 1000059);
+  EXPECT_TRUE(env.valid(planner->choose(env)));
 }

@@ -66,6 +66,7 @@ BestFrom add_best_from(const BoundArgs& a, const Config& cfg, BoundJob& job) {
   StrategyParams params;
   params.mcts = cfg.mcts;
   params.beam = cfg.beam;
+  params.rollout = cfg.rollout;
   params.rl_sample = a.policy.sample;
   if (std::any_of(b.strategies.begin(), b.strategies.end(), needs_policy)) a.policy.load_into(params, cfg);
   for (const auto& name : b.strategies) {

@@ -162,6 +162,12 @@ int run_eval(const Config& cfg, std::vector<EvalJob> jobs, const EvalOptions& op
     md.insert(md.size() - 1,
               fmt::format("- rl-beam: width {}, depth {}, ranked by the policy's completion\n",
                           opt.params.beam.rl_width, opt.params.beam.rl_depth));
+  if (std::any_of(jobs.begin(), jobs.end(), [](const EvalJob& j) { return j.strategy == "rl-rollout"; }))
+    md.insert(
+        md.size() - 1,
+        fmt::format("- rl-rollout: the top {} actions valued by {} completions with hazards each, margin "
+                    "{:g} visits\n",
+                    opt.params.rollout.top, opt.params.rollout.hazard_seeds, opt.params.rollout.margin));
   if (opt.params.policy &&
       std::any_of(jobs.begin(), jobs.end(), [](const EvalJob& j) { return needs_policy(j.strategy); }))
     md.insert(md.size() - 1, fmt::format("- policy: {}\n", PolicyOptions::label(opt.params.policy_source)));
@@ -268,7 +274,7 @@ void add_eval_command(CLI::App& app) {
   a->policy.add(sub);
   sub->add_option("--strategies", a->strategies,
                   fmt::format("Comma-separated: {} [default: all eight when a policy is available, "
-                              "else the four non-learned ones; rl-beam only when named]",
+                              "else the four non-learned ones; rl-beam and rl-rollout only when named]",
                               fmt::join(strategy_names(), ", ")));
   sub->add_option("--cases", a->cases, "Test cases (scenario seeds), at most 100 in the protocol")
       ->capture_default_str()

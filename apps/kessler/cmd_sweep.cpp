@@ -132,6 +132,7 @@ int sweep_command(const SweepArgs& a) {
     opt.params = params;
     opt.params.mcts = pt.config.mcts;
     opt.params.beam = pt.config.beam;
+    opt.params.rollout = pt.config.rollout;
     const auto tp = std::chrono::steady_clock::now();
     const auto results = evaluate(pt.config, jobs, opt);
     ++ran;

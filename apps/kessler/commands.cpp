@@ -156,6 +156,11 @@ void PlannerOptions::add(CLI::App* sub) {
       {"--rl-beam-width", "beam.rl_width", "rl-beam width ([beam] rl_width)", false},
       {"--rl-beam-depth", "beam.rl_depth", "rl-beam depth before the policy's completion ([beam] rl_depth)",
        false},
+      {"--rl-rollout-seeds", "rollout.hazard_seeds",
+       "rl-rollout completions with hazards per valued action ([rollout] hazard_seeds)", false},
+      {"--rl-rollout-top", "rollout.top", "rl-rollout actions valued ([rollout] top)", false},
+      {"--rl-rollout-margin", "rollout.margin",
+       "rl-rollout visits by which the best must beat the policy's choice ([rollout] margin)", false},
   };
   for (const Opt& o : opts) {
     sub->add_option_function<std::string>(

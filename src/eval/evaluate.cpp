@@ -31,6 +31,7 @@ std::vector<std::string> default_strategy_names() {
 std::vector<std::string> strategy_names() {
   auto all = default_strategy_names();
   all.emplace_back("rl-beam");
+  all.emplace_back("rl-rollout");
   return all;
 }
 
@@ -47,6 +48,7 @@ std::unique_ptr<Planner> make_planner(const std::string& s, const StrategyParams
     if (s == "rl-rl") return std::make_unique<RlPlanner>(p.policy, RlRole::all, p.rl_sample);
     if (s == "rl-mcts") return make_rl_mcts(p.policy, p.mcts, p.policy_source);
     if (s == "rl-beam") return std::make_unique<BeamSearch>(rl_beam_params(p.beam), p.policy);
+    if (s == "rl-rollout") return std::make_unique<PolicyRollout>(p.policy, p.rollout);
     if (s == "rl-greedy")
       return std::make_unique<Mode>(s, std::make_unique<RlPlanner>(p.policy, RlRole::sequence, p.rl_sample),
                                     std::make_unique<GreedyCA>());
@@ -65,7 +67,8 @@ BeamParams rl_beam_params(const BeamConfig& c) {
 }
 
 bool needs_policy(const std::string& s) {
-  return s == "rl-rl" || s == "rl-greedy" || s == "greedy-rl" || s == "rl-mcts" || s == "rl-beam";
+  return s == "rl-rl" || s == "rl-greedy" || s == "greedy-rl" || s == "rl-mcts" || s == "rl-beam" ||
+         s == "rl-rollout";
 }
 
 std::uint64_t test_scenario_seed(int c) { return TEST_SEED_BASE + static_cast<std::uint64_t>(c); }

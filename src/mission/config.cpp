@@ -24,6 +24,7 @@ std::vector<ConfigField> config_fields(Config& c) {
   auto& r = c.reward;
   auto& m = c.mcts;
   auto& bm = c.beam;
+  auto& ro = c.rollout;
   return {
       {"scenario",
        "source",
@@ -333,6 +334,27 @@ std::vector<ConfigField> config_fields(Config& c) {
        1000,
        "rl-beam: decisions looked ahead before the policy's completion",
        {}},
+      {"rollout",
+       "hazard_seeds",
+       &ro.hazard_seeds,
+       1,
+       10000,
+       "rl-rollout: completions with hazards per valued action",
+       {}},
+      {"rollout",
+       "top",
+       &ro.top,
+       1,
+       100000,
+       "rl-rollout: actions valued, the best by hazard-free completion",
+       {}},
+      {"rollout",
+       "margin",
+       &ro.margin,
+       0,
+       1000,
+       "rl-rollout: visits by which the best value must beat the policy's own choice",
+       {}},
   };
 }
 
@@ -586,7 +608,7 @@ std::string fields_to_toml(const std::vector<ConfigField>& fields, const std::ve
 
 std::string config_to_toml(const Config& cc, bool mission_only) {
   Config c = cc;
-  const std::vector<std::string> planners = {"mcts", "beam"};
+  const std::vector<std::string> planners = {"mcts", "beam", "rollout"};
   return "# Kessler mission configuration (units in the key names; see docs/model.md)\n" +
          fields_to_toml(config_fields(c), mission_only ? planners : std::vector<std::string>{});
 }

@@ -86,4 +86,65 @@ std::unique_ptr<Mcts> make_rl_mcts(std::shared_ptr<const MlpPolicy> policy, cons
   return m;
 }
 
+PolicyRollout::PolicyRollout(std::shared_ptr<const MlpPolicy> policy, const RolloutConfig& c)
+    : m_policy(std::move(policy)), m_c(c), m_own(m_policy, RlRole::all), m_completion(m_policy, RlRole::all) {
+  if (c.hazard_seeds < 1 || c.top < 1 || !(c.margin >= 0.0))
+    throw std::invalid_argument(
+        fmt::format("rl-rollout: hazard_seeds {} and top {} must be >= 1, margin {} >= 0", c.hazard_seeds,
+                    c.top, c.margin));
+}
+
+void PolicyRollout::begin_episode(std::uint64_t seed) {
+  m_seed = seed;
+  m_decision = 0;
+  m_moves = 0;
+  m_own.begin_episode(seed);
+}
+
+bool PolicyRollout::ends_mission(const Env& env, int a) {
+  if (!env.affordable(a)) return true;
+  if (!env.any_hazard()) return false;
+  Env x = env;  // a flight through a pending zone is known before it is flown
+  x.set_recording(false);
+  x.disable_hazards();  // no new draw: the real future ones stay unseen
+  (void)x.step(a);
+  return x.done() && x.reason() == Reason::collision;
+}
+
+int PolicyRollout::safe_choice(const Env& env) {
+  m_obs.resize(static_cast<std::size_t>(env.obs_size(m_policy->observation())));
+  m_logits.resize(static_cast<std::size_t>(env.n_actions()));
+  env.observe(m_obs.data(), m_policy->observation());
+  m_policy->logits(m_obs.data(), m_logits.data());
+  std::vector<int> order;
+  for (int a = 0; a < env.n_actions(); ++a)
+    if (env.valid(a)) order.push_back(a);
+  std::stable_sort(order.begin(), order.end(), [&](int x, int y) { return m_logits[x] > m_logits[y]; });
+  for (int a : order)
+    if (!ends_mission(env, a)) return a;
+  return -1;
+}
+
+int PolicyRollout::choose(const Env& env) {
+  const int own = m_own.choose(env);
+  const std::uint64_t decision = m_decision++;
+  if (ca_decision_pending(env)) {
+    if (!ends_mission(env, own)) return own;
+    const int safe = safe_choice(env);  // the policy would end the mission: its best that does not
+    if (safe < 0) return own;
+    ++m_moves;
+    return safe;
+  }
+  hazard_completion_values(env, m_policy.get(), m_completion, m_c.hazard_seeds, m_c.top,
+                           derive_seed(m_seed, decision), m_q);
+  int best = -1;
+  for (int a = 0; a < static_cast<int>(m_q.size()); ++a)
+    if (std::isfinite(m_q[a]) && (best < 0 || m_q[a] > m_q[best])) best = a;
+  if (best < 0 || best == own) return own;
+  // an own choice that ends the mission (it is not valued) does worse than any valued action
+  if (std::isfinite(m_q[own]) ? m_q[best] - m_q[own] < m_c.margin : !ends_mission(env, own)) return own;
+  ++m_moves;
+  return best;
+}
+
 }  // namespace kessler

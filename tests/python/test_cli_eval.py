@@ -26,6 +26,8 @@ def test_bad_planner_options_are_refused_and_write_nothing(kessler_bin, tmp_path
     for args, needle in [(["--mcts-sims", "0"], "[mcts] simulations"),
                          (["--mcts-evaluator", "oracle"], "rollout, heuristic"),
                          (["--beam-width", "-3"], "[beam] width"),
+                         (["--rl-rollout-seeds", "0"], "[rollout] hazard_seeds"),
+                         (["--rl-rollout-margin", "-1"], "[rollout] margin"),
                          (["--mcts-c", "nan"], "mcts"),
                          (["--mcts-sims", "5\n[ppo]\nhidden = 1"], "--mcts-sims")]:
         out = tmp_path / "x"
@@ -61,6 +63,20 @@ def test_tanker_preset_takes_its_bundled_policy(kessler_bin, tmp_path):
     summary = (out / "summary.md").read_text()
     assert "- policy: models/tanker-attn.kpol (bundled)" in summary
     assert "- rl-beam: width 20, depth 1, ranked by the policy's completion" in summary
+
+
+def test_rl_rollout_runs_when_named_with_its_own_settings(kessler_bin, tmp_path):
+    """rl-rollout (the policy improved by one step of hazard completions) is not in the default list; named,
+    it runs with the [rollout] settings given on the command line and the summary states them."""
+    out = tmp_path / "r"
+    run([kessler_bin, "eval", "--preset", "tanker", "--strategies", "rl-rl,rl-rollout", "--rl-rollout-seeds", "2",
+         "--rl-rollout-top", "3", "--rl-rollout-margin", "0.5", "--cases", "1", "--trials", "1", "--quiet",
+         "--out", str(out)])
+    rows = list(csv.DictReader(open(out / "episodes.csv")))
+    assert {r["strategy"] for r in rows} == {"rl-rl", "rl-rollout"}
+    assert all(int(r["debris_visited"]) >= 10 for r in rows), rows
+    summary = (out / "summary.md").read_text()
+    assert "- rl-rollout: the top 3 actions valued by 2 completions with hazards each, margin 0.5 visits" in summary
 
 
 def test_each_preset_takes_the_bundled_policy_that_fits(kessler_bin, tmp_path):

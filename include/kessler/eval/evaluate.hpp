@@ -17,7 +17,8 @@ namespace kessler {
 struct StrategyParams {
   MctsParams mcts;
   BeamParams beam;
-  std::shared_ptr<const MlpPolicy> policy;  // for rl-rl, rl-greedy, greedy-rl, rl-mcts
+  RolloutConfig rollout;
+  std::shared_ptr<const MlpPolicy> policy;  // for rl-rl, rl-greedy, greedy-rl, rl-mcts, rl-beam, rl-rollout
   std::string policy_source;                // its file, for messages
   bool rl_sample = false;                   // sample the policy instead of its most likely action
 };
@@ -27,15 +28,17 @@ struct StrategyParams {
   StrategyParams p;
   p.mcts = c.mcts;
   p.beam = c.beam;
+  p.rollout = c.rollout;
   return p;
 }
 
-// Strategy names: rl-rl, rl-greedy, greedy-rl, rl-mcts, rl-beam (these need StrategyParams::policy),
-// greedy-greedy, mcts, beam, random. rl-beam is beam search (the [beam] table with rl_width and
-// rl_depth) whose deepest level is ranked by the policy's own completion; it also decides while a
-// detour is pending (a detour or another target, as rl-rl may).
+// Strategy names: rl-rl, rl-greedy, greedy-rl, rl-mcts, rl-beam, rl-rollout (these need
+// StrategyParams::policy), greedy-greedy, mcts, beam, random. rl-beam is beam search (the [beam] table
+// with rl_width and rl_depth) whose deepest level is ranked by the policy's own completion; it also
+// decides while a detour is pending (a detour or another target, as rl-rl may). rl-rollout is
+// PolicyRollout with the [rollout] table.
 [[nodiscard]] std::vector<std::string> strategy_names();
-// The eight that `kessler eval` runs when no list is given (all but rl-beam).
+// The eight that `kessler eval` runs when no list is given (all but rl-beam and rl-rollout).
 [[nodiscard]] std::vector<std::string> default_strategy_names();
 [[nodiscard]] std::unique_ptr<Planner> make_planner(const std::string& strategy, const StrategyParams& p);
 [[nodiscard]] bool needs_policy(const std::string& strategy);

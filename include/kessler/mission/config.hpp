@@ -132,6 +132,17 @@ struct BeamConfig {
   int rl_depth = 1;
 };
 
+// rl-rollout: one step of policy improvement over the policy's own completions with hazards
+// (docs/learning.md, "The rollout planner"). At every decision without a pending detour the `top`
+// actions of the largest hazard-free completion values are valued again by `hazard_seeds`
+// completions of the policy with fresh hazard streams; the best of them is played where it beats
+// the policy's own choice by at least `margin` visits, the policy's choice everywhere else.
+struct RolloutConfig {
+  int hazard_seeds = 4;
+  int top = 8;
+  double margin = 1.0;
+};
+
 struct Config {
   ScenarioConfig scenario;
   SyntheticConfig synthetic;
@@ -143,6 +154,7 @@ struct Config {
   RewardConfig reward;
   MctsConfig mcts;
   BeamConfig beam;
+  RolloutConfig rollout;
 
   [[nodiscard]] double dv_max() const { return budget.dv_max_kms; }
   [[nodiscard]] double t_max() const { return budget.t_max_days * 86400.0; }

@@ -51,4 +51,40 @@ class PolicyEvaluator : public Evaluator {
 [[nodiscard]] std::unique_ptr<Mcts> make_rl_mcts(std::shared_ptr<const MlpPolicy> policy, const MctsConfig& c,
                                                  const std::string& source = "policy");
 
+// rl-rollout: one step of policy improvement over the policy's own completions with hazards (the
+// rollout algorithm, Bertsekas 2013, valued as hazard_completion_values does; docs/learning.md "The
+// rollout planner"). At every decision without a pending detour it values the `top` actions of the
+// largest hazard-free completion values by `hazard_seeds` completions of the policy (rl-rl, its
+// detours included) on fresh hazard streams, derived from the episode's planner seed and the
+// decision's index, and plays the best where it beats the value of the policy's own choice by at
+// least `margin` visits. Elsewhere, and where the policy's choice is not among the `top` (it has no
+// value to compare), it plays the policy's choice, as it does while a detour is pending. Where that
+// choice would end the mission at once (it does not fit the fuel or the time left, or its flight
+// meets a pending zone) it plays the best value instead, or while a detour is pending the policy's
+// most likely action that would not. The real future draws are never seen: each completion's
+// hazard stream is reseeded; a pending zone is already drawn and in the observation.
+class PolicyRollout : public Planner {
+ public:
+  PolicyRollout(std::shared_ptr<const MlpPolicy> policy, const RolloutConfig& c);
+  [[nodiscard]] std::string name() const override { return "rl-rollout"; }
+  void begin_episode(std::uint64_t seed) override;
+  [[nodiscard]] int choose(const Env& env) override;
+  // Decisions in the current episode at which the policy was overruled.
+  [[nodiscard]] int moves() const { return m_moves; }
+
+ private:
+  std::shared_ptr<const MlpPolicy> m_policy;
+  RolloutConfig m_c;
+  RlPlanner m_own, m_completion;
+  std::uint64_t m_seed = 0, m_decision = 0;
+  int m_moves = 0;
+  std::vector<double> m_q;
+  std::vector<float> m_obs, m_logits;
+  // Whether action a ends the mission at once: it does not fit the fuel or the time left, or its
+  // flight meets a pending zone.
+  bool ends_mission(const Env& env, int a);
+  // The policy's most likely valid action that does not end the mission (-1 when none).
+  int safe_choice(const Env& env);
+};
+
 }  // namespace kessler
