@@ -17,6 +17,7 @@
 #include "kessler/plan/policy.hpp"
 #include "kessler/util/rng.hpp"
 #include "kessler/util/thread_pool.hpp"
+#include "paired.hpp"
 using namespace kessler;
 int main(int argc, char** argv) {
   if (argc < 6) {
@@ -72,20 +73,15 @@ int main(int argc, char** argv) {
     }
   });
   for (int v = 0; v < V; ++v) {
-    double s = 0, d = 0, d2 = 0, n_sw = 0, n_dec = 0;
+    double n_sw = 0, n_dec = 0;
     for (int c = 0; c < C; ++c) {
-      s += visits[V * c + v];
       n_sw += switched[V * c + v];
       n_dec += decisions[V * c + v];
-      const double x = visits[V * c + v] - visits[V * c];
-      d += x;
-      d2 += x * x;
     }
-    const double md = d / C, sd = std::sqrt(std::max(0.0, d2 / C - md * md));
+    const records::Paired p = records::paired_with_first(visits, V, C, v);
     std::printf(
         "cases %d-%d, tau %.2f: %.2f (paired with the initial policy %+.2f, t = %.1f); fitted choice differs "
         "in %.1f%% of decisions\n",
-        first, first + C - 1, taus[v], s / C, md, sd > 0 ? md / (sd / std::sqrt(C)) : 0.0,
-        100.0 * n_sw / std::max(1.0, n_dec));
+        first, first + C - 1, taus[v], p.mean, p.diff, p.t, 100.0 * n_sw / std::max(1.0, n_dec));
   }
 }

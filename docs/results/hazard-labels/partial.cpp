@@ -21,6 +21,7 @@
 #include "kessler/plan/policy.hpp"
 #include "kessler/util/rng.hpp"
 #include "kessler/util/thread_pool.hpp"
+#include "paired.hpp"
 using namespace kessler;
 int main(int argc, char** argv) {
   if (argc < 4) {
@@ -83,20 +84,12 @@ int main(int argc, char** argv) {
     }
   });
   for (int v = 0; v < V; ++v) {
-    double s = 0, d = 0, d2 = 0;
-    for (int c = 0; c < C; ++c) {
-      s += res[V * c + v];
-      const double x = res[V * c + v] - res[V * c];
-      d += x;
-      d2 += x * x;
-    }
-    const double md = d / C, sd = std::sqrt(std::max(0.0, d2 / C - md * md));
+    const records::Paired p = records::paired_with_first(res, V, C, v);
     if (variants[v].margin >= 0.0)
       std::printf("cases %d-%d, margin %.2f: %.2f (paired with the policy %+.2f, t = %.1f)\n", first,
-                  first + C - 1, variants[v].margin, s / C, md, sd > 0 ? md / (sd / std::sqrt(C)) : 0.0);
+                  first + C - 1, variants[v].margin, p.mean, p.diff, p.t);
     else
       std::printf("cases %d-%d, P = %.2f, %s: %.2f (paired with the policy %+.2f, t = %.1f)\n", first,
-                  first + C - 1, variants[v].p, variants[v].miss ? "miss" : "keep", s / C, md,
-                  sd > 0 ? md / (sd / std::sqrt(C)) : 0.0);
+                  first + C - 1, variants[v].p, variants[v].miss ? "miss" : "keep", p.mean, p.diff, p.t);
   }
 }
