@@ -20,11 +20,10 @@
 #include "kessler/util/rng.hpp"
 #include "kessler/util/thread_pool.hpp"
 #include "policy_states.hpp"
+#include "setup.hpp"
 using namespace kessler;
 int main(int argc, char** argv) {
-  Config cfg = preset("tanker");
-  auto cat = load_catalogue(cfg);
-  auto pol = std::make_shared<const MlpPolicy>(MlpPolicy::load(argv[1]));
+  auto [cfg, cat, pol] = records::tanker_setup(argc, argv, 3, "detour POLICY EPISODES THREADS K");
   const int E = std::atoi(argv[2]), threads = std::atoi(argv[3]), K = std::atoi(argv[4]);
   std::mutex mu;
   // rows: qh, qfree, dT, dV, Tdirect, Vdirect, invalid share (all demeaned within state)

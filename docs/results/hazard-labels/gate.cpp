@@ -18,15 +18,10 @@
 #include "kessler/util/rng.hpp"
 #include "kessler/util/thread_pool.hpp"
 #include "paired.hpp"
+#include "setup.hpp"
 using namespace kessler;
 int main(int argc, char** argv) {
-  if (argc < 6) {
-    std::fprintf(stderr, "gate INITIAL FITTED CASES FIRST TAU...\n");
-    return 2;
-  }
-  Config cfg = preset("tanker");
-  auto cat = load_catalogue(cfg);
-  auto base = std::make_shared<const MlpPolicy>(MlpPolicy::load(argv[1]));
+  auto [cfg, cat, base] = records::tanker_setup(argc, argv, 5, "gate INITIAL FITTED CASES FIRST TAU...");
   auto fitted = std::make_shared<const MlpPolicy>(MlpPolicy::load(argv[2]));
   const int C = std::atoi(argv[3]), first = std::atoi(argv[4]), trials = 10;
   std::vector<double> taus;

@@ -21,6 +21,7 @@
 #include "kessler/util/rng.hpp"
 #include "kessler/util/thread_pool.hpp"
 #include "paired.hpp"
+#include "setup.hpp"
 using namespace kessler;
 
 namespace {
@@ -54,13 +55,8 @@ int biased_choice(const Env& env, const MlpPolicy& pol, double bias, std::vector
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc < 6) {
-    std::fprintf(stderr, "moves POLICY CASES THREADS FIRST MARGIN [BIAS...]\n");
-    return 2;
-  }
-  Config cfg = preset("tanker");
-  auto cat = load_catalogue(cfg);
-  auto pol = std::make_shared<const MlpPolicy>(MlpPolicy::load(argv[1]));
+  auto [cfg, cat, pol] =
+      records::tanker_setup(argc, argv, 5, "moves POLICY CASES THREADS FIRST MARGIN [BIAS...]");
   const int C = std::atoi(argv[2]), threads = std::atoi(argv[3]), first = std::atoi(argv[4]);
   const double margin = std::atof(argv[5]);
   std::vector<double> biases = {0.0};

@@ -18,14 +18,13 @@
 #include "kessler/util/rng.hpp"
 #include "kessler/util/thread_pool.hpp"
 #include "policy_states.hpp"
+#include "setup.hpp"
 using namespace kessler;
 static int amax(const std::vector<double>& q) {
   return int(std::max_element(q.begin(), q.end()) - q.begin());
 }
 int main(int argc, char** argv) {
-  Config cfg = preset("tanker");
-  auto cat = load_catalogue(cfg);
-  auto pol = std::make_shared<const MlpPolicy>(MlpPolicy::load(argv[1]));
+  auto [cfg, cat, pol] = records::tanker_setup(argc, argv, 3, "noise POLICY EPISODES THREADS [K [CHOOSER]]");
   const int E = std::atoi(argv[2]), threads = std::atoi(argv[3]), K = argc > 4 ? std::atoi(argv[4]) : 4;
   auto chooser = argc > 5 ? std::make_shared<const MlpPolicy>(MlpPolicy::load(argv[5])) : pol;
   std::mutex mu;

@@ -22,15 +22,11 @@
 #include "kessler/util/rng.hpp"
 #include "kessler/util/thread_pool.hpp"
 #include "paired.hpp"
+#include "setup.hpp"
 using namespace kessler;
 int main(int argc, char** argv) {
-  if (argc < 4) {
-    std::fprintf(stderr, "partial POLICY CASES THREADS [FIRST [MARGIN...]]\n");
-    return 2;
-  }
-  Config cfg = preset("tanker");
-  auto cat = load_catalogue(cfg);
-  auto pol = std::make_shared<const MlpPolicy>(MlpPolicy::load(argv[1]));
+  auto [cfg, cat, pol] =
+      records::tanker_setup(argc, argv, 3, "partial POLICY CASES THREADS [FIRST [MARGIN...]]");
   const int C = std::atoi(argv[2]), threads = std::atoi(argv[3]);
   const int first = argc > 4 ? std::atoi(argv[4]) : 0;
   struct Variant {

@@ -11,11 +11,10 @@
 #include "kessler/mission/scenario.hpp"
 #include "kessler/plan/planner.hpp"
 #include "kessler/plan/policy.hpp"
+#include "setup.hpp"
 using namespace kessler;
 int main(int argc, char** argv) {
-  Config cfg = preset("tanker");
-  auto cat = load_catalogue(cfg);
-  auto pol = std::make_shared<const MlpPolicy>(MlpPolicy::load(argv[1]));
+  auto [cfg, cat, pol] = records::tanker_setup(argc, argv, 2, "prior POLICY EPISODES");
   const int N = std::atoi(argv[2]);
   Env env(cfg, cat); env.set_recording(false);
   RlPlanner pl(pol, RlRole::all), fl(pol, RlRole::all);

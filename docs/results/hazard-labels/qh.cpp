@@ -14,11 +14,10 @@
 #include "kessler/plan/policy.hpp"
 #include "kessler/util/rng.hpp"
 #include "kessler/util/thread_pool.hpp"
+#include "setup.hpp"
 using namespace kessler;
 int main(int argc, char** argv) {
-  Config cfg = preset("tanker");
-  auto cat = load_catalogue(cfg);
-  auto pol = std::make_shared<const MlpPolicy>(MlpPolicy::load(argv[1]));
+  auto [cfg, cat, pol] = records::tanker_setup(argc, argv, 5, "qh POLICY CASES TOP SEEDS THREADS [FIRST]");
   const int C = std::atoi(argv[2]), M = std::atoi(argv[3]), K = std::atoi(argv[4]), threads = std::atoi(argv[5]);
   const int first = argc > 6 ? std::atoi(argv[6]) : 0;
   std::vector<double> res(3 * C);
