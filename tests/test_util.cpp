@@ -1,5 +1,6 @@
 // The util layer: atomic writes, checksums, the thread pool's error handling.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <chrono>
@@ -71,6 +72,34 @@ TEST(WriteAtomic, WritesWholeFilesAndLeavesNoTemporaries) {
     ++files;
   }
   EXPECT_EQ(files, 1);
+  fs::remove_all(dir);
+}
+
+// A writer killed between naming its data and the rename leaves "<file>.<pid>.<n>.tmp"; the next
+// write of that file removes such names of processes that no longer run, and only those: its own
+// process's (another thread may be writing) and another running process's (pid 1), another file's
+// and names of another form stay.
+TEST(WriteAtomic, RemovesTheTemporaryNamesOfKilledWritersOfTheSameFile) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / "kessler_write_atomic_stale_test";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string dead = "99999999";  // above any pid_max: no such process
+  ASSERT_FALSE(fs::exists("/proc/" + dead));
+  const std::string own = std::to_string(::getpid());
+  const std::vector<std::string> stale = {"x.txt." + dead + ".3.tmp", "x.txt." + dead + ".0.tmp"};
+  const std::vector<std::string> kept = {"x.txt." + own + ".7.tmp",  "x.txt.1.2.tmp",
+                                         "y.txt." + dead + ".1.tmp", "x.txt." + dead + ".tmp",
+                                         "x.txt.abc.1.tmp",          "x.txt." + dead + ".3"};
+  for (const auto& n : stale) std::ofstream(dir / n) << "partial";
+  for (const auto& n : kept) std::ofstream(dir / n) << "other";
+  write_atomic((dir / "x.txt").string(), "whole");
+  for (const auto& n : stale) EXPECT_FALSE(fs::exists(dir / n)) << n;
+  for (const auto& n : kept) EXPECT_TRUE(fs::exists(dir / n)) << n;
+  std::ifstream in(dir / "x.txt");
+  std::string s;
+  in >> s;
+  EXPECT_EQ(s, "whole");
   fs::remove_all(dir);
 }
 

@@ -42,6 +42,27 @@ bool write_all(int fd, const std::string& text) {
 }
 
 std::string errno_text() { return std::error_code(errno, std::generic_category()).message(); }
+
+// Removes the temporary names "<name>.<pid>.<counter>.tmp" in dir that a writer of the same file
+// left when it was killed between giving its data a name and the rename, where that process no
+// longer runs (the test OutputSet uses for its staging folders).
+void remove_stale_names(const fs::path& dir, const std::string& name) {
+  const std::string prefix = name + ".", suffix = ".tmp";
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    const std::string n = e.path().filename().string();
+    if (n.size() <= prefix.size() + suffix.size() || n.rfind(prefix, 0) != 0 ||
+        n.compare(n.size() - suffix.size(), suffix.size(), suffix) != 0)
+      continue;
+    const std::string mid = n.substr(prefix.size(), n.size() - prefix.size() - suffix.size());
+    const std::size_t dot = mid.find('.');
+    const std::string pid = mid.substr(0, dot), count = dot == std::string::npos ? "" : mid.substr(dot + 1);
+    if (pid.empty() || count.empty() || (pid + count).find_first_not_of("0123456789") != std::string::npos)
+      continue;
+    if (fs::exists("/proc/" + pid)) continue;  // still running (this process too)
+    fs::remove(e.path(), ec);
+  }
+}
 }  // namespace
 
 void write_atomic(const std::string& path, const std::string& text) {
@@ -76,6 +97,7 @@ void write_atomic(const std::string& path, const std::string& text) {
       fd = -1;
       fail("write failed for '" + p.string() + "'");
     }
+    remove_stale_names(dir, p.filename().string());
     return;
   }
   if (::close(fd) != 0) {
@@ -85,6 +107,7 @@ void write_atomic(const std::string& path, const std::string& text) {
   fd = -1;
   if (::rename(tmp.c_str(), p.c_str()) != 0)
     fail("cannot rename '" + tmp.string() + "' to '" + p.string() + "'");
+  remove_stale_names(dir, p.filename().string());
 }
 
 OutputSet::OutputSet(std::string dir, std::function<bool(const std::string&)> is_result)

@@ -108,7 +108,9 @@ def test_sigkill_of_training_loses_at_most_one_checkpoint_interval(kessler_bin, 
         time.sleep(0.05)
     p.send_signal(signal.SIGKILL)
     p.wait()
-    assert not [n for n in os.listdir(out) if n.endswith(".tmp")]
+    # a kill between a write's link and its rename leaves that one name; the next write of the
+    # same file removes it (checked after the resume below)
+    assert len([n for n in os.listdir(out) if n.endswith(".tmp")]) <= 1
     rows = list(csv.DictReader(open(out / "progress.csv")))
     last_seen = int(rows[-1]["update"])
     # the checkpoint left is the last one written: every 2 updates, and at least as far as the
@@ -122,4 +124,5 @@ def test_sigkill_of_training_loses_at_most_one_checkpoint_interval(kessler_bin, 
          "--out", str(out), "--quiet"])
     after = list(csv.DictReader(open(out / "progress.csv")))
     assert [int(r["update"]) for r in after] == list(range(1, ckpt + 5))  # no gap, no repeat
+    assert not [n for n in os.listdir(out) if n.endswith(".tmp")]
     assert int(after[-1]["global_step"]) == 64 * (ckpt + 4)

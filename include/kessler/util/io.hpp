@@ -13,7 +13,8 @@ namespace kessler {
 // Writes text to path atomically: an unnamed temporary file in the same folder (O_TMPFILE, so a
 // killed process leaves nothing behind; where the file system lacks it, a temporary named after
 // the process and a counter), its data synced, given a unique temporary name and renamed over
-// path by the next system call (a kill can leave the name only between those two calls).
+// path by the next system call (a kill can leave the name only between those two calls: the next
+// write of the same path removes such a name once its process no longer runs).
 // Creates the parent folders. On failure path is left as it was.
 void write_atomic(const std::string& path, const std::string& text);
 
