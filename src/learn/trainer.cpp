@@ -468,7 +468,8 @@ bool soft_cloning_target(const Env& env, const MlpPolicy* completion, double tem
         derive_seed(env.hazard_seed(), Stream::label_hazard, static_cast<std::uint64_t>(env.steps())), q);
   else if (!detour) completion_values(env, completion, q);
   else q.assign(A, -std::numeric_limits<double>::infinity());
-  const bool valued = std::isfinite(*std::max_element(q.begin(), q.end()));
+  const double best = *std::max_element(q.begin(), q.end());
+  const bool valued = std::isfinite(best);
   if (!valued && !(prior && detour)) {
     if (label < 0) return false;
     std::fill(out, out + A, 0.0f);
@@ -490,7 +491,6 @@ bool soft_cloning_target(const Env& env, const MlpPolicy* completion, double tem
       int own = -1;  // the prior's own choice: its most probable valid action
       for (int a = 0; a < A; ++a)
         if (m[a] != 0 && (own < 0 || logits[a] > logits[own])) own = a;
-      const double best = *std::max_element(q.begin(), q.end());
       improve = std::isfinite(q[own]) && best - q[own] >= margin;
     }
     for (int a = 0; a < A; ++a)
