@@ -96,7 +96,6 @@ PolicyRollout::PolicyRollout(std::shared_ptr<const MlpPolicy> policy, const Roll
 
 void PolicyRollout::begin_episode(std::uint64_t seed) {
   m_seed = seed;
-  m_decision = 0;
   m_moves = 0;
   m_own.begin_episode(seed);
 }
@@ -127,7 +126,8 @@ int PolicyRollout::safe_choice(const Env& env) {
 
 int PolicyRollout::choose(const Env& env) {
   const int own = m_own.choose(env);
-  const std::uint64_t decision = m_decision++;
+  // the streams are the decision's: every choose is followed by one step of the episode
+  const auto decision = static_cast<std::uint64_t>(env.steps());
   if (ca_decision_pending(env)) {
     if (!ends_mission(env, own)) return own;
     const int safe = safe_choice(env);  // the policy would end the mission: its best that does not

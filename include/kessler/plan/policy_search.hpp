@@ -76,7 +76,7 @@ class PolicyRollout : public Planner {
   std::shared_ptr<const MlpPolicy> m_policy;
   RolloutConfig m_c;
   RlPlanner m_own, m_completion;
-  std::uint64_t m_seed = 0, m_decision = 0;
+  std::uint64_t m_seed = 0;
   int m_moves = 0;
   std::vector<double> m_q;
   std::vector<float> m_obs, m_logits;
