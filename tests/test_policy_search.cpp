@@ -549,15 +549,16 @@ MlpPolicy trained_policy() { return MlpPolicy::load(kessler_test::data_path("../
 // streams, and the best played only where it beats the policy's own choice by the margin.
 int rollout_rule(const Env& env, const MlpPolicy& pol, int own, const RolloutConfig& rc, std::uint64_t stream,
                  Planner& completion) {
-  if (ca_decision_pending(env)) {
-    if (!ends_at_once(env, own)) return own;
+  const bool pending = ca_decision_pending(env);
+  auto safe = [&] {  // the policy's most likely valid action that does not end the mission
     std::vector<float> obs = env.observation(), lg(static_cast<std::size_t>(env.n_actions()));
     pol.logits(obs.data(), lg.data());
-    int safe = own;
+    int best = own;
     for (int a = 0; a < env.n_actions(); ++a)
-      if (env.valid(a) && !ends_at_once(env, a) && (safe == own || lg[a] > lg[safe])) safe = a;
-    return safe;
-  }
+      if (env.valid(a) && !ends_at_once(env, a) && (best == own || lg[a] > lg[best])) best = a;
+    return best;
+  };
+  if (pending && !rc.detours) return ends_at_once(env, own) ? safe() : own;
   std::vector<double> q0;
   completion_values(env, &pol, q0);
   std::vector<int> ranked;
@@ -566,8 +567,16 @@ int rollout_rule(const Env& env, const MlpPolicy& pol, int own, const RolloutCon
   std::stable_sort(ranked.begin(), ranked.end(), [&](int x, int y) { return q0[x] > q0[y]; });
   ranked.resize(std::min<std::size_t>(ranked.size(), static_cast<std::size_t>(rc.top)));
   std::sort(ranked.begin(), ranked.end());  // a tie goes to the lower action; none to a tie with own
+  if (pending) {  // with detours valued, every affordable detour joins the top (after them in order)
+    for (int a = env.actions().first_ca(); a < env.n_actions(); ++a)
+      if (env.valid(a) && env.affordable(a)) ranked.push_back(a);
+    // and none of them that flies into the pending zone
+    ranked.erase(std::remove_if(ranked.begin(), ranked.end(), [&](int a) { return ends_at_once(env, a); }),
+                 ranked.end());
+  }
   const bool valued = std::find(ranked.begin(), ranked.end(), own) != ranked.end();
-  if (!valued && (!ends_at_once(env, own) || ranked.empty())) return own;
+  if (ranked.empty()) return pending && ends_at_once(env, own) ? safe() : own;
+  if (!valued && !ends_at_once(env, own)) return own;
   // an own choice that does not fit is worth less than any valued action
   const double mine =
       valued ? hazard_completion_value(env, own, completion, rc.hazard_seeds, stream) : -1e300;
@@ -578,23 +587,20 @@ int rollout_rule(const Env& env, const MlpPolicy& pol, int own, const RolloutCon
       best = a, top = v;
   return top - mine >= rc.margin ? best : own;
 }
-}  // namespace
 
-// rl-rollout plays the rule its header states: at every decision without a pending detour, the best
-// hazard value among the policy's top actions where it beats the policy's own choice by the margin,
-// the policy's choice elsewhere. Recomputed here from completion_values and hazard_completion_value
-// at each state of its own episodes; the episodes must contain both branches.
-TEST(RlRollout, PlaysTheBestHazardValueOnlyWhereItBeatsThePolicysChoiceByTheMargin) {
+struct RuleCounts {
+  int moved = 0, kept = 0, pending = 0, pending_moved = 0;
+};
+
+// Flies `paper-dagger.kpol` episodes (test cases from 50 on) with rl-rollout at rc and checks each
+// of its choices against rollout_rule; counts the branches met.
+RuleCounts check_rollout_rule(const RolloutConfig& rc, int episodes = 3) {
   const Config c;
   auto pol = std::make_shared<const MlpPolicy>(trained_policy());
-  RolloutConfig rc;
-  rc.hazard_seeds = 4;
-  rc.top = 5;
-  rc.margin = 0.5;  // a gain of two completions' visits in four: exactly the margin, which moves
   PolicyRollout ro(pol, rc);
   RlPlanner own(pol, RlRole::all), completion(pol, RlRole::all);
-  int moved = 0, kept = 0, detours = 0;
-  for (std::uint64_t seed : {1000050ULL, 1000051ULL, 1000052ULL}) {
+  RuleCounts n;
+  for (std::uint64_t seed = 1000050; seed < 1000050ULL + static_cast<std::uint64_t>(episodes); ++seed) {
     Env env = started(c, seed);
     const std::uint64_t planner_seed = derive_seed(seed, 77);
     ro.begin_episode(planner_seed);
@@ -603,17 +609,52 @@ TEST(RlRollout, PlaysTheBestHazardValueOnlyWhereItBeatsThePolicysChoiceByTheMarg
       const int mine = own.choose(env);
       const int want = rollout_rule(env, *pol, mine, rc, derive_seed(planner_seed, decision), completion);
       const int a = ro.choose(env);
-      ASSERT_EQ(a, want) << "seed " << seed << " decision " << decision;
-      if (ca_decision_pending(env)) ++detours;
-      (a == mine ? kept : moved) += 1;
+      EXPECT_EQ(a, want) << "seed " << seed << " decision " << decision;
+      if (a != want) return n;
+      if (ca_decision_pending(env)) {
+        ++n.pending;
+        n.pending_moved += a != mine;
+      }
+      (a == mine ? n.kept : n.moved) += 1;
       moves += a != mine;
       (void)env.step(a);
     }
     EXPECT_EQ(ro.moves(), moves) << "seed " << seed;
   }
-  EXPECT_GT(moved, 0) << "the rule never moved: the test would not see a wrong move";
-  EXPECT_GT(kept, moved) << "the margin kept no choice of the policy's";
-  EXPECT_GT(detours, 0) << "no pending detour met";
+  return n;
+}
+}  // namespace
+
+// rl-rollout plays the rule its header states: at every decision without a pending detour, the best
+// hazard value among the policy's top actions where it beats the policy's own choice by the margin,
+// the policy's choice elsewhere. Recomputed here from completion_values and hazard_completion_value
+// at each state of its own episodes; the episodes must contain both branches.
+TEST(RlRollout, PlaysTheBestHazardValueOnlyWhereItBeatsThePolicysChoiceByTheMargin) {
+  RolloutConfig rc;
+  rc.hazard_seeds = 4;
+  rc.top = 5;
+  rc.margin = 0.5;  // a gain of two completions' visits in four: exactly the margin, which moves
+  rc.detours = false;
+  const RuleCounts n = check_rollout_rule(rc);
+  EXPECT_GT(n.moved, 0) << "the rule never moved: the test would not see a wrong move";
+  EXPECT_GT(n.kept, n.moved) << "the margin kept no choice of the policy's";
+  EXPECT_GT(n.pending, 0) << "no pending detour met";
+}
+
+// With [rollout] detours the decisions while a detour is pending are valued too: CA_Above, CA_Below
+// and the top Visit and Refuel actions by the same completions, the best played where it beats the
+// policy's choice by the margin.
+TEST(RlRollout, WithDetoursValuedItAppliesTheRuleWhileADetourIsPending) {
+  RolloutConfig rc;
+  rc.hazard_seeds = 4;
+  rc.top = 5;
+  rc.margin = 0.25;  // at 0.5 the first three episodes overrule no pending decision
+  rc.detours = true;
+  const RuleCounts n = check_rollout_rule(rc, 8);
+  EXPECT_GT(n.pending, 0) << "no pending detour met";
+  EXPECT_GT(n.pending_moved, 0) << n.pending
+                                << " pending decisions, none overruled: the branch was not exercised";
+  EXPECT_GT(n.kept, n.moved);
 }
 
 // With a margin no value can reach, rl-rollout is rl-rl wherever the policy's choice does not end
@@ -624,35 +665,69 @@ TEST(RlRollout, PlaysTheBestHazardValueOnlyWhereItBeatsThePolicysChoiceByTheMarg
 TEST(RlRollout, WithAnUnreachableMarginItIsThePolicyWhereItsChoiceDoesNotEndTheMission) {
   const Config c = preset("tanker");
   auto pol = std::make_shared<const MlpPolicy>(random_policy(c, 22));
-  RolloutConfig rc;
-  rc.margin = 1000.0;
-  int same = 0, overruled = 0, into_a_zone = 0;
-  for (std::uint64_t seed : {1000054ULL, 1000055ULL, 1000061ULL}) {
-    Env env = started(c, seed);
-    PolicyRollout ro(pol, rc);
-    RlPlanner rl(pol, RlRole::all);
-    ro.begin_episode(5);
-    int moves = 0;
-    while (!env.done()) {
-      const int own = rl.choose(env), a = ro.choose(env);
-      if (!ends_at_once(env, own)) {
-        ASSERT_EQ(a, own) << "seed " << seed;
-        ++same;
-      } else {
-        bool any = false;
-        for (int x = 0; x < env.n_actions(); ++x) any = any || (env.valid(x) && !ends_at_once(env, x));
-        ASSERT_EQ(!ends_at_once(env, a), any) << "seed " << seed;
-        moves += a != own;
-        ++overruled;
-        into_a_zone += env.affordable(own);
+  for (const bool detours : {false, true}) {  // with detours valued, a pending decision is valued too
+    RolloutConfig rc;
+    rc.margin = 1000.0;
+    rc.detours = detours;
+    int same = 0, overruled = 0, into_a_zone = 0;
+    for (std::uint64_t seed : {1000054ULL, 1000055ULL, 1000061ULL}) {
+      Env env = started(c, seed);
+      PolicyRollout ro(pol, rc);
+      RlPlanner rl(pol, RlRole::all);
+      ro.begin_episode(5);
+      int moves = 0;
+      while (!env.done()) {
+        const int own = rl.choose(env), a = ro.choose(env);
+        if (!ends_at_once(env, own)) {
+          ASSERT_EQ(a, own) << "seed " << seed << " detours " << detours;
+          ++same;
+        } else {
+          bool any = false;
+          for (int x = 0; x < env.n_actions(); ++x) any = any || (env.valid(x) && !ends_at_once(env, x));
+          ASSERT_EQ(!ends_at_once(env, a), any) << "seed " << seed << " detours " << detours;
+          moves += a != own;
+          ++overruled;
+          into_a_zone += env.affordable(own);
+        }
+        (void)env.step(a);
       }
-      (void)env.step(a);
+      EXPECT_EQ(ro.moves(), moves);
     }
-    EXPECT_EQ(ro.moves(), moves);
+    EXPECT_GT(same, 0);
+    EXPECT_GT(overruled, 0) << "the policy's choice always fitted: the fallback was not exercised";
+    EXPECT_GT(into_a_zone, 0) << "no choice flew into a pending zone: that branch was not exercised";
   }
-  EXPECT_GT(same, 0);
-  EXPECT_GT(overruled, 0) << "the policy's choice always fitted: the fallback was not exercised";
-  EXPECT_GT(into_a_zone, 0) << "no choice flew into a pending zone: that branch was not exercised";
+}
+
+// With detours valued, an action that flies into the pending zone is never played for its value:
+// a completion values a collision like any other end of the mission (the visits made), so at the
+// end of a mission it can be the best value there is. `tanker-attn.kpol` on `tanker` test case 180,
+// trial 1, meets that at its last decision, where every valid action ends the mission at once: with
+// the flight into the zone played for its value the episode ends in a collision at 25 visits; the
+// planner plays the policy's choice, which does not fit the time left and is not flown. At every
+// decision the choice does not end the mission at once where a valid action would not.
+TEST(RlRollout, NeverFliesIntoAPendingZoneForItsValue) {
+  const Config c = preset("tanker");
+  auto pol = std::make_shared<const MlpPolicy>(
+      MlpPolicy::load(kessler_test::data_path("../models/tanker-attn.kpol")));
+  PolicyRollout ro(pol, c.rollout);
+  ASSERT_TRUE(c.rollout.detours);
+  Env env(c, catalogue());
+  const std::uint64_t hazard_seed = test_hazard_seed(180, 1);
+  env.reset(test_scenario_seed(180), hazard_seed);
+  ro.begin_episode(derive_seed(hazard_seed, Stream::planner));
+  int pending = 0;
+  while (!env.done()) {
+    const int a = ro.choose(env);
+    bool any = false;
+    for (int x = 0; x < env.n_actions(); ++x) any = any || (env.valid(x) && !ends_at_once(env, x));
+    ASSERT_EQ(!ends_at_once(env, a), any) << "step " << env.steps();
+    pending += ca_decision_pending(env);
+    (void)env.step(a);
+  }
+  EXPECT_GT(pending, 0);
+  EXPECT_EQ(env.log().collisions, 0);
+  EXPECT_NE(env.reason(), Reason::collision);
 }
 
 // The planner never sees the real future draws (MODEL.md section 8): its choice at a state does not
@@ -697,7 +772,12 @@ TEST(RlRollout, StrategyTakesTheRolloutTableAndNeedsAPolicy) {
   const auto all = strategy_names(), plain = default_strategy_names();
   EXPECT_NE(std::find(all.begin(), all.end(), "rl-rollout"), all.end());
   EXPECT_EQ(std::find(plain.begin(), plain.end(), "rl-rollout"), plain.end());
-  const Config c = config_from_toml("[rollout]\nhazard_seeds = 2\ntop = 3\nmargin = 0.25\n", "t.toml");
+  EXPECT_TRUE(Config{}.rollout.detours);
+  const Config c =
+      config_from_toml("[rollout]\nhazard_seeds = 2\ntop = 3\nmargin = 0.25\ndetours = false\n", "t.toml");
+  EXPECT_FALSE(c.rollout.detours);
+  EXPECT_FALSE(search_params(c).rollout.detours);
+  EXPECT_THROW((void)config_from_toml("[rollout]\ndetours = 1\n", "t.toml"), ConfigError);  // not a boolean
   EXPECT_EQ(c.rollout.hazard_seeds, 2);
   EXPECT_EQ(c.rollout.top, 3);
   EXPECT_EQ(c.rollout.margin, 0.25);

@@ -166,8 +166,9 @@ int run_eval(const Config& cfg, std::vector<EvalJob> jobs, const EvalOptions& op
     md.insert(
         md.size() - 1,
         fmt::format("- rl-rollout: the top {} actions valued by {} completions with hazards each, margin "
-                    "{:g} visits\n",
-                    opt.params.rollout.top, opt.params.rollout.hazard_seeds, opt.params.rollout.margin));
+                    "{:g} visits{}\n",
+                    opt.params.rollout.top, opt.params.rollout.hazard_seeds, opt.params.rollout.margin,
+                    opt.params.rollout.detours ? ", detours valued too" : ", detours not valued"));
   if (opt.params.policy &&
       std::any_of(jobs.begin(), jobs.end(), [](const EvalJob& j) { return needs_policy(j.strategy); }))
     md.insert(md.size() - 1, fmt::format("- policy: {}\n", PolicyOptions::label(opt.params.policy_source)));

@@ -161,6 +161,8 @@ void PlannerOptions::add(CLI::App* sub) {
       {"--rl-rollout-top", "rollout.top", "rl-rollout actions valued ([rollout] top)", false},
       {"--rl-rollout-margin", "rollout.margin",
        "rl-rollout visits by which the best must beat the policy's choice ([rollout] margin)", false},
+      {"--rl-rollout-detours", "rollout.detours",
+       "rl-rollout also values detours: true or false ([rollout] detours)", false},
   };
   for (const Opt& o : opts) {
     sub->add_option_function<std::string>(

@@ -355,6 +355,13 @@ std::vector<ConfigField> config_fields(Config& c) {
        1000,
        "rl-rollout: visits by which the best value must beat the policy's own choice",
        {}},
+      {"rollout",
+       "detours",
+       &ro.detours,
+       0,
+       0,
+       "rl-rollout: also value the decisions while a detour is pending (CA_Above, CA_Below, the top)",
+       {}},
   };
 }
 

@@ -128,19 +128,32 @@ int PolicyRollout::choose(const Env& env) {
   const int own = m_own.choose(env);
   // the streams are the decision's: every choose is followed by one step of the episode
   const auto decision = static_cast<std::uint64_t>(env.steps());
-  if (ca_decision_pending(env)) {
-    if (!ends_mission(env, own)) return own;
-    const int safe = safe_choice(env);  // the policy would end the mission: its best that does not
+  const bool pending = ca_decision_pending(env);
+  // the policy would end the mission at once: its best choice that does not, if there is one
+  auto fall_back = [&] {
+    const int safe = safe_choice(env);
     if (safe < 0) return own;
     ++m_moves;
     return safe;
-  }
+  };
+  if (pending && !m_c.detours) return ends_mission(env, own) ? fall_back() : own;
   hazard_completion_values(env, m_policy.get(), m_completion, m_c.hazard_seeds, m_c.top,
                            derive_seed(m_seed, decision), m_q);
+  if (pending) {
+    for (int a = env.actions().first_ca(); a < env.n_actions(); ++a)  // the detours, on the same streams
+      if (env.valid(a) && env.affordable(a))
+        m_q[a] =
+            hazard_completion_value(env, a, m_completion, m_c.hazard_seeds, derive_seed(m_seed, decision));
+    // a flight into the pending zone is never played for its value: a collision ends the mission
+    // with the visits made, which a completion values like any other ending
+    for (int a = 0; a < env.n_actions(); ++a)
+      if (std::isfinite(m_q[a]) && ends_mission(env, a)) m_q[a] = -std::numeric_limits<double>::infinity();
+  }
   int best = -1;
   for (int a = 0; a < static_cast<int>(m_q.size()); ++a)
     if (std::isfinite(m_q[a]) && (best < 0 || m_q[a] > m_q[best])) best = a;
-  if (best < 0 || best == own) return own;
+  if (best < 0) return pending && ends_mission(env, own) ? fall_back() : own;
+  if (best == own) return own;
   // an own choice that ends the mission (it is not valued) does worse than any valued action
   if (std::isfinite(m_q[own]) ? m_q[best] - m_q[own] < m_c.margin : !ends_mission(env, own)) return own;
   ++m_moves;

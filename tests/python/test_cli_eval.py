@@ -28,6 +28,7 @@ def test_bad_planner_options_are_refused_and_write_nothing(kessler_bin, tmp_path
                          (["--beam-width", "-3"], "[beam] width"),
                          (["--rl-rollout-seeds", "0"], "[rollout] hazard_seeds"),
                          (["--rl-rollout-margin", "-1"], "[rollout] margin"),
+                         (["--rl-rollout-detours", "maybe"], "--rl-rollout-detours"),
                          (["--mcts-c", "nan"], "mcts"),
                          (["--mcts-sims", "5\n[ppo]\nhidden = 1"], "--mcts-sims")]:
         out = tmp_path / "x"
@@ -70,13 +71,14 @@ def test_rl_rollout_runs_when_named_with_its_own_settings(kessler_bin, tmp_path)
     it runs with the [rollout] settings given on the command line and the summary states them."""
     out = tmp_path / "r"
     run([kessler_bin, "eval", "--preset", "tanker", "--strategies", "rl-rl,rl-rollout", "--rl-rollout-seeds", "2",
-         "--rl-rollout-top", "3", "--rl-rollout-margin", "0.5", "--cases", "1", "--trials", "1", "--quiet",
-         "--out", str(out)])
+         "--rl-rollout-top", "3", "--rl-rollout-margin", "0.5", "--rl-rollout-detours", "false", "--cases", "1",
+         "--trials", "1", "--quiet", "--out", str(out)])
     rows = list(csv.DictReader(open(out / "episodes.csv")))
     assert {r["strategy"] for r in rows} == {"rl-rl", "rl-rollout"}
     assert all(int(r["debris_visited"]) >= 10 for r in rows), rows
     summary = (out / "summary.md").read_text()
-    assert "- rl-rollout: the top 3 actions valued by 2 completions with hazards each, margin 0.5 visits" in summary
+    assert ("- rl-rollout: the top 3 actions valued by 2 completions with hazards each, margin 0.5 visits, detours "
+            "not valued") in summary
 
 
 def test_each_preset_takes_the_bundled_policy_that_fits(kessler_bin, tmp_path):

@@ -133,14 +133,18 @@ struct BeamConfig {
 };
 
 // rl-rollout: one step of policy improvement over the policy's own completions with hazards
-// (docs/learning.md, "The rollout planner"). At every decision without a pending detour the `top`
-// actions of the largest hazard-free completion values are valued again by `hazard_seeds`
-// completions of the policy with fresh hazard streams; the best of them is played where it beats
-// the policy's own choice by at least `margin` visits, the policy's choice everywhere else.
+// (docs/learning.md, "The rollout planner"). At every decision (without `detours`, every decision
+// with no pending detour) the `top` actions of the largest hazard-free completion values, and the
+// detours while one is pending, are valued again by `hazard_seeds` completions of the policy with
+// fresh hazard streams; the best of them is played where it beats the policy's own choice by at
+// least `margin` visits, the policy's choice everywhere else.
 struct RolloutConfig {
   int hazard_seeds = 4;
   int top = 8;
   double margin = 1.0;
+  // Also value the decisions while a detour is pending: CA_Above, CA_Below and the `top` Visit and
+  // Refuel actions, by the same completions with hazards, under the same margin.
+  bool detours = true;
 };
 
 struct Config {

@@ -56,13 +56,16 @@ class PolicyEvaluator : public Evaluator {
 // rollout planner"). At every decision without a pending detour it values the `top` actions of the
 // largest hazard-free completion values by `hazard_seeds` completions of the policy (rl-rl, its
 // detours included) on fresh hazard streams, derived from the episode's planner seed and the
-// decision's index, and plays the best where it beats the value of the policy's own choice by at
-// least `margin` visits. Elsewhere, and where the policy's choice is not among the `top` (it has no
-// value to compare), it plays the policy's choice, as it does while a detour is pending. Where that
+// decision's index (the episode's step count), and plays the best where it beats the value of the
+// policy's own choice by at least `margin` visits. Elsewhere, and where the policy's choice is not
+// among the `top` (it has no value to compare), it plays the policy's choice, as it does while a
+// detour is pending unless `detours` is set: then CA_Above and CA_Below join the top there, valued
+// by the same completions, and the same rule decides between them and the Visits. Where that
 // choice would end the mission at once (it does not fit the fuel or the time left, or its flight
-// meets a pending zone) it plays the best value instead, or while a detour is pending the policy's
-// most likely action that would not. The real future draws are never seen: each completion's
-// hazard stream is reseeded; a pending zone is already drawn and in the observation.
+// meets a pending zone) it plays the best value instead, or while a detour is pending (detours not
+// valued) the policy's most likely action that would not. The real future draws are never seen:
+// each completion's hazard stream is reseeded; a pending zone is already drawn and in the
+// observation.
 class PolicyRollout : public Planner {
  public:
   PolicyRollout(std::shared_ptr<const MlpPolicy> policy, const RolloutConfig& c);
