@@ -236,6 +236,7 @@ TEST(RlPlanner, GreedyActionIsTheBestValidLogitAndRolesAreRespected) {
       for (int a = 0; a < e.n_actions(); ++a)
         if (e.valid(a) && (best < 0 || lg[a] > lg[best])) best = a;
       EXPECT_EQ(all.choose(e), best);
+      EXPECT_EQ(all.last_logits(), lg);  // what rl-rollout's fallback ranks by
       const int a_seq = seq.choose(e);
       EXPECT_TRUE(e.valid(a_seq));
       bool seq_option = false;

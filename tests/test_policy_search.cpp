@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <algorithm>
 #include <filesystem>
+#include <limits>
 #include <map>
 #include <numeric>
 #include <set>
@@ -492,6 +493,8 @@ TEST(CompletionValues, WithHazardsTheTopActionsAreValuedByCompletionsThatMeetThe
           if (std::isfinite(q0[a])) ranked.push_back(a);
         std::stable_sort(ranked.begin(), ranked.end(), [&](int x, int y) { return q0[x] > q0[y]; });
         const std::set<int> kept(ranked.begin(), ranked.begin() + std::min<int>(top, ranked.size()));
+        EXPECT_EQ(top_completion_actions(q0, top),
+                  std::vector<int>(ranked.begin(), ranked.begin() + std::min<int>(top, ranked.size())));
         for (int a = 0; a < env.n_actions(); ++a) {
           if (!kept.count(a)) {
             EXPECT_FALSE(std::isfinite(q1[a])) << "action " << a;
@@ -528,6 +531,19 @@ TEST(CompletionValues, WithHazardsTheTopActionsAreValuedByCompletionsThatMeetThe
   Env env = started(on, 1000040);
   EXPECT_THROW(hazard_completion_values(env, nullptr, greedy, 0, top, 1, q), std::invalid_argument);
   EXPECT_THROW(hazard_completion_values(env, nullptr, greedy, K, 0, 1, q), std::invalid_argument);
+}
+
+// top_completion_actions, on values written by hand: the largest finite values, best first, ties in
+// action order, at most `top` of them.
+TEST(CompletionValues, TopActionsAreTheLargestValuesBestFirstTiesInActionOrder) {
+  const double no = -std::numeric_limits<double>::infinity();
+  const std::vector<double> q = {3.0, no, 5.0, 3.0, no, 7.0, 3.0};
+  EXPECT_EQ(top_completion_actions(q, 1), (std::vector<int>{5}));
+  EXPECT_EQ(top_completion_actions(q, 3), (std::vector<int>{5, 2, 0}));
+  EXPECT_EQ(top_completion_actions(q, 4), (std::vector<int>{5, 2, 0, 3}));
+  EXPECT_EQ(top_completion_actions(q, 10), (std::vector<int>{5, 2, 0, 3, 6}));
+  EXPECT_TRUE(top_completion_actions(q, 0).empty());
+  EXPECT_TRUE(top_completion_actions(std::vector<double>(4, no), 8).empty());
 }
 
 namespace {

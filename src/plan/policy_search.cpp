@@ -111,14 +111,11 @@ bool PolicyRollout::ends_mission(const Env& env, int a) {
 }
 
 int PolicyRollout::safe_choice(const Env& env) {
-  m_obs.resize(static_cast<std::size_t>(env.obs_size(m_policy->observation())));
-  m_logits.resize(static_cast<std::size_t>(env.n_actions()));
-  env.observe(m_obs.data(), m_policy->observation());
-  m_policy->logits(m_obs.data(), m_logits.data());
+  const std::vector<float>& logits = m_own.last_logits();  // m_own chose at this state
   std::vector<int> order;
   for (int a = 0; a < env.n_actions(); ++a)
     if (env.valid(a)) order.push_back(a);
-  std::stable_sort(order.begin(), order.end(), [&](int x, int y) { return m_logits[x] > m_logits[y]; });
+  std::stable_sort(order.begin(), order.end(), [&](int x, int y) { return logits[x] > logits[y]; });
   for (int a : order)
     if (!ends_mission(env, a)) return a;
   return -1;
@@ -129,6 +126,11 @@ int PolicyRollout::choose(const Env& env) {
   // the streams are the decision's: every choose is followed by one step of the episode
   const auto decision = static_cast<std::uint64_t>(env.steps());
   const bool pending = ca_decision_pending(env);
+  int own_ends = -1;  // ends_mission(env, own), computed once when needed
+  auto own_ends_mission = [&] {
+    if (own_ends < 0) own_ends = ends_mission(env, own) ? 1 : 0;
+    return own_ends == 1;
+  };
   // the policy would end the mission at once: its best choice that does not, if there is one
   auto fall_back = [&] {
     const int safe = safe_choice(env);
@@ -136,26 +138,29 @@ int PolicyRollout::choose(const Env& env) {
     ++m_moves;
     return safe;
   };
-  if (pending && !m_c.detours) return ends_mission(env, own) ? fall_back() : own;
-  hazard_completion_values(env, m_policy.get(), m_completion, m_c.hazard_seeds, m_c.top,
-                           derive_seed(m_seed, decision), m_q);
-  if (pending) {
-    for (int a = env.actions().first_ca(); a < env.n_actions(); ++a)  // the detours, on the same streams
-      if (env.valid(a) && env.affordable(a))
-        m_q[a] =
-            hazard_completion_value(env, a, m_completion, m_c.hazard_seeds, derive_seed(m_seed, decision));
+  if (pending && !m_c.detours) return own_ends_mission() ? fall_back() : own;
+  completion_values(env, m_policy.get(), m_q);
+  std::vector<int> valued = top_completion_actions(m_q, m_c.top);
+  std::fill(m_q.begin(), m_q.end(), -std::numeric_limits<double>::infinity());
+  if (pending)  // the detours join them, on the same streams
+    for (int a = env.actions().first_ca(); a < env.n_actions(); ++a)
+      if (env.valid(a) && env.affordable(a)) valued.push_back(a);
+  for (int a : valued) {
     // a flight into the pending zone is never played for its value: a collision ends the mission
     // with the visits made, which a completion values like any other ending
-    for (int a = 0; a < env.n_actions(); ++a)
-      if (std::isfinite(m_q[a]) && ends_mission(env, a)) m_q[a] = -std::numeric_limits<double>::infinity();
+    if (pending) {
+      const bool ends = a == own ? own_ends_mission() : ends_mission(env, a);
+      if (ends) continue;
+    }
+    m_q[a] = hazard_completion_value(env, a, m_completion, m_c.hazard_seeds, derive_seed(m_seed, decision));
   }
   int best = -1;
   for (int a = 0; a < static_cast<int>(m_q.size()); ++a)
     if (std::isfinite(m_q[a]) && (best < 0 || m_q[a] > m_q[best])) best = a;
-  if (best < 0) return pending && ends_mission(env, own) ? fall_back() : own;
+  if (best < 0) return pending && own_ends_mission() ? fall_back() : own;
   if (best == own) return own;
   // an own choice that ends the mission (it is not valued) does worse than any valued action
-  if (std::isfinite(m_q[own]) ? m_q[best] - m_q[own] < m_c.margin : !ends_mission(env, own)) return own;
+  if (std::isfinite(m_q[own]) ? m_q[best] - m_q[own] < m_c.margin : !own_ends_mission()) return own;
   ++m_moves;
   return best;
 }

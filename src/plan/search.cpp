@@ -353,13 +353,19 @@ void hazard_completion_values(const Env& root, const MlpPolicy* policy, Planner&
     throw std::invalid_argument(
         fmt::format("hazard_completion_values: seeds {} and top {} must be >= 1", seeds, top));
   completion_values(root, policy, q);
+  const std::vector<int> ranked = top_completion_actions(q, top);
+  std::fill(q.begin(), q.end(), -std::numeric_limits<double>::infinity());
+  for (int a : ranked) q[a] = hazard_completion_value(root, a, completion, seeds, seed);
+}
+
+std::vector<int> top_completion_actions(const std::vector<double>& q, int top) {
   std::vector<int> ranked;
   for (int a = 0; a < static_cast<int>(q.size()); ++a)
     if (std::isfinite(q[a])) ranked.push_back(a);
   std::stable_sort(ranked.begin(), ranked.end(), [&](int x, int y) { return q[x] > q[y]; });
-  if (static_cast<int>(ranked.size()) > top) ranked.resize(top);
-  std::fill(q.begin(), q.end(), -std::numeric_limits<double>::infinity());
-  for (int a : ranked) q[a] = hazard_completion_value(root, a, completion, seeds, seed);
+  if (static_cast<int>(ranked.size()) > std::max(top, 0))
+    ranked.resize(static_cast<std::size_t>(std::max(top, 0)));
+  return ranked;
 }
 
 double hazard_completion_value(const Env& root, int action, Planner& completion, int seeds,

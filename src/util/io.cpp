@@ -43,6 +43,9 @@ bool write_all(int fd, const std::string& text) {
 
 std::string errno_text() { return std::error_code(errno, std::generic_category()).message(); }
 
+// Whether the process of this id (decimal digits) still runs: this process too.
+bool process_runs(const std::string& pid) { return fs::exists("/proc/" + pid); }
+
 // Removes the temporary names "<name>.<pid>.<counter>.tmp" in dir that a writer of the same file
 // left when it was killed between giving its data a name and the rename, where that process no
 // longer runs (the test OutputSet uses for its staging folders).
@@ -59,7 +62,7 @@ void remove_stale_names(const fs::path& dir, const std::string& name) {
     const std::string pid = mid.substr(0, dot), count = dot == std::string::npos ? "" : mid.substr(dot + 1);
     if (pid.empty() || count.empty() || (pid + count).find_first_not_of("0123456789") != std::string::npos)
       continue;
-    if (fs::exists("/proc/" + pid)) continue;  // still running (this process too)
+    if (process_runs(pid)) continue;  // another thread of this process may be writing
     fs::remove(e.path(), ec);
   }
 }
@@ -131,7 +134,7 @@ void OutputSet::commit() {
     if (n.rfind(prefix, 0) != 0) continue;
     const std::string pid = n.substr(prefix.size());
     if (pid.empty() || pid.find_first_not_of("0123456789") != std::string::npos) continue;
-    if (!fs::exists("/proc/" + pid) || std::stol(pid) == ::getpid()) fs::remove_all(e.path(), ec);
+    if (!process_runs(pid) || std::stol(pid) == ::getpid()) fs::remove_all(e.path(), ec);
   }
   const fs::path staging = parent / (prefix + std::to_string(::getpid()));
   fs::remove_all(staging, ec);

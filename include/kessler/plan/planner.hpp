@@ -144,6 +144,9 @@ void completion_values(const Env& root, const MlpPolicy* policy, std::vector<dou
 // values are the hazard-free ones wherever `completion` flies as the policy_rollout (or greedy) does.
 void hazard_completion_values(const Env& root, const MlpPolicy* policy, Planner& completion, int seeds,
                               int top, std::uint64_t seed, std::vector<double>& q);
+// The actions hazard_completion_values values: the `top` of the largest hazard-free values in q
+// (completion_values' output), best first, ties in action order.
+[[nodiscard]] std::vector<int> top_completion_actions(const std::vector<double>& q, int top);
 // One action's value as hazard_completion_values computes it (the same streams): the mean visits of
 // `seeds` copies of root that fly `action` and then `completion` with hazards on.
 [[nodiscard]] double hazard_completion_value(const Env& root, int action, Planner& completion, int seeds,

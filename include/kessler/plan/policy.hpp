@@ -134,6 +134,8 @@ class RlPlanner : public Planner {
   [[nodiscard]] std::string name() const override;
   void begin_episode(std::uint64_t seed) override { m_rng.reseed(seed); }
   [[nodiscard]] int choose(const Env& env) override;
+  // The network's logits at the state of its last choose.
+  [[nodiscard]] const std::vector<float>& last_logits() const { return m_logits; }
 
  private:
   std::shared_ptr<const MlpPolicy> m_policy;

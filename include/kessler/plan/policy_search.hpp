@@ -82,11 +82,11 @@ class PolicyRollout : public Planner {
   std::uint64_t m_seed = 0;
   int m_moves = 0;
   std::vector<double> m_q;
-  std::vector<float> m_obs, m_logits;
   // Whether action a ends the mission at once: it does not fit the fuel or the time left, or its
   // flight meets a pending zone.
   bool ends_mission(const Env& env, int a);
-  // The policy's most likely valid action that does not end the mission (-1 when none).
+  // The policy's most likely valid action that does not end the mission (-1 when none), by the
+  // logits of m_own's choice at env.
   int safe_choice(const Env& env);
 };
 
