@@ -13,6 +13,7 @@
 #include "kessler/eval/evaluate.hpp"
 #include "kessler/plan/policy.hpp"
 #include "kessler/util/framed_file.hpp"
+#include "test_policies.hpp"
 
 using namespace kessler;
 namespace fs = std::filesystem;
@@ -35,19 +36,7 @@ MlpPolicy random_policy(const Config& c, bool norm_obs, std::uint64_t seed) {
   info.trained_steps = 1234;
   info.seed = seed;
   MlpPolicy p(info);
-  Rng r(seed);
-  auto fill = [&](auto& m, double s) {
-    m = m.unaryExpr([&](float) { return static_cast<float>(r.uniform(-s, s)); });
-  };
-  for (auto* net : {&p.policy_layers(), &p.value_layers()})
-    for (auto& l : *net) {
-      fill(l.w, 0.3);
-      fill(l.b, 0.1);
-    }
-  if (norm_obs) {
-    fill(p.obs_mean(), 0.2);
-    p.obs_var() = p.obs_var().unaryExpr([&](float) { return static_cast<float>(r.uniform(0.1, 2.0)); });
-  }
+  kessler_test::randomize(p, seed, norm_obs);
   return p;
 }
 

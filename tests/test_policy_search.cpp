@@ -16,6 +16,7 @@
 #include "kessler/plan/policy_search.hpp"
 #include "kessler/util/rng.hpp"
 #include "test_paths.hpp"
+#include "test_policies.hpp"
 
 using namespace kessler;
 namespace fs = std::filesystem;
@@ -36,15 +37,7 @@ MlpPolicy random_policy(const Config& c, std::uint64_t seed, const std::string& 
   info.value_target = value_target;
   info.config_toml = config_to_toml(c, true);
   MlpPolicy p(info);
-  Rng r(seed);
-  auto fill = [&](auto& m, double s) {
-    m = m.unaryExpr([&](float) { return static_cast<float>(r.uniform(-s, s)); });
-  };
-  for (auto* net : {&p.policy_layers(), &p.value_layers()})
-    for (auto& l : *net) {
-      fill(l.w, 0.3);
-      fill(l.b, 0.1);
-    }
+  kessler_test::randomize(p, seed);
   return p;
 }
 
