@@ -1,0 +1,141 @@
+// Experiment (docs/results/value-lookahead/README.md): is there a planner of about the reactive
+// policy's cost that holds some of rl-rollout's gain? At each decision the planner takes the policy's
+// own choice (rl-rl's argmax) and its K most likely other valid actions that fit the fuel and time
+// left. Each is flown one step on a copy with no new hazard drawn, and valued by the reward of that
+// step plus the value network at the state it reaches (0 where the mission ends; a flight into a
+// pending zone is left out). The planner plays the best where it beats the policy's choice by at
+// least MARGIN (in visits: the value network estimates the discounted visits still to come), and
+// the policy's choice elsewhere. Where the policy's choice does not fit the fuel or time left, the
+// best valued action is played. Episodes are `kessler eval`'s test episodes (its scenario and hazard
+// seeds). Prints rl-rl and every (K, MARGIN) variant paired with rl-rl per case, with the time per
+// decision.
+//
+// smoke: models/tanker-attn.kpol 2 1 1 0 4 1.0
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <limits>
+#include <memory>
+#include <numeric>
+#include <vector>
+#include "kessler/env/env.hpp"
+#include "kessler/eval/evaluate.hpp"
+#include "kessler/mission/config.hpp"
+#include "kessler/mission/scenario.hpp"
+#include "kessler/plan/planner.hpp"
+#include "kessler/plan/policy.hpp"
+#include "kessler/util/thread_pool.hpp"
+#include "../hazard-labels/paired.hpp"
+#include "../hazard-labels/setup.hpp"
+using namespace kessler;
+
+namespace {
+struct Variant {
+  int k = 0;  // 0: rl-rl
+  double margin = 0.0;
+};
+
+class Lookahead {
+ public:
+  explicit Lookahead(std::shared_ptr<const MlpPolicy> pol)
+      : m_pol(std::move(pol)),
+        m_obs(static_cast<std::size_t>(m_pol->info().obs_size)),
+        m_lg(static_cast<std::size_t>(m_pol->info().n_actions)) {}
+
+  int choose(const Env& env, const Variant& v) {
+    env.observe(m_obs.data(), m_pol->observation());
+    m_pol->logits(m_obs.data(), m_lg.data());
+    std::vector<int> order;
+    for (int a = 0; a < env.n_actions(); ++a)
+      if (env.valid(a)) order.push_back(a);
+    std::stable_sort(order.begin(), order.end(), [&](int x, int y) { return m_lg[x] > m_lg[y]; });
+    const int own = order.front();
+    if (v.k == 0) return own;
+    const bool own_fits = env.affordable(own);
+    double q_own = -std::numeric_limits<double>::infinity();
+    if (own_fits) q_own = q(env, own);
+    int best = -1, taken = 0;
+    double q_best = -std::numeric_limits<double>::infinity();
+    for (std::size_t i = 1; i < order.size() && taken < v.k; ++i) {
+      const int a = order[i];
+      if (!env.affordable(a)) continue;
+      ++taken;
+      const double x = q(env, a);
+      if (x > q_best) best = a, q_best = x;
+    }
+    if (best < 0) return own;
+    if (!own_fits || !std::isfinite(q_own)) return best;
+    return q_best - q_own >= v.margin ? best : own;
+  }
+
+ private:
+  std::shared_ptr<const MlpPolicy> m_pol;
+  std::vector<float> m_obs, m_lg;
+
+  // Reward of one step with no new hazard drawn, plus the value network after it; -inf for a
+  // flight into a pending zone.
+  double q(const Env& env, int a) {
+    Env x = env;
+    x.set_recording(false);
+    x.disable_hazards();
+    const StepResult r = x.step(a);
+    if (x.done())
+      return x.reason() == Reason::collision ? -std::numeric_limits<double>::infinity() : r.reward;
+    x.observe(m_obs.data(), m_pol->observation());
+    const double v = m_pol->value(m_obs.data());
+    const double cap = std::max(0.0, x.config().reward.visit) * (x.n_debris() - x.visited_count());
+    return r.reward + (std::isfinite(v) ? std::clamp(v, 0.0, cap) : 0.0);
+  }
+};
+}  // namespace
+
+int main(int argc, char** argv) {
+  auto [cfg, cat, pol] = records::tanker_setup(
+      argc, argv, 6, "lookahead POLICY CASES TRIALS THREADS FIRST K MARGIN [K MARGIN...]");
+  if (!pol->has_value()) {
+    std::fprintf(stderr, "%s: the policy has no value network\n", argv[1]);
+    return 2;
+  }
+  const int C = std::atoi(argv[2]), T = std::atoi(argv[3]), threads = std::atoi(argv[4]),
+            first = std::atoi(argv[5]);
+  std::vector<Variant> vars = {{0, 0.0}};
+  for (int i = 6; i + 1 < argc; i += 2) vars.push_back({std::atoi(argv[i]), std::atof(argv[i + 1])});
+  const int V = static_cast<int>(vars.size());
+  std::vector<double> res(static_cast<std::size_t>(C * V), 0.0), ms(static_cast<std::size_t>(C * V), 0.0),
+      decisions(static_cast<std::size_t>(C * V), 0.0);
+  ThreadPool pool(threads);
+  pool.parallel_for(C, [&](int b, int e) {
+    Env env(cfg, cat);
+    env.set_recording(false);
+    Lookahead la(pol);
+    for (int c = b; c < e; ++c)
+      for (int v = 0; v < V; ++v)
+        for (int t = 0; t < T; ++t) {
+          env.reset(test_scenario_seed(first + c), test_hazard_seed(first + c, t));
+          const std::size_t at = static_cast<std::size_t>(V * c + v);
+          while (!env.done()) {
+            const auto t0 = std::chrono::steady_clock::now();
+            const int a = la.choose(env, vars[static_cast<std::size_t>(v)]);
+            ms[at] +=
+                std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+            decisions[at] += 1.0;
+            (void)env.step(a);
+          }
+          res[at] += env.visited_count() / static_cast<double>(T);
+        }
+  });
+  std::printf("cases %d-%d x %d trials\n", first, first + C - 1, T);
+  for (int v = 0; v < V; ++v) {
+    double m = 0.0, d = 0.0;
+    for (int c = 0; c < C; ++c)
+      m += ms[static_cast<std::size_t>(V * c + v)], d += decisions[static_cast<std::size_t>(V * c + v)];
+    const records::Paired p = records::paired_with_first(res, V, C, v);
+    if (v == 0) std::printf("rl-rl: %.2f, %.3f ms per decision\n", p.mean, m / d);
+    else
+      std::printf("K = %d, margin %.2f: %.2f (paired with rl-rl %+.2f, t = %.1f), %.3f ms per decision\n",
+                  vars[static_cast<std::size_t>(v)].k, vars[static_cast<std::size_t>(v)].margin, p.mean,
+                  p.diff, p.t, m / d);
+  }
+}
