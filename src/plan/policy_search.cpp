@@ -100,7 +100,7 @@ void PolicyRollout::begin_episode(std::uint64_t seed) {
   m_own.begin_episode(seed);
 }
 
-bool PolicyRollout::ends_mission(const Env& env, int a) {
+bool ends_mission_at_once(const Env& env, int a) {
   if (!env.affordable(a)) return true;
   if (!env.any_hazard()) return false;
   Env x = env;  // a flight through a pending zone is known before it is flown
@@ -117,18 +117,18 @@ int PolicyRollout::safe_choice(const Env& env) {
     if (env.valid(a)) order.push_back(a);
   std::stable_sort(order.begin(), order.end(), [&](int x, int y) { return logits[x] > logits[y]; });
   for (int a : order)
-    if (!ends_mission(env, a)) return a;
+    if (!ends_mission_at_once(env, a)) return a;
   return -1;
 }
 
 int PolicyRollout::choose(const Env& env) {
   const int own = m_own.choose(env);
   // the streams are the decision's: every choose is followed by one step of the episode
-  const auto decision = static_cast<std::uint64_t>(env.steps());
+  const std::uint64_t streams = derive_seed(m_seed, static_cast<std::uint64_t>(env.steps()));
   const bool pending = ca_decision_pending(env);
-  int own_ends = -1;  // ends_mission(env, own), computed once when needed
+  int own_ends = -1;  // ends_mission_at_once(env, own), computed once when needed
   auto own_ends_mission = [&] {
-    if (own_ends < 0) own_ends = ends_mission(env, own) ? 1 : 0;
+    if (own_ends < 0) own_ends = ends_mission_at_once(env, own) ? 1 : 0;
     return own_ends == 1;
   };
   // the policy would end the mission at once: its best choice that does not, if there is one
@@ -149,10 +149,10 @@ int PolicyRollout::choose(const Env& env) {
     // a flight into the pending zone is never played for its value: a collision ends the mission
     // with the visits made, which a completion values like any other ending
     if (pending) {
-      const bool ends = a == own ? own_ends_mission() : ends_mission(env, a);
+      const bool ends = a == own ? own_ends_mission() : ends_mission_at_once(env, a);
       if (ends) continue;
     }
-    m_q[a] = hazard_completion_value(env, a, m_completion, m_c.hazard_seeds, derive_seed(m_seed, decision));
+    m_q[a] = hazard_completion_value(env, a, m_completion, m_c.hazard_seeds, streams);
   }
   int best = -1;
   for (int a = 0; a < static_cast<int>(m_q.size()); ++a)

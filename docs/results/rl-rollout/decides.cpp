@@ -53,17 +53,6 @@ struct Tally {
 
 int kind(const Env& env, int a) { return env.actions().is_visit(a) ? 0 : env.actions().is_refuel(a) ? 1 : 2; }
 
-// The planner's own test of an action that ends the mission at once (PolicyRollout::ends_mission).
-bool ends_at_once(const Env& env, int a) {
-  if (!env.affordable(a)) return true;
-  if (!env.any_hazard()) return false;
-  Env x = env;
-  x.set_recording(false);
-  x.disable_hazards();
-  (void)x.step(a);
-  return x.done() && x.reason() == Reason::collision;
-}
-
 double pct(long a, long b) { return b ? 100.0 * static_cast<double>(a) / static_cast<double>(b) : 0.0; }
 }  // namespace
 
@@ -94,7 +83,7 @@ int main(int argc, char** argv) {
         ++t.moves[p];
         ++t.phase_moves[phase];
         ++t.by_kind[p][kind(s, o) * KINDS + kind(s, a)];
-        if (ends_at_once(s, o)) ++t.fallback[p];
+        if (ends_mission_at_once(s, o)) ++t.fallback[p];
       };
       (void)play_episode(env, ro, derive_seed(test_hazard_seed(c, trial), Stream::planner), hooks);
       t.visited = env.visited_count();

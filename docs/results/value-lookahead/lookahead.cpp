@@ -26,6 +26,7 @@
 #include "kessler/mission/scenario.hpp"
 #include "kessler/plan/planner.hpp"
 #include "kessler/plan/policy.hpp"
+#include "kessler/plan/policy_search.hpp"
 #include "kessler/util/thread_pool.hpp"
 #include "../hazard-labels/paired.hpp"
 #include "../hazard-labels/setup.hpp"
@@ -42,7 +43,8 @@ class Lookahead {
   explicit Lookahead(std::shared_ptr<const MlpPolicy> pol)
       : m_pol(std::move(pol)),
         m_obs(static_cast<std::size_t>(m_pol->info().obs_size)),
-        m_lg(static_cast<std::size_t>(m_pol->info().n_actions)) {}
+        m_lg(static_cast<std::size_t>(m_pol->info().n_actions)),
+        m_value(m_pol, MctsConfig{}, 0.0) {}
 
   int choose(const Env& env, const Variant& v) {
     env.observe(m_obs.data(), m_pol->observation());
@@ -73,9 +75,10 @@ class Lookahead {
  private:
   std::shared_ptr<const MlpPolicy> m_pol;
   std::vector<float> m_obs, m_lg;
+  PolicyEvaluator m_value;  // its network_value: rl-mcts's leaf value at mix 0
 
-  // Reward of one step with no new hazard drawn, plus the value network after it; -inf for a
-  // flight into a pending zone.
+  // Reward of one step with no new hazard drawn, plus the value network after it (clamped as
+  // rl-mcts clamps its leaf value); -inf for a flight into a pending zone.
   double q(const Env& env, int a) {
     Env x = env;
     x.set_recording(false);
@@ -83,10 +86,7 @@ class Lookahead {
     const StepResult r = x.step(a);
     if (x.done())
       return x.reason() == Reason::collision ? -std::numeric_limits<double>::infinity() : r.reward;
-    x.observe(m_obs.data(), m_pol->observation());
-    const double v = m_pol->value(m_obs.data());
-    const double cap = std::max(0.0, x.config().reward.visit) * (x.n_debris() - x.visited_count());
-    return r.reward + (std::isfinite(v) ? std::clamp(v, 0.0, cap) : 0.0);
+    return r.reward + m_value.network_value(x);
   }
 };
 }  // namespace

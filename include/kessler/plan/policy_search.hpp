@@ -66,6 +66,11 @@ class PolicyEvaluator : public Evaluator {
 // valued) the policy's most likely action that would not. The real future draws are never seen:
 // each completion's hazard stream is reseeded; a pending zone is already drawn and in the
 // observation.
+// Whether action a ends the mission at once at env: it does not fit the fuel or the time left, or,
+// flown on a copy with no new hazard drawn (the real future draws stay unseen), it meets a zone
+// already pending.
+[[nodiscard]] bool ends_mission_at_once(const Env& env, int a);
+
 class PolicyRollout : public Planner {
  public:
   PolicyRollout(std::shared_ptr<const MlpPolicy> policy, const RolloutConfig& c);
@@ -82,9 +87,6 @@ class PolicyRollout : public Planner {
   std::uint64_t m_seed = 0;
   int m_moves = 0;
   std::vector<double> m_q;
-  // Whether action a ends the mission at once: it does not fit the fuel or the time left, or its
-  // flight meets a pending zone.
-  bool ends_mission(const Env& env, int a);
   // The policy's most likely valid action that does not end the mission (-1 when none), by the
   // logits of m_own's choice at env.
   int safe_choice(const Env& env);
