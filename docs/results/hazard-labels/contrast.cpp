@@ -25,7 +25,8 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "usage: contrast CASES TRIALS THREADS FIRST BASE FIT... -- ALPHA...\n");
     return 2;
   }
-  const int C = std::atoi(argv[1]), T = std::atoi(argv[2]), threads = std::atoi(argv[3]), first = std::atoi(argv[4]);
+  const int C = std::atoi(argv[1]), T = std::atoi(argv[2]), threads = std::atoi(argv[3]),
+            first = std::atoi(argv[4]);
   const Config cfg = preset("tanker");
   const auto cat = load_catalogue(cfg);
   std::vector<MlpPolicy> pols;
@@ -46,7 +47,8 @@ int main(int argc, char** argv) {
     Env env(cfg, cat);
     env.set_recording(false);
     std::vector<float> obs(static_cast<std::size_t>(env.obs_size()));
-    std::vector<std::vector<float>> lg(pols.size(), std::vector<float>(static_cast<std::size_t>(env.n_actions())));
+    std::vector<std::vector<float>> lg(pols.size(),
+                                       std::vector<float>(static_cast<std::size_t>(env.n_actions())));
     std::vector<double> mix(static_cast<std::size_t>(env.n_actions()));
     for (int c = b; c < e; ++c)
       for (int v = 0; v < B; ++v)
@@ -82,7 +84,8 @@ int main(int argc, char** argv) {
     }
     const records::Paired p = records::paired_with_first(res, B, C, v);
     std::printf(
-        "alpha %.2f over %d fits: %.2f, %.1f%% of decisions off the base, %.1f Refuels per episode (paired with the base %+.2f, t = %.1f)\n",
+        "alpha %.2f over %d fits: %.2f, %.1f%% of decisions off the base, %.1f Refuels per episode (paired "
+        "with the base %+.2f, t = %.1f)\n",
         alphas[v], F, p.mean, dc ? 100.0 * mv / dc : 0.0, static_cast<double>(sp) / (C * T), p.diff, p.t);
   }
 }

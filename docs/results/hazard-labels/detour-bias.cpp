@@ -22,14 +22,9 @@ int biased_choice(const Env& env, const MlpPolicy& pol, double bias, std::vector
                   std::vector<float>& lg) {
   env.observe(obs.data(), pol.observation());
   pol.logits(obs.data(), lg.data());
-  const auto& m = env.action_mask();
-  const int n = env.n_debris();
   if (ca_decision_pending(env))
-    for (int a = n + 1; a < env.n_actions(); ++a) lg[a] += static_cast<float>(bias);
-  int best = -1;
-  for (int a = 0; a < env.n_actions(); ++a)
-    if (m[a] && (best < 0 || lg[a] > lg[best])) best = a;
-  return best;
+    for (int a = env.actions().first_ca(); a < env.n_actions(); ++a) lg[a] += static_cast<float>(bias);
+  return records::masked_argmax(env, lg);
 }
 }  // namespace
 

@@ -46,11 +46,7 @@ int biased_choice(const Env& env, const MlpPolicy& pol, double bias, std::vector
   env.observe(obs.data(), pol.observation());
   pol.logits(obs.data(), lg.data());
   lg[env.actions().refuel()] += static_cast<float>(bias);
-  const auto& m = env.action_mask();
-  int best = -1;
-  for (int a = 0; a < env.n_actions(); ++a)
-    if (m[a] && (best < 0 || lg[a] > lg[best])) best = a;
-  return best;
+  return records::masked_argmax(env, lg);
 }
 }  // namespace
 

@@ -1,9 +1,11 @@
 #pragma once
 // Shared by the measuring programs here: the usage check, and the `tanker` preset, its catalogue and
-// the policy file named first on the command line.
+// the policy file named first on the command line; rl-rl's masked argmax.
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
+#include <vector>
+#include "kessler/env/env.hpp"
 #include "kessler/mission/config.hpp"
 #include "kessler/mission/scenario.hpp"
 #include "kessler/plan/policy.hpp"
@@ -27,6 +29,15 @@ inline TankerSetup tanker_setup(int argc, char** argv, int args, const char* usa
   s.cat = load_catalogue(s.cfg);
   s.pol = std::make_shared<const MlpPolicy>(MlpPolicy::load(argv[1]));
   return s;
+}
+
+// The valid action of the largest logit, the first of equal ones: rl-rl's choice.
+inline int masked_argmax(const Env& env, const std::vector<float>& lg) {
+  const auto& m = env.action_mask();
+  int best = -1;
+  for (int a = 0; a < env.n_actions(); ++a)
+    if (m[a] && (best < 0 || lg[a] > lg[best])) best = a;
+  return best;
 }
 
 }  // namespace kessler::records
