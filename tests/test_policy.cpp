@@ -116,6 +116,42 @@ TEST(Policy, FileRoundTripIsExact) {
   }
 }
 
+// Every set network ("set", "attn", "attn2": 5, 9 and 13 policy layers) saves and loads to the
+// same logits; the attention layers change them (each network differs from the one with fewer
+// attentions on the same leading weights).
+TEST(Policy, SetNetworkFilesRoundTripAndEachAttentionCounts) {
+  const Config c;
+  const Env e(c, catalogue());
+  Env env(c, catalogue());
+  env.reset(5, 5);
+  const auto obs = env.observation();
+  std::vector<float> previous;
+  for (const std::string net : {"set", "attn", "attn2"}) {
+    PolicyInfo info;
+    info.obs_size = e.obs_size();
+    info.n_actions = e.n_actions();
+    info.network = net;
+    info.global_size = e.obs_global_size();
+    info.per_debris = e.obs_per_debris_size();
+    info.set_hidden = 8;
+    info.hidden = 16;
+    info.config_toml = config_to_toml(c, true);
+    MlpPolicy p(info);
+    ASSERT_EQ(p.policy_layers().size(), set_network_layers(net)) << net;
+    kessler_test::randomize(p, 11);  // the leading layers draw the same weights in every network
+    const std::string path = temp_file(net + ".kpol");
+    p.save(path);
+    const MlpPolicy q = MlpPolicy::load(path);
+    EXPECT_EQ(q.info().network, net);
+    std::vector<float> a(e.n_actions()), b(e.n_actions());
+    p.logits(obs.data(), a.data());
+    q.logits(obs.data(), b.data());
+    EXPECT_EQ(a, b) << net;
+    if (!previous.empty()) { EXPECT_NE(a, previous) << net << " computes what the network before it does"; }
+    previous = a;
+  }
+}
+
 TEST(Policy, CorruptTruncatedAndForeignFilesAreRejected) {
   const Config c;
   const std::string path = temp_file("good.kpol");

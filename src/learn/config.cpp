@@ -29,15 +29,16 @@ std::vector<ConfigField> ppo_fields(PpoConfig& p) {
        &p.network,
        0,
        0,
-       "policy network: \"mlp\" (the paper's), \"set\" (one scorer shared by all debris) or \"attn\" (set "
-       "with self-attention over the debris), docs/learning.md",
-       {"mlp", "set", "attn"}},
+       "policy network: \"mlp\" (the paper's), \"set\" (one scorer shared by all debris), \"attn\" (set "
+       "with self-attention over the debris) or \"attn2\" (attn with a second attention after the second "
+       "layer), docs/learning.md",
+       {"mlp", "set", "attn", "attn2"}},
       {"ppo",
        "set_hidden",
        &p.set_hidden,
        1,
        4096,
-       "units of each of the two per-debris layers of the \"set\" and \"attn\" networks",
+       "units of each of the two per-debris layers of the \"set\", \"attn\" and \"attn2\" networks",
        {}},
       {"ppo",
        "hidden",

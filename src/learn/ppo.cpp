@@ -81,21 +81,25 @@ ActorCriticImpl::ActorCriticImpl(const PolicyInfo& sh, bool init) : shape(sh) {
       ortho(sr1, std::sqrt(2.0));
       ortho(sr, 0.01);
     }
-    if (sh.network == "attn") {
-      aq = register_module("aq", torch::nn::Linear(H, H));
-      ak = register_module("ak", torch::nn::Linear(H, H));
-      av = register_module("av", torch::nn::Linear(H, H));
-      ao = register_module("ao", torch::nn::Linear(H, H));
+    // each attention's residual branch starts at zero: a fresh "attn" network computes what "set"
+    // would, a fresh "attn2" what "attn" would
+    auto attention = [&](const char* suffix, torch::nn::Linear& q, torch::nn::Linear& k, torch::nn::Linear& v,
+                         torch::nn::Linear& o) {
+      q = register_module(std::string("aq") + suffix, torch::nn::Linear(H, H));
+      k = register_module(std::string("ak") + suffix, torch::nn::Linear(H, H));
+      v = register_module(std::string("av") + suffix, torch::nn::Linear(H, H));
+      o = register_module(std::string("ao") + suffix, torch::nn::Linear(H, H));
       if (init) {
-        ortho(aq, 1.0);
-        ortho(ak, 1.0);
-        ortho(av, 1.0);
-        // the residual branch starts at zero: a fresh "attn" network computes what "set" would
+        ortho(q, 1.0);
+        ortho(k, 1.0);
+        ortho(v, 1.0);
         torch::NoGradGuard ng;
-        torch::nn::init::zeros_(ao->weight);
-        torch::nn::init::zeros_(ao->bias);
+        torch::nn::init::zeros_(o->weight);
+        torch::nn::init::zeros_(o->bias);
       }
-    }
+    };
+    if (has_attention(sh.network)) attention("", aq, ak, av, ao);
+    if (sh.network == "attn2") attention("2", aq2, ak2, av2, ao2);
   } else {
     pi = register_module("pi", mlp(sh.obs_size, sh.hidden, sh.layers, sh.n_actions, init, 0.01));
   }
@@ -111,14 +115,18 @@ torch::Tensor ActorCriticImpl::policy_logits(const torch::Tensor& obs) {
   // ReLU, not tanh: this LibTorch's tanh is scalar and would dominate the B n x set_hidden layers.
   const auto shared = s1->forward(g);  // B, H
   const auto pre = s1f->forward(blocks.reshape({B * n, F})).view({B, n, -1}) + shared.unsqueeze(1);
-  auto h1 = torch::relu(pre);     // B, n, H
-  if (shape.network == "attn") {  // h1 += W_o softmax(Q K^T / sqrt H) V over the debris slots
-    const auto scores = torch::bmm(aq->forward(h1), ak->forward(h1).transpose(1, 2)) /
-                        std::sqrt(static_cast<double>(shape.set_hidden));
-    h1 = h1 + ao->forward(torch::bmm(torch::softmax(scores, 2), av->forward(h1)));
-  }
+  // h += W_o softmax(Q K^T / sqrt H) V over the debris slots (h: B, n, H)
+  const double scale = std::sqrt(static_cast<double>(shape.set_hidden));
+  auto attend = [&](const torch::Tensor& h, torch::nn::Linear& q, torch::nn::Linear& k, torch::nn::Linear& v,
+                    torch::nn::Linear& o) {
+    const auto scores = torch::bmm(q->forward(h), k->forward(h).transpose(1, 2)) / scale;
+    return h + o->forward(torch::bmm(torch::softmax(scores, 2), v->forward(h)));
+  };
+  auto h1 = torch::relu(pre);  // B, n, H
+  if (has_attention(shape.network)) h1 = attend(h1, aq, ak, av, ao);
   h1 = h1.reshape({B * n, -1});
-  const auto h2 = torch::relu(s2->forward(h1));  // B n, H
+  auto h2 = torch::relu(s2->forward(h1));  // B n, H
+  if (shape.network == "attn2") h2 = attend(h2.view({B, n, -1}), aq2, ak2, av2, ao2).reshape({B * n, -1});
   const auto lg = s3->forward(h2).view({B, n, 3});
   const auto hv = h2.view({B, n, -1});
   const auto pooled = torch::cat({g, hv.mean(1), std::get<0>(hv.max(1))}, 1);
@@ -169,11 +177,17 @@ void export_weights(ActorCritic& net, MlpPolicy& out) {
     put(net->s3, L[2]);
     put(net->sr1, L[3]);
     put(net->sr, L[4]);
-    if (net->shape.network == "attn") {
+    if (has_attention(net->shape.network)) {
       put(net->aq, L[5]);
       put(net->ak, L[6]);
       put(net->av, L[7]);
       put(net->ao, L[8]);
+    }
+    if (net->shape.network == "attn2") {
+      put(net->aq2, L[9]);
+      put(net->ak2, L[10]);
+      put(net->av2, L[11]);
+      put(net->ao2, L[12]);
     }
   } else {
     copy(linears(net->pi), out.policy_layers());
@@ -272,8 +286,6 @@ void import_weights(const MlpPolicy& policy, ActorCritic& net, const std::string
     if (!imports_into(file_network, net->shape.network))
       throw PolicyError(
           fmt::format("{}: its network is {}, this one's {}", source, file_network, net->shape.network));
-    // a "set" policy into an "attn" network: the attention's output starts at zero (same policy)
-    const bool widen = file_network != net->shape.network;
     const std::size_t want = set_network_layers(file_network);
     if (L.size() != want)
       throw PolicyError(fmt::format("{}: the {} network has {} policy layers, the file {}", source,
@@ -289,6 +301,9 @@ void import_weights(const MlpPolicy& policy, ActorCritic& net, const std::string
                       "as wide or wider, not a narrower one",
                       source, h, H));
     if (h < H) {
+      if (file_network == "attn2")
+        throw PolicyError(fmt::format("{}: an attn2 policy (set_hidden {}) does not widen into set_hidden {}",
+                                      source, h, H));
       widen_set_layers(L, net, source);
     } else {
       set(L[0].w.leftCols(G), &L[0].b, net->s1, "set 0 (global part)");
@@ -298,14 +313,29 @@ void import_weights(const MlpPolicy& policy, ActorCritic& net, const std::string
       set(L[3].w, &L[3].b, net->sr1, "refuel 0");
       set(L[4].w, &L[4].b, net->sr, "refuel 1");
     }
-    if (widen) {
-      torch::nn::init::zeros_(net->ao->weight);
-      torch::nn::init::zeros_(net->ao->bias);
-    } else if (net->shape.network == "attn" && h == H) {
-      set(L[5].w, &L[5].b, net->aq, "attention query");
-      set(L[6].w, &L[6].b, net->ak, "attention key");
-      set(L[7].w, &L[7].b, net->av, "attention value");
-      set(L[8].w, &L[8].b, net->ao, "attention output");
+    // an attention the file lacks starts with a zero output (the same policy); widen_set_layers
+    // has filled the file's first attention when it widened
+    if (has_attention(net->shape.network)) {
+      if (!has_attention(file_network)) {
+        torch::nn::init::zeros_(net->ao->weight);
+        torch::nn::init::zeros_(net->ao->bias);
+      } else if (h == H) {
+        set(L[5].w, &L[5].b, net->aq, "attention query");
+        set(L[6].w, &L[6].b, net->ak, "attention key");
+        set(L[7].w, &L[7].b, net->av, "attention value");
+        set(L[8].w, &L[8].b, net->ao, "attention output");
+      }
+    }
+    if (net->shape.network == "attn2") {
+      if (file_network != "attn2") {
+        torch::nn::init::zeros_(net->ao2->weight);
+        torch::nn::init::zeros_(net->ao2->bias);
+      } else {
+        set(L[9].w, &L[9].b, net->aq2, "second attention query");
+        set(L[10].w, &L[10].b, net->ak2, "second attention key");
+        set(L[11].w, &L[11].b, net->av2, "second attention value");
+        set(L[12].w, &L[12].b, net->ao2, "second attention output");
+      }
     }
   } else {
     copy(linears(net->pi), pol.policy_layers(), "policy");

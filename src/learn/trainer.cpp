@@ -716,7 +716,8 @@ void Trainer::fit_demonstrations(Demonstrations& d, int epochs, CloneStats& cs) 
 }
 
 // A warm start: the weights (and observation statistics) of a trained policy of the same network
-// (or a "set" policy for an "attn" network, and a narrower set_hidden for a wider one) and mission
+// (or one with fewer attention layers: "set" for "attn" or "attn2", "attn" for "attn2"; and a
+// narrower set_hidden for a wider one) and mission
 // configuration. A policy without a value network leaves the fresh value network.
 void Trainer::init_from_policy(const std::string& path) {
   const MlpPolicy pol = MlpPolicy::load(path);

@@ -49,7 +49,8 @@ MlpPolicy::MlpPolicy(const PolicyInfo& info)
     : m_info(info),
       m_observation(recorded_observation(info.config_toml)),
       m_set(is_set_network(info.network)),
-      m_attn(info.network == "attn") {
+      m_attn(has_attention(info.network)),
+      m_attn2(info.network == "attn2") {
   if (info.obs_size < 1 || info.n_actions < 1 || info.hidden < 1 || info.layers < 1)
     throw PolicyError(fmt::format("policy shape must be positive (obs {}, actions {}, hidden {}, layers {})",
                                   info.obs_size, info.n_actions, info.hidden, info.layers));
@@ -67,7 +68,7 @@ MlpPolicy::MlpPolicy(const PolicyInfo& info)
     while (m_pi.size() < set_network_layers(info.network))
       m_pi.push_back({Eigen::MatrixXf::Zero(H, H), Eigen::VectorXf::Zero(H)});
   } else {
-    throw PolicyError("unknown policy network '" + info.network + "' (known: mlp, set, attn)");
+    throw PolicyError("unknown policy network '" + info.network + "' (known: mlp, set, attn, attn2)");
   }
   if (info.value_target != "discounted" && info.value_target != "return" && info.value_target != "none")
     throw PolicyError("unknown value target '" + info.value_target + "' (known: discounted, return, none)");
@@ -95,6 +96,21 @@ float MlpPolicy::run(const std::vector<Layer>& net, Eigen::VectorXf& x, float* o
   return y[0];
 }
 
+namespace {
+// One self-attention layer over the debris columns of h (set_hidden x n), added to h:
+// h_j += W_o sum_k a(k, j) V_k + b_o.
+void attend(Eigen::MatrixXf& h, const MlpPolicy::Layer& q, const MlpPolicy::Layer& k,
+            const MlpPolicy::Layer& v, const MlpPolicy::Layer& o) {
+  const Eigen::MatrixXf Q = (q.w * h).colwise() + q.b, K = (k.w * h).colwise() + k.b,
+                        V = (v.w * h).colwise() + v.b;
+  // a(k, j): the weight of slot k in slot j's context, softmax over k (each column sums to 1)
+  Eigen::MatrixXf a = (K.transpose() * Q) / std::sqrt(static_cast<float>(h.rows()));
+  a = (a.rowwise() - a.colwise().maxCoeff()).array().exp().matrix();
+  a = a.array().rowwise() / a.colwise().sum().array();
+  h += (o.w * (V * a)).colwise() + o.b;
+}
+}  // namespace
+
 void MlpPolicy::set_logits(const Eigen::VectorXf& x, float* out) const {
   const int G = m_info.global_size, F = m_info.per_debris, n = (m_info.n_actions - 1) / 3;
   const Layer &l1 = m_pi[0], &l2 = m_pi[1], &l3 = m_pi[2], &lr1 = m_pi[3], &lr = m_pi[4];
@@ -102,17 +118,9 @@ void MlpPolicy::set_logits(const Eigen::VectorXf& x, float* out) const {
   const Eigen::VectorXf shared = l1.w.leftCols(G) * x.head(G) + l1.b;
   const Eigen::Map<const Eigen::MatrixXf> blocks(x.data() + G, F, n);
   Eigen::MatrixXf h = ((l1.w.rightCols(F) * blocks).colwise() + shared).cwiseMax(0.0f);
-  if (m_attn) {  // one self-attention layer over the debris columns
-    const Layer &q = m_pi[5], &k = m_pi[6], &v = m_pi[7], &o = m_pi[8];
-    const Eigen::MatrixXf Q = (q.w * h).colwise() + q.b, K = (k.w * h).colwise() + k.b,
-                          V = (v.w * h).colwise() + v.b;
-    // a(k, j): the weight of slot k in slot j's context, softmax over k (each column sums to 1)
-    Eigen::MatrixXf a = (K.transpose() * Q) / std::sqrt(static_cast<float>(h.rows()));
-    a = (a.rowwise() - a.colwise().maxCoeff()).array().exp().matrix();
-    a = a.array().rowwise() / a.colwise().sum().array();
-    h += (o.w * (V * a)).colwise() + o.b;
-  }
+  if (m_attn) attend(h, m_pi[5], m_pi[6], m_pi[7], m_pi[8]);
   h = ((l2.w * h).colwise() + l2.b).cwiseMax(0.0f);
+  if (m_attn2) attend(h, m_pi[9], m_pi[10], m_pi[11], m_pi[12]);
   const Eigen::MatrixXf lg = (l3.w * h).colwise() + l3.b;  // 3 x n
   Eigen::VectorXf pooled_in(G + 2 * h.rows());
   pooled_in << x.head(G), h.rowwise().mean(), h.rowwise().maxCoeff();

@@ -244,7 +244,7 @@ TEST(Export, EigenInferenceMatchesTheTorchNetwork) {
   // Two implementations of the same forward pass (LibTorch and Eigen) must agree, for every
   // network; the set networks on a real observation layout (3 debris).
   TrainConfig c = tiny();
-  for (const std::string net_name : {"mlp", "set", "attn"}) {
+  for (const std::string net_name : {"mlp", "set", "attn", "attn2"}) {
     c.ppo.network = net_name;
     const PolicyInfo shape = network_shape(c);
     ActorCritic net(shape, true);
@@ -265,7 +265,7 @@ TEST(Export, EigenInferenceMatchesTheTorchNetwork) {
       // float rounding relative to the logits (up to about 50 with these weights); the attention's
       // sharp softmax amplifies it, and LibTorch's thread split (which varies with the machine's
       // load) changes it from run to run
-      const double tol = net_name == "attn" ? 2e-4 : 2e-5;
+      const double tol = has_attention(net_name) ? 2e-4 : 2e-5;
       for (int a = 0; a < shape.n_actions; ++a) {
         const float want = logits[b][a].item<float>();
         EXPECT_NEAR(out[a], want, tol * std::max(1.0f, std::abs(want))) << net_name << " " << a;
@@ -279,7 +279,7 @@ TEST(Export, EigenInferenceMatchesTheTorchNetwork) {
 // exports to the same floats; a policy of another shape is refused, naming the layer.
 TEST(Export, ImportIsTheInverseOfExport) {
   TrainConfig c = tiny();
-  for (const std::string net_name : {"mlp", "set", "attn"}) {
+  for (const std::string net_name : {"mlp", "set", "attn", "attn2"}) {
     c.ppo.network = net_name;
     const PolicyInfo shape = network_shape(c);
     ActorCritic a(shape, true), b(shape, false);
@@ -315,7 +315,7 @@ TEST(Export, SetNetworksAreEquivariantToDebrisOrder) {
   // Swapping two debris blocks of the observation swaps their Visit and CA logits and leaves the
   // Refuel logit unchanged; with attention too (softmax attention is permutation equivariant).
   TrainConfig c = tiny();
-  for (const std::string net_name : {"set", "attn"}) {
+  for (const std::string net_name : {"set", "attn", "attn2"}) {
     c.ppo.network = net_name;
     const PolicyInfo shape = network_shape(c);
     ActorCritic net(shape, false);  // LibTorch's default init: the attention output is not zero
@@ -331,7 +331,7 @@ TEST(Export, SetNetworksAreEquivariantToDebrisOrder) {
       EXPECT_NEAR(lx[k + 1].item<float>(), ly[k + 1].item<float>(), 1e-5) << net_name;
     }
     EXPECT_NEAR(lx[n].item<float>(), ly[n].item<float>(), 1e-5) << net_name;
-    if (net_name == "attn") {  // and the attention changes the logits of a slot from the others'
+    if (has_attention(net_name)) {  // and the attention changes the logits of a slot from the others'
       auto z = x.clone();
       z.narrow(1, G + 2 * F, F).add_(1.0);  // the third debris block only
       const auto lz = net->policy_logits(z)[0];
@@ -376,6 +376,69 @@ TEST(Export, SetPolicyStartsAnAttentionNetworkAsTheSamePolicy) {
   } catch (const PolicyError& e) {
     EXPECT_NE(std::string(e.what()).find("attn.kpol: its network is attn, this one's set"), std::string::npos)
         << e.what();
+  }
+}
+
+// import_weights of a "set" or "attn" policy into an "attn2" network (init_policy): every attention
+// the file lacks starts with a zero output, so the Eigen logits of the file and of the network
+// agree; the second attention is live (the loss has a gradient on its zero output weights); an
+// "attn2" policy is refused by an "attn" network, naming both networks.
+TEST(Export, FewerAttentionsStartAnAttn2NetworkAsTheSamePolicy) {
+  for (const std::string file_net : {"set", "attn"}) {
+    TrainConfig c = tiny();
+    c.ppo.network = file_net;
+    const PolicyInfo file_shape = network_shape(c);
+    ActorCritic file_net_torch(file_shape, false);  // LibTorch's default init: a non-zero attention
+    {
+      torch::NoGradGuard ng;
+      for (auto& p : file_net_torch->parameters()) p.copy_(torch::randn_like(p) * 0.3);
+    }
+    MlpPolicy file(file_shape);
+    export_weights(file_net_torch, file);
+    c.ppo.network = "attn2";
+    const PolicyInfo shape = network_shape(c);
+    ActorCritic net(shape, false);  // non-zero attentions before the import
+    import_weights(file, net, file_net + ".kpol");
+    MlpPolicy pol(shape);
+    export_weights(net, pol);
+    ASSERT_EQ(pol.policy_layers().size(), 13u);
+    const auto x = torch::randn({4, file_shape.obs_size});
+    for (int b = 0; b < 4; ++b) {
+      const auto row = x[b].contiguous();
+      std::vector<float> want(file_shape.n_actions), got(file_shape.n_actions);
+      file.logits(row.data_ptr<float>(), want.data());
+      pol.logits(row.data_ptr<float>(), got.data());
+      for (int k = 0; k < file_shape.n_actions; ++k) EXPECT_FLOAT_EQ(got[k], want[k]) << file_net << " " << k;
+    }
+    net->zero_grad();
+    net->policy_logits(x).pow(2).sum().backward();
+    EXPECT_GT(net->ao2->weight.grad().abs().sum().item<float>(), 0.0f)
+        << file_net << ": the second attention is dead";
+  }
+  TrainConfig c = tiny();
+  c.ppo.network = "attn2";
+  const PolicyInfo shape = network_shape(c);
+  ActorCritic net(shape, true);
+  MlpPolicy pol(shape);
+  export_weights(net, pol);
+  c.ppo.network = "attn";
+  ActorCritic back(network_shape(c), false);
+  try {
+    import_weights(pol, back, "attn2.kpol");
+    ADD_FAILURE() << "an attn2 policy was imported into an attn network";
+  } catch (const PolicyError& e) {
+    EXPECT_NE(std::string(e.what()).find("attn2.kpol: its network is attn2, this one's attn"),
+              std::string::npos)
+        << e.what();
+  }
+  c.ppo.network = "attn2";
+  c.ppo.set_hidden *= 2;
+  ActorCritic wide(network_shape(c), false);
+  try {
+    import_weights(pol, wide, "attn2.kpol");
+    ADD_FAILURE() << "an attn2 policy was widened";
+  } catch (const PolicyError& e) {
+    EXPECT_NE(std::string(e.what()).find("attn2.kpol: an attn2 policy"), std::string::npos) << e.what();
   }
 }
 
@@ -1206,6 +1269,8 @@ TEST(TrainConfig, PpoTableRoundTripsAndItsErrorsNameTheKey) {
   EXPECT_NE(m.find("multiple of num_envs"), std::string::npos) << m;
   m = error("[ppo]\nnetwork = \"cnn\"\n");
   EXPECT_NE(m.find("[ppo] network"), std::string::npos) << m;
+  EXPECT_NE(m.find("attn2"), std::string::npos) << m;  // the choices are named
+  EXPECT_EQ(train_config_from_toml("[ppo]\nnetwork = \"attn2\"\n", "test.toml").ppo.network, "attn2");
   m = error("[ppo]\nlearnin_rate = 1.0\n");
   EXPECT_NE(m.find("test.toml:2: [ppo] learnin_rate: unknown key"), std::string::npos) << m;
   m = error("[hazard]\nprobability = 2.0\n");

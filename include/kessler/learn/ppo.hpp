@@ -15,7 +15,8 @@ namespace kessler::learn {
 
 // Separate policy and value networks. The value network is an MLP (`layers` x `hidden` tanh); the
 // policy is the same MLP (network "mlp", the paper's), the shared per-debris scorer ("set") or
-// that scorer with one self-attention layer over the debris ("attn"), as described at PolicyInfo.
+// that scorer with one self-attention layer over the debris ("attn") or two ("attn2"), as described
+// at PolicyInfo.
 struct ActorCriticImpl : torch::nn::Module {
   ActorCriticImpl(const PolicyInfo& shape, bool ortho_init);
   // logits [B, n_actions] (unmasked) and values [B]
@@ -25,6 +26,7 @@ struct ActorCriticImpl : torch::nn::Module {
   torch::nn::Sequential pi{nullptr}, vf{nullptr};
   torch::nn::Linear s1{nullptr}, s1f{nullptr}, s2{nullptr}, s3{nullptr}, sr1{nullptr}, sr{nullptr};  // "set"
   torch::nn::Linear aq{nullptr}, ak{nullptr}, av{nullptr}, ao{nullptr};  // "attn": query, key, value, output
+  torch::nn::Linear aq2{nullptr}, ak2{nullptr}, av2{nullptr}, ao2{nullptr};  // "attn2": the second attention
   PolicyInfo shape;
 };
 TORCH_MODULE(ActorCritic);
@@ -36,10 +38,12 @@ TORCH_MODULE(ActorCritic);
 void export_weights(ActorCritic& net, MlpPolicy& out);
 // The inverse: the network's weights from a policy of the same shape (the value network too when
 // the policy has one); throws PolicyError naming `source` and the first layer that differs. A
-// "set" policy also fills an "attn" network of its size: the attention's output layer is set to
-// zero, so the network computes the same policy and the attention is learned from there. A "set"
-// or "attn" policy also fills a network with a larger set_hidden (function-preserving widening:
-// the file's units first, the new units' outgoing weights zero); a smaller one is refused.
+// "set" policy also fills an "attn" or "attn2" network of its size, and an "attn" policy an
+// "attn2" network: the output layer of each attention the file lacks is set to zero, so the
+// network computes the same policy and the attention is learned from there. A "set" or "attn"
+// policy also fills a network with a larger set_hidden (function-preserving widening: the file's
+// units first, the new units' outgoing weights zero); a smaller one is refused, and an "attn2"
+// policy does not widen.
 void import_weights(const MlpPolicy& policy, ActorCritic& net, const std::string& source);
 
 // Masked categorical: invalid logits are set to -inf before the softmax. mask is bool [B, A].

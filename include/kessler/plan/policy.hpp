@@ -30,26 +30,34 @@ class PolicyError : public std::runtime_error {
 // logits = W3 h_j + b3; Refuel logit = w_r relu(W_r [g; mean_j h_j; max_j h_j] + b_r) + c_r.
 // "attn": the "set" scorer whose slots see each other: after the first layer, h1_j += W_o sum_k
 // a_jk (W_v h1_k + b_v) + b_o with a_j. = softmax_k((W_q h1_j + b_q) . (W_k h1_k + b_k) / sqrt H)
-// (one head, H = set_hidden). The value network is the MLP in every case.
-// The networks that score every debris slot with shared weights ("set", "attn").
+// (one head, H = set_hidden). "attn2": "attn" with a second such layer (its own W_q, W_k, W_v, W_o)
+// after the second layer, h2_j += W_o' sum_k a'_jk (W_v' h2_k + b_v') + b_o', before the heads.
+// The value network is the MLP in every case.
+// The networks that score every debris slot with shared weights ("set", "attn", "attn2").
 [[nodiscard]] inline bool is_set_network(const std::string& network) {
-  return network == "set" || network == "attn";
+  return network == "set" || network == "attn" || network == "attn2";
 }
-// The policy layers of a "set" (5) or "attn" (9) network, as policy_layers() lists them.
+// Whether a set network has the attention after its first layer ("attn", "attn2").
+[[nodiscard]] inline bool has_attention(const std::string& network) {
+  return network == "attn" || network == "attn2";
+}
+// The policy layers of a "set" (5), "attn" (9) or "attn2" (13) network, as policy_layers() lists them.
 [[nodiscard]] inline std::size_t set_network_layers(const std::string& network) {
-  return network == "attn" ? 9 : 5;
+  return network == "attn2" ? 13 : network == "attn" ? 9 : 5;
 }
 // Whether a policy file of network `file` can start a network `network`: the same network, or a
-// "set" policy for an "attn" network (the attention's output starts at zero: the same policy).
+// network with fewer attention layers for one with more ("set" for "attn" or "attn2", "attn" for
+// "attn2"): the missing attentions' outputs start at zero, so the network computes the same policy.
 [[nodiscard]] inline bool imports_into(const std::string& file, const std::string& network) {
-  return file == network || (file == "set" && network == "attn");
+  return file == network || (file == "set" && has_attention(network)) ||
+         (file == "attn" && network == "attn2");
 }
 
 struct PolicyInfo {
   int observation_version = OBSERVATION_VERSION;
   int obs_size = 0, n_actions = 0;
   std::string network = "mlp";
-  int global_size = 0, per_debris = 0, set_hidden = 64;  // "set" and "attn" only
+  int global_size = 0, per_debris = 0, set_hidden = 64;  // "set", "attn" and "attn2" only
   int hidden = 256, layers = 2;
   bool norm_obs = false;
   // What the value network predicts: "discounted" (PPO's gamma-discounted return; files written
@@ -95,7 +103,8 @@ class MlpPolicy {
   // names the file in records.
   [[nodiscard]] std::uint64_t file_fnv1a64() const { return m_file_fnv1a64; }
   // "mlp": hidden layers then the head; "set": W1, W2, W3 (3 x set_hidden), W_r, w_r (the refuel head);
-  // "attn": those of "set", then W_q, W_k, W_v, W_o
+  // "attn": those of "set", then W_q, W_k, W_v, W_o; "attn2": those of "attn", then the second
+  // attention's W_q, W_k, W_v, W_o
   std::vector<Layer>& policy_layers() { return m_pi; }
   std::vector<Layer>& value_layers() { return m_vf; }
   [[nodiscard]] const std::vector<Layer>& policy_layers() const { return m_pi; }
@@ -116,7 +125,7 @@ class MlpPolicy {
   std::vector<Layer> m_pi, m_vf;
   Eigen::VectorXf m_mean, m_var;
   std::uint64_t m_file_fnv1a64 = 0;
-  bool m_set = false, m_attn = false;  // the network, read once from m_info.network
+  bool m_set = false, m_attn = false, m_attn2 = false;  // the network, read once from m_info.network
 };
 
 // Which actions an RL planner decides among (the rest of a mode is decided by another planner).
