@@ -340,6 +340,33 @@ TEST(Export, SetNetworksAreEquivariantToDebrisOrder) {
   }
 }
 
+namespace {
+// The policy exported from a network of `shape` whose every weight is drawn from N(0, scale^2).
+MlpPolicy random_exported(const PolicyInfo& shape, double scale) {
+  ActorCritic net(shape, false);
+  {
+    torch::NoGradGuard ng;
+    for (auto& p : net->parameters()) p.copy_(torch::randn_like(p) * scale);
+  }
+  MlpPolicy pol(shape);
+  export_weights(net, pol);
+  return pol;
+}
+
+// The Eigen logits of two policies agree (to float rounding) on every row of x.
+void expect_same_logits(const MlpPolicy& want, const MlpPolicy& got, const torch::Tensor& x,
+                        const std::string& what) {
+  const int A = want.info().n_actions;
+  for (int64_t b = 0; b < x.size(0); ++b) {
+    const auto row = x[b].contiguous();
+    std::vector<float> w(A), g(A);
+    want.logits(row.data_ptr<float>(), w.data());
+    got.logits(row.data_ptr<float>(), g.data());
+    for (int k = 0; k < A; ++k) EXPECT_FLOAT_EQ(g[k], w[k]) << what << " " << k;
+  }
+}
+}  // namespace
+
 TEST(Export, SetPolicyStartsAnAttentionNetworkAsTheSamePolicy) {
   // import_weights of a "set" policy into an "attn" network (init_policy): the attention's output
   // is zeroed, so the Eigen logits of the two policies agree; an "attn" policy is refused by a
@@ -347,13 +374,7 @@ TEST(Export, SetPolicyStartsAnAttentionNetworkAsTheSamePolicy) {
   TrainConfig c = tiny();
   c.ppo.network = "set";
   const PolicyInfo set_shape = network_shape(c);
-  ActorCritic set_net(set_shape, true);
-  {
-    torch::NoGradGuard ng;
-    for (auto& p : set_net->parameters()) p.copy_(torch::randn_like(p) * 0.3);
-  }
-  MlpPolicy set_pol(set_shape);
-  export_weights(set_net, set_pol);
+  const MlpPolicy set_pol = random_exported(set_shape, 0.3);
   c.ppo.network = "attn";
   const PolicyInfo attn_shape = network_shape(c);
   ActorCritic attn_net(attn_shape, false);  // default init: a non-zero attention before the import
@@ -361,14 +382,7 @@ TEST(Export, SetPolicyStartsAnAttentionNetworkAsTheSamePolicy) {
   MlpPolicy attn_pol(attn_shape);
   export_weights(attn_net, attn_pol);
   ASSERT_EQ(attn_pol.policy_layers().size(), 9u);
-  const auto x = torch::randn({4, set_shape.obs_size});
-  for (int b = 0; b < 4; ++b) {
-    const auto row = x[b].contiguous();
-    std::vector<float> a(set_shape.n_actions), s(set_shape.n_actions);
-    set_pol.logits(row.data_ptr<float>(), s.data());
-    attn_pol.logits(row.data_ptr<float>(), a.data());
-    for (int k = 0; k < set_shape.n_actions; ++k) EXPECT_FLOAT_EQ(a[k], s[k]) << k;
-  }
+  expect_same_logits(set_pol, attn_pol, torch::randn({4, set_shape.obs_size}), "attn");
   ActorCritic back(set_shape, false);
   try {
     import_weights(attn_pol, back, "attn.kpol");
@@ -388,13 +402,7 @@ TEST(Export, FewerAttentionsStartAnAttn2NetworkAsTheSamePolicy) {
     TrainConfig c = tiny();
     c.ppo.network = file_net;
     const PolicyInfo file_shape = network_shape(c);
-    ActorCritic file_net_torch(file_shape, false);  // LibTorch's default init: a non-zero attention
-    {
-      torch::NoGradGuard ng;
-      for (auto& p : file_net_torch->parameters()) p.copy_(torch::randn_like(p) * 0.3);
-    }
-    MlpPolicy file(file_shape);
-    export_weights(file_net_torch, file);
+    const MlpPolicy file = random_exported(file_shape, 0.3);  // a non-zero attention
     c.ppo.network = "attn2";
     const PolicyInfo shape = network_shape(c);
     ActorCritic net(shape, false);  // non-zero attentions before the import
@@ -403,13 +411,7 @@ TEST(Export, FewerAttentionsStartAnAttn2NetworkAsTheSamePolicy) {
     export_weights(net, pol);
     ASSERT_EQ(pol.policy_layers().size(), 13u);
     const auto x = torch::randn({4, file_shape.obs_size});
-    for (int b = 0; b < 4; ++b) {
-      const auto row = x[b].contiguous();
-      std::vector<float> want(file_shape.n_actions), got(file_shape.n_actions);
-      file.logits(row.data_ptr<float>(), want.data());
-      pol.logits(row.data_ptr<float>(), got.data());
-      for (int k = 0; k < file_shape.n_actions; ++k) EXPECT_FLOAT_EQ(got[k], want[k]) << file_net << " " << k;
-    }
+    expect_same_logits(file, pol, x, file_net);
     net->zero_grad();
     net->policy_logits(x).pow(2).sum().backward();
     EXPECT_GT(net->ao2->weight.grad().abs().sum().item<float>(), 0.0f)
