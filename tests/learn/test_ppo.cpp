@@ -263,9 +263,10 @@ TEST(Export, EigenInferenceMatchesTheTorchNetwork) {
       std::vector<float> out(shape.n_actions);
       pol.logits(row.data_ptr<float>(), out.data());
       // float rounding relative to the logits (up to about 50 with these weights); the attention's
-      // sharp softmax amplifies it, and LibTorch's thread split (which varies with the machine's
-      // load) changes it from run to run
-      const double tol = has_attention(net_name) ? 2e-4 : 2e-5;
+      // sharp softmax amplifies it, a second attention compounds it (2.5e-4 of a logit measured in the
+      // sanitizer build), and LibTorch's thread split (which varies with the machine's load)
+      // changes it from run to run
+      const double tol = net_name == "attn2" ? 2e-3 : net_name == "attn" ? 2e-4 : 2e-5;
       for (int a = 0; a < shape.n_actions; ++a) {
         const float want = logits[b][a].item<float>();
         EXPECT_NEAR(out[a], want, tol * std::max(1.0f, std::abs(want))) << net_name << " " << a;
