@@ -4,6 +4,7 @@
 #include <fmt/core.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 
@@ -38,6 +39,13 @@ std::vector<torch::nn::Linear> linears(torch::nn::Sequential& seq) {
     if (m->as<torch::nn::LinearImpl>())
       out.push_back(torch::nn::Linear(std::dynamic_pointer_cast<torch::nn::LinearImpl>(m)));
   return out;
+}
+
+// Attention a's query, key, value and output layers (a = 0: after the first layer; 1: "attn2"'s
+// second); the policy file lists them as layers 5 + 4a to 8 + 4a.
+std::array<torch::nn::Linear*, 4> attention_layers(ActorCriticImpl& net, int a) {
+  if (a == 0) return {&net.aq, &net.ak, &net.av, &net.ao};
+  return {&net.aq2, &net.ak2, &net.av2, &net.ao2};
 }
 }  // namespace
 
@@ -177,17 +185,9 @@ void export_weights(ActorCritic& net, MlpPolicy& out) {
     put(net->s3, L[2]);
     put(net->sr1, L[3]);
     put(net->sr, L[4]);
-    if (has_attention(net->shape.network)) {
-      put(net->aq, L[5]);
-      put(net->ak, L[6]);
-      put(net->av, L[7]);
-      put(net->ao, L[8]);
-    }
-    if (net->shape.network == "attn2") {
-      put(net->aq2, L[9]);
-      put(net->ak2, L[10]);
-      put(net->av2, L[11]);
-      put(net->ao2, L[12]);
+    for (int a = 0; a < attention_count(net->shape.network); ++a) {
+      const auto lins = attention_layers(*net, a);
+      for (int k = 0; k < 4; ++k) put(*lins[k], L[5 + 4 * a + k]);
     }
   } else {
     copy(linears(net->pi), out.policy_layers());
@@ -315,26 +315,18 @@ void import_weights(const MlpPolicy& policy, ActorCritic& net, const std::string
     }
     // an attention the file lacks starts with a zero output (the same policy); widen_set_layers
     // has filled the file's first attention when it widened
-    if (has_attention(net->shape.network)) {
-      if (!has_attention(file_network)) {
-        torch::nn::init::zeros_(net->ao->weight);
-        torch::nn::init::zeros_(net->ao->bias);
+    static constexpr std::array<const char*, 4> part{"query", "key", "value", "output"};
+    for (int a = 0; a < attention_count(net->shape.network); ++a) {
+      const auto lins = attention_layers(*net, a);
+      if (a >= attention_count(file_network)) {
+        torch::nn::init::zeros_((*lins[3])->weight);
+        torch::nn::init::zeros_((*lins[3])->bias);
       } else if (h == H) {
-        set(L[5].w, &L[5].b, net->aq, "attention query");
-        set(L[6].w, &L[6].b, net->ak, "attention key");
-        set(L[7].w, &L[7].b, net->av, "attention value");
-        set(L[8].w, &L[8].b, net->ao, "attention output");
-      }
-    }
-    if (net->shape.network == "attn2") {
-      if (file_network != "attn2") {
-        torch::nn::init::zeros_(net->ao2->weight);
-        torch::nn::init::zeros_(net->ao2->bias);
-      } else {
-        set(L[9].w, &L[9].b, net->aq2, "second attention query");
-        set(L[10].w, &L[10].b, net->ak2, "second attention key");
-        set(L[11].w, &L[11].b, net->av2, "second attention value");
-        set(L[12].w, &L[12].b, net->ao2, "second attention output");
+        for (int k = 0; k < 4; ++k) {
+          const auto& layer = L[static_cast<std::size_t>(5 + 4 * a + k)];
+          set(layer.w, &layer.b, *lins[k],
+              fmt::format("{}attention {}", a ? "second " : "", part[k]).c_str());
+        }
       }
     }
   } else {

@@ -37,13 +37,16 @@ class PolicyError : public std::runtime_error {
 [[nodiscard]] inline bool is_set_network(const std::string& network) {
   return network == "set" || network == "attn" || network == "attn2";
 }
-// Whether a set network has the attention after its first layer ("attn", "attn2").
-[[nodiscard]] inline bool has_attention(const std::string& network) {
-  return network == "attn" || network == "attn2";
+// The self-attention layers of a network: "attn2" 2, "attn" 1, any other 0.
+[[nodiscard]] inline int attention_count(const std::string& network) {
+  return network == "attn2" ? 2 : network == "attn" ? 1 : 0;
 }
-// The policy layers of a "set" (5), "attn" (9) or "attn2" (13) network, as policy_layers() lists them.
+// Whether a set network has the attention after its first layer ("attn", "attn2").
+[[nodiscard]] inline bool has_attention(const std::string& network) { return attention_count(network) > 0; }
+// The policy layers of a "set" (5), "attn" (9) or "attn2" (13) network, as policy_layers() lists them:
+// the set scorer's 5, then per attention its query, key, value and output (5 + 4a to 8 + 4a).
 [[nodiscard]] inline std::size_t set_network_layers(const std::string& network) {
-  return network == "attn2" ? 13 : network == "attn" ? 9 : 5;
+  return 5 + 4 * static_cast<std::size_t>(attention_count(network));
 }
 // Whether a policy file of network `file` can start a network `network`: the same network, or a
 // network with fewer attention layers for one with more ("set" for "attn" or "attn2", "attn" for
