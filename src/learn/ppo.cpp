@@ -91,23 +91,19 @@ ActorCriticImpl::ActorCriticImpl(const PolicyInfo& sh, bool init) : shape(sh) {
     }
     // each attention's residual branch starts at zero: a fresh "attn" network computes what "set"
     // would, a fresh "attn2" what "attn" would
-    auto attention = [&](const char* suffix, torch::nn::Linear& q, torch::nn::Linear& k, torch::nn::Linear& v,
-                         torch::nn::Linear& o) {
-      q = register_module(std::string("aq") + suffix, torch::nn::Linear(H, H));
-      k = register_module(std::string("ak") + suffix, torch::nn::Linear(H, H));
-      v = register_module(std::string("av") + suffix, torch::nn::Linear(H, H));
-      o = register_module(std::string("ao") + suffix, torch::nn::Linear(H, H));
+    auto attention = [&](int a) {
+      const auto layers = attention_layers(*this, a);
+      const char* names[4] = {"aq", "ak", "av", "ao"};
+      for (int i = 0; i < 4; ++i)
+        *layers[i] = register_module(names[i] + std::string(a == 0 ? "" : "2"), torch::nn::Linear(H, H));
       if (init) {
-        ortho(q, 1.0);
-        ortho(k, 1.0);
-        ortho(v, 1.0);
+        for (int i = 0; i < 3; ++i) ortho(*layers[i], 1.0);  // query, key, value
         torch::NoGradGuard ng;
-        torch::nn::init::zeros_(o->weight);
-        torch::nn::init::zeros_(o->bias);
+        torch::nn::init::zeros_((*layers[3])->weight);
+        torch::nn::init::zeros_((*layers[3])->bias);
       }
     };
-    if (has_attention(sh.network)) attention("", aq, ak, av, ao);
-    if (sh.network == "attn2") attention("2", aq2, ak2, av2, ao2);
+    for (int a = 0; a < attention_count(sh.network); ++a) attention(a);
   } else {
     pi = register_module("pi", mlp(sh.obs_size, sh.hidden, sh.layers, sh.n_actions, init, 0.01));
   }
