@@ -161,6 +161,13 @@ std::vector<ConfigField> ppo_fields(PpoConfig& p) {
        "starts an \"attn\" network, a smaller set_hidden a larger one); \"\": fresh",
        {}},
       {"ppo", "checkpoint_every", &p.checkpoint_every, 1, 1000000, "updates between checkpoints", {}},
+      {"ppo",
+       "keep_policies",
+       &p.keep_policies,
+       0,
+       0,
+       "also keep each checkpoint's policy as policies/policy-STEP.kpol in the run folder (weight averages)",
+       {}},
       {"ppo", "eval_every", &p.eval_every, 0, 1000000, "updates between validation evaluations (0: off)", {}},
       {"ppo", "eval_cases", &p.eval_cases, 1, 100000, "validation scenarios (seeds 2,000,000 + case)", {}},
   };

@@ -987,7 +987,12 @@ TrainSummary Trainer::run() {
   auto checkpoint = [&] {
     if (m_rank != 0) return;  // the root writes the run's files
     save_checkpoint((dir / "checkpoint.kckpt").string());
-    export_policy().save((dir / "policy.kpol").string());
+    const MlpPolicy pol = export_policy();
+    pol.save((dir / "policy.kpol").string());
+    if (p.keep_policies) {
+      fs::create_directories(dir / "policies");
+      pol.save((dir / "policies" / fmt::format("policy-{}.kpol", m_step)).string());
+    }
     write_progress();
   };
   if (clone_now)

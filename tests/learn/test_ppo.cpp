@@ -629,6 +629,27 @@ TEST(Trainer, WritesProgressWithTheStableMetricNames) {
   EXPECT_EQ(std::count(val.begin(), val.end(), '\n'), 3);  // header + updates 2 and 4
   EXPECT_TRUE(fs::exists(dir + "/config.toml"));
   EXPECT_NO_THROW(MlpPolicy::load(dir + "/policy.kpol").check_compatible(c, "policy.kpol"));
+  EXPECT_FALSE(fs::exists(dir + "/policies"));  // keep_policies is off by default
+}
+
+// [ppo] keep_policies: every checkpoint's policy stays in policies/ under its step; the last is
+// policy.kpol itself, byte for byte, and an earlier one is another network.
+TEST(Trainer, KeepPoliciesKeepsEachCheckpointsPolicyUnderItsStep) {
+  const std::string dir = fresh_dir("keep");
+  TrainConfig c = tiny();
+  c.ppo.checkpoint_every = 2;
+  c.ppo.keep_policies = true;
+  Trainer t(c, options(dir, 256));
+  (void)t.run();  // 4 updates of 64 steps: checkpoints after updates 2 and 4
+  std::vector<std::string> kept;
+  for (const auto& e : fs::directory_iterator(dir + "/policies"))
+    kept.push_back(e.path().filename().string());
+  std::sort(kept.begin(), kept.end());
+  EXPECT_EQ(kept, (std::vector<std::string>{"policy-128.kpol", "policy-256.kpol"}));
+  EXPECT_EQ(read(dir + "/policies/policy-256.kpol"), read(dir + "/policy.kpol"));
+  const MlpPolicy first = MlpPolicy::load(dir + "/policies/policy-128.kpol");
+  EXPECT_EQ(first.info().trained_steps, 128);
+  EXPECT_NE(read(dir + "/policies/policy-128.kpol"), read(dir + "/policy.kpol"));
 }
 
 TEST(Checkpoint, RoundTripResumeAndRefusals) {

@@ -68,6 +68,9 @@ struct PpoConfig {
   double bc_margin = 0.0;
   std::string init_policy;    // start from this .kpol's weights ("": fresh initialisation)
   int checkpoint_every = 50;  // updates between checkpoints
+  // Also keep each checkpoint's policy as policies/policy-STEP.kpol in the run folder (weight
+  // averages of a run's checkpoints, docs/learning.md).
+  bool keep_policies = false;
   int eval_every = 50;        // updates between validation evaluations (0: off)
   int eval_cases = 20;        // validation scenarios (seeds 2,000,000 + case)
 };
