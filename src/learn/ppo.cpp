@@ -121,16 +121,16 @@ torch::Tensor ActorCriticImpl::policy_logits(const torch::Tensor& obs) {
   const auto pre = s1f->forward(blocks.reshape({B * n, F})).view({B, n, -1}) + shared.unsqueeze(1);
   // h += W_o softmax(Q K^T / sqrt H) V over the debris slots (h: B, n, H)
   const double scale = std::sqrt(static_cast<double>(shape.set_hidden));
-  auto attend = [&](const torch::Tensor& h, torch::nn::Linear& q, torch::nn::Linear& k, torch::nn::Linear& v,
-                    torch::nn::Linear& o) {
-    const auto scores = torch::bmm(q->forward(h), k->forward(h).transpose(1, 2)) / scale;
-    return h + o->forward(torch::bmm(torch::softmax(scores, 2), v->forward(h)));
+  auto attend = [&](const torch::Tensor& h, int a) {
+    const auto [q, k, v, o] = attention_layers(*this, a);
+    const auto scores = torch::bmm((*q)->forward(h), (*k)->forward(h).transpose(1, 2)) / scale;
+    return h + (*o)->forward(torch::bmm(torch::softmax(scores, 2), (*v)->forward(h)));
   };
   auto h1 = torch::relu(pre);  // B, n, H
-  if (has_attention(shape.network)) h1 = attend(h1, aq, ak, av, ao);
+  if (has_attention(shape.network)) h1 = attend(h1, 0);
   h1 = h1.reshape({B * n, -1});
   auto h2 = torch::relu(s2->forward(h1));  // B n, H
-  if (shape.network == "attn2") h2 = attend(h2.view({B, n, -1}), aq2, ak2, av2, ao2).reshape({B * n, -1});
+  if (shape.network == "attn2") h2 = attend(h2.view({B, n, -1}), 1).reshape({B * n, -1});
   const auto lg = s3->forward(h2).view({B, n, 3});
   const auto hv = h2.view({B, n, -1});
   const auto pooled = torch::cat({g, hv.mean(1), std::get<0>(hv.max(1))}, 1);
