@@ -844,15 +844,20 @@ void Trainer::load_checkpoint(const std::string& path) {
     return CheckpointError(fmt::format("{}: not a valid checkpoint: {}", path, why));
   };
   try {
-    // the recorded configuration resolved by this build (a key added since takes its default)
+    // the recorded configuration resolved by this build (a key added since takes its default);
+    // keep_policies only writes more files, so a resume may turn it on or off
     std::string cfg = h.at("config").get<std::string>();
     try {
-      cfg = train_config_to_toml(train_config_from_toml(cfg, path + " (recorded configuration)"));
+      TrainConfig recorded = train_config_from_toml(cfg, path + " (recorded configuration)");
+      recorded.ppo.keep_policies = m_config.ppo.keep_policies;
+      cfg = train_config_to_toml(recorded);
     } catch (const ConfigError&) {
       // a key this build no longer knows: compare the text as recorded
     }
-    if (cfg != train_config_to_toml(m_config))
-      throw bad("it was written with another configuration than this run's config.toml");
+    const std::string now = train_config_to_toml(m_config);
+    if (cfg != now)
+      throw bad("it was written with another configuration than this run's config.toml (" +
+                first_difference(cfg, now, "the checkpoint", "config.toml") + ")");
     const auto mean = h.at("obs_mean").get<std::vector<double>>();
     const auto var = h.at("obs_var").get<std::vector<double>>();
     if (mean.size() != m_obs_stat.mean.size() || var.size() != mean.size())

@@ -652,6 +652,50 @@ TEST(Trainer, KeepPoliciesKeepsEachCheckpointsPolicyUnderItsStep) {
   EXPECT_NE(read(dir + "/policies/policy-128.kpol"), read(dir + "/policy.kpol"));
 }
 
+// keep_policies only writes more files: a resume may turn it on in the run's config.toml. Any other
+// edit of that file is refused, naming the key that changed.
+TEST(Checkpoint, ResumeMayTurnOnKeepPoliciesAndNamesAnyOtherChange) {
+  const std::string dir = fresh_dir("keep-resume");
+  TrainConfig c = tiny();
+  c.ppo.checkpoint_every = 2;
+  Trainer a(c, options(dir, 128));
+  (void)a.run();
+  EXPECT_FALSE(fs::exists(dir + "/policies"));
+  const std::string cfg = dir + "/config.toml";
+  const std::string as_run = read(cfg);
+  auto write_config = [&](const TrainConfig& x) {
+    std::ofstream(cfg, std::ios::trunc) << train_config_to_toml(x);
+  };
+  TrainOptions o = options(dir, 256);
+  o.resume = true;
+
+  // another learning rate: refused before anything is written, the key named
+  TrainConfig edited = load_train_config(cfg);
+  edited.ppo.learning_rate *= 2;
+  write_config(edited);
+  try {
+    Trainer t(TrainConfig{}, o);
+    ADD_FAILURE() << "resumed with another learning rate";
+  } catch (const CheckpointError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("another configuration"), std::string::npos) << m;
+    EXPECT_NE(m.find("[ppo]"), std::string::npos) << m;
+    EXPECT_NE(m.find("learning_rate"), std::string::npos) << m;
+  }
+
+  // keep_policies turned on: the run goes on and keeps the checkpoints written from now on
+  std::ofstream(cfg, std::ios::trunc) << as_run;
+  TrainConfig keep = load_train_config(cfg);
+  keep.ppo.keep_policies = true;
+  write_config(keep);
+  Trainer b(TrainConfig{}, o);
+  EXPECT_EQ(b.global_step(), 128);
+  (void)b.run();
+  EXPECT_EQ(b.global_step(), 256);
+  EXPECT_FALSE(fs::exists(dir + "/policies/policy-128.kpol"));  // written before the key was on
+  EXPECT_EQ(read(dir + "/policies/policy-256.kpol"), read(dir + "/policy.kpol"));
+}
+
 TEST(Checkpoint, RoundTripResumeAndRefusals) {
   const std::string dir = fresh_dir("ckpt");
   Trainer a(tiny(), options(dir, 128));
