@@ -2,6 +2,10 @@
 
 #include <fmt/core.h>
 
+#include <algorithm>
+#include <type_traits>
+#include <variant>
+
 namespace kessler {
 
 std::vector<ConfigField> ppo_fields(PpoConfig& p) {
@@ -171,6 +175,26 @@ std::vector<ConfigField> ppo_fields(PpoConfig& p) {
       {"ppo", "eval_every", &p.eval_every, 0, 1000000, "updates between validation evaluations (0: off)", {}},
       {"ppo", "eval_cases", &p.eval_cases, 1, 100000, "validation scenarios (seeds 2,000,000 + case)", {}},
   };
+}
+
+const std::vector<std::string>& ppo_output_keys() {
+  static const std::vector<std::string> keys{"checkpoint_every", "keep_policies", "eval_every", "eval_cases"};
+  return keys;
+}
+
+void adopt_output_keys(PpoConfig& to, const PpoConfig& from) {
+  PpoConfig source = from;
+  auto dst = ppo_fields(to);
+  const auto src = ppo_fields(source);
+  const auto& keys = ppo_output_keys();
+  for (std::size_t i = 0; i < dst.size(); ++i) {
+    if (std::find(keys.begin(), keys.end(), dst[i].key) == keys.end()) continue;
+    std::visit(
+        [](auto* d, auto* s) {
+          if constexpr (std::is_same_v<decltype(d), decltype(s)>) *d = *s;
+        },
+        dst[i].value, src[i].value);
+  }
 }
 
 std::vector<ConfigField> expert_fields(ExpertConfig& e) {

@@ -845,11 +845,12 @@ void Trainer::load_checkpoint(const std::string& path) {
   };
   try {
     // the recorded configuration resolved by this build (a key added since takes its default);
-    // keep_policies only writes more files, so a resume may turn it on or off
+    // the output keys only decide which files are written and what is validated, so a resume may
+    // change them
     std::string cfg = h.at("config").get<std::string>();
     try {
       TrainConfig recorded = train_config_from_toml(cfg, path + " (recorded configuration)");
-      recorded.ppo.keep_policies = m_config.ppo.keep_policies;
+      adopt_output_keys(recorded.ppo, m_config.ppo);
       cfg = train_config_to_toml(recorded);
     } catch (const ConfigError&) {
       // a key this build no longer knows: compare the text as recorded

@@ -696,6 +696,57 @@ TEST(Checkpoint, ResumeMayTurnOnKeepPoliciesAndNamesAnyOtherChange) {
   EXPECT_EQ(read(dir + "/policies/policy-256.kpol"), read(dir + "/policy.kpol"));
 }
 
+// The output keys decide only which files a run writes and what it validates. Two runs that
+// differ only in them, each resumed with them changed again, train the same network byte for
+// byte, and each validates and keeps policies on its own schedule (tiny(): 64 steps an update).
+TEST(Checkpoint, ResumeMayChangeTheOutputKeysAndTrainsTheSame) {
+  PpoConfig probe;
+  std::vector<std::string> names;
+  for (const auto& f : ppo_fields(probe)) names.push_back(f.key);
+  for (const auto& k : ppo_output_keys())
+    EXPECT_NE(std::find(names.begin(), names.end(), k), names.end()) << k << " is not a [ppo] key";
+
+  struct Keys {
+    int checkpoint_every, eval_every, eval_cases;
+    bool keep_policies;
+  };
+  auto run = [](const std::string& dir, Keys first, Keys second) {
+    TrainConfig c = tiny();
+    c.ppo.checkpoint_every = first.checkpoint_every;
+    c.ppo.eval_every = first.eval_every;
+    c.ppo.eval_cases = first.eval_cases;
+    c.ppo.keep_policies = first.keep_policies;
+    Trainer a(c, options(dir, 256));
+    (void)a.run();
+    const std::string cfg = dir + "/config.toml";
+    TrainConfig edited = load_train_config(cfg);
+    edited.ppo.checkpoint_every = second.checkpoint_every;
+    edited.ppo.eval_every = second.eval_every;
+    edited.ppo.eval_cases = second.eval_cases;
+    edited.ppo.keep_policies = second.keep_policies;
+    std::ofstream(cfg, std::ios::trunc) << train_config_to_toml(edited);
+    TrainOptions o = options(dir, 512);
+    o.resume = true;
+    Trainer b(TrainConfig{}, o);  // accepted: only output keys differ from the checkpoint's
+    EXPECT_EQ(b.global_step(), 256);
+    (void)b.run();
+    EXPECT_EQ(b.global_step(), 512);
+    return read(dir + "/policy.kpol");
+  };
+  const std::string da = fresh_dir("output-keys-a"), db = fresh_dir("output-keys-b");
+  const std::string a = run(da, {4, 0, 2, false}, {4, 0, 2, false});
+  const std::string b = run(db, {1, 1, 2, true}, {3, 2, 5, false});
+  EXPECT_FALSE(a.empty());
+  EXPECT_EQ(a, b);
+  // b validated after updates 1-4 and then 6 and 8 (header + 6 rows), and kept the policies of
+  // its first part only
+  const std::string v = read(db + "/validation.csv");
+  EXPECT_EQ(std::count(v.begin(), v.end(), '\n'), 7) << v;
+  EXPECT_TRUE(fs::exists(db + "/policies/policy-256.kpol"));
+  EXPECT_FALSE(fs::exists(db + "/policies/policy-384.kpol"));
+  EXPECT_FALSE(fs::exists(da + "/policies"));
+}
+
 TEST(Checkpoint, RoundTripResumeAndRefusals) {
   const std::string dir = fresh_dir("ckpt");
   Trainer a(tiny(), options(dir, 128));

@@ -105,6 +105,11 @@ struct TrainConfig : Config {
 
 std::vector<ConfigField> ppo_fields(PpoConfig& p);
 std::vector<ConfigField> expert_fields(ExpertConfig& e);
+// The [ppo] keys that decide only which files a run writes and what it validates, never what it
+// trains (checkpoint_every, keep_policies, eval_every, eval_cases): a resume may change them.
+[[nodiscard]] const std::vector<std::string>& ppo_output_keys();
+// `to` with the output keys (ppo_output_keys) of `from`; every other key stays as it was.
+void adopt_output_keys(PpoConfig& to, const PpoConfig& from);
 // The tables of the learning layer ([ppo], [expert]).
 [[nodiscard]] std::vector<std::string> learning_tables();
 // Cross-field checks of [ppo]; throws ConfigError naming the source.
