@@ -1,6 +1,7 @@
 """kessler eval / plan / report through the command line: planner options, --first-case, and a report
 folder whose name a shell would misread."""
 import csv
+import pathlib
 import subprocess
 
 
@@ -94,6 +95,22 @@ def test_each_preset_takes_the_bundled_policy_that_fits(kessler_bin, tmp_path):
     p = run([kessler_bin, "eval", "--config", str(cfg), "--strategies", "rl-rl", "--cases", "1", "--trials", "1",
              "--quiet", "--out", str(tmp_path / "o")], ok=False)
     assert p.returncode != 0 and "paper-dagger.kpol" in p.stderr and "dv_max_kms" in p.stderr, p.stderr
+
+
+def test_bundled_gamma1_policy_replays_its_record(kessler_bin, tmp_path):
+    """models/tanker-gamma1.kpol (passed with --policy; not a default) fits the tanker preset, and its
+    rl-rl, rl-greedy and greedy-rl episodes of cases 0-1, trial 0 repeat those of its record
+    (docs/results/attention/tanker-gamma1-chain-stage3-swa14-6M-rl-greedy-test.csv, 10 trials per case)."""
+    root = pathlib.Path(__file__).resolve().parents[2]
+    out = tmp_path / "g1"
+    run([kessler_bin, "eval", "--preset", "tanker", "--policy", str(root / "models" / "tanker-gamma1.kpol"),
+         "--strategies", "rl-rl,rl-greedy,greedy-rl", "--cases", "2", "--trials", "1", "--quiet", "--out", str(out)])
+    key = lambda r: (r["strategy"], r["case"], r["trial"])
+    got = {key(r): (r["hazard_seed"], r["debris_visited"], r["refuels"]) for r in csv.DictReader(open(out / "episodes.csv"))}
+    record = root / "docs" / "results" / "attention" / "tanker-gamma1-chain-stage3-swa14-6M-rl-greedy-test.csv"
+    want = {key(r): (r["hazard_seed"], r["debris_visited"], r["refuels"]) for r in csv.DictReader(open(record))
+            if key(r) in got}
+    assert len(got) == 6 and got == want, (got, want)
 
 
 def test_tanker_preset_runs_the_protocol(kessler_bin, tmp_path):
