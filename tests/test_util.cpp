@@ -103,6 +103,28 @@ TEST(WriteAtomic, RemovesTheTemporaryNamesOfKilledWritersOfTheSameFile) {
   fs::remove_all(dir);
 }
 
+// The output folder's check before an evaluation's work: it passes on a folder that can be written
+// and leaves it as it was (no name of any kind: a kill during the check cannot leave one either,
+// since the file it creates is unnamed), and it fails naming the folder where no file can be made.
+TEST(CheckWritableFolder, LeavesNothingAndNamesAFolderThatCannotBeWritten) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / "kessler_writable_folder_test";
+  fs::remove_all(dir);
+  fs::create_directories(dir / "ok");
+  for (int k = 0; k < 3; ++k) check_writable_folder((dir / "ok").string());
+  EXPECT_TRUE(fs::is_empty(dir / "ok"));
+  for (const fs::path& bad : {dir / "missing", dir / "file"}) {
+    if (bad.filename() == "file") std::ofstream(bad) << "not a folder";
+    try {
+      check_writable_folder(bad.string());
+      ADD_FAILURE() << bad << " was taken as writable";
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find(bad.string()), std::string::npos) << e.what();
+    }
+  }
+  fs::remove_all(dir);
+}
+
 TEST(Fnv1a64, KnownVectors) {
   // Reference values of the FNV-1a 64-bit hash (Fowler, Noll, Vo; the published test vectors).
   EXPECT_EQ(fnv1a64("", 0), 0xcbf29ce484222325ULL);

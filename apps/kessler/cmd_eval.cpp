@@ -91,8 +91,7 @@ void check_writable(const std::string& out_dir, bool force) {
   if (ec || !fs::is_directory(out_dir))
     throw std::runtime_error(
         fmt::format("--out: cannot create the folder '{}'{}", out_dir, ec ? ": " + ec.message() : ""));
-  write_atomic((fs::path(out_dir) / ".write-test").string(), "");
-  fs::remove(fs::path(out_dir) / ".write-test", ec);
+  check_writable_folder(out_dir);
 }
 
 // The bounds of `dir` (kessler bound) for the evaluation's cases, checked before any work: the same
