@@ -65,7 +65,7 @@ void PolicyOptions::add(CLI::App* sub) {
   sub->add_option(
       "--policy", file,
       "Trained policy (.kpol) for the RL strategies [default: the bundled policy trained for the "
-      "configuration: models/paper-dagger.kpol, models/tanker-attn.kpol or models/coplanar-depot.kpol]");
+      "configuration: models/paper-dagger.kpol, models/tanker-gamma1.kpol or models/coplanar-depot.kpol]");
   sub->add_flag("--rl-sample", sample,
                 "RL planners sample from the masked policy instead of taking its most likely action");
 }
@@ -73,7 +73,7 @@ void PolicyOptions::add(CLI::App* sub) {
 namespace {
 // The bundled policies, one per preset it was trained for (models/README.md); the first is the
 // default and the one a configuration that none fits is compared with.
-constexpr const char* BUNDLED[] = {"paper-dagger.kpol", "tanker-attn.kpol", "coplanar-depot.kpol"};
+constexpr const char* BUNDLED[] = {"paper-dagger.kpol", "tanker-gamma1.kpol", "coplanar-depot.kpol"};
 std::string bundled_path(const char* name) { return kessler::data_path(std::string("../models/") + name); }
 }  // namespace
 

@@ -376,8 +376,9 @@ Config preset(const std::string& name) {
   }
   if (name == "tanker") {
     c.depot.refuel = "tanker";
-    // rl-mcts's completions are three times longer here (docs/learning.md): fewer simulations
-    c.mcts.rl_simulations = 60;
+    // rl-mcts's completions are three times longer here (docs/learning.md): fewer simulations,
+    // 40 to stay within 50 ms a decision with the default tanker-gamma1.kpol's longer missions
+    c.mcts.rl_simulations = 40;
     return c;
   }
   throw ConfigError(fmt::format("unknown preset '{}' (known: {})", name, fmt::join(preset_names(), ", ")));

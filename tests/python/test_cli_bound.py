@@ -150,8 +150,8 @@ def test_bound_best_from_names_the_policy(kessler_bin, tmp_path):
     out = tmp_path / "b"
     run([kessler_bin, "bound", "--preset", "tanker", "--cases", "1", "--time-limit", "2", "--quiet",
          "--best-from", "rl-rl", "--out", str(out)])
-    kpol = pathlib.Path(__file__).resolve().parents[2] / "models" / "tanker-attn.kpol"
-    policy = f"policy: models/tanker-attn.kpol (bundled) (fnv1a64 {fnv1a64(kpol.read_bytes()):016x})"
+    kpol = pathlib.Path(__file__).resolve().parents[2] / "models" / "tanker-gamma1.kpol"
+    policy = f"policy: models/tanker-gamma1.kpol (bundled) (fnv1a64 {fnv1a64(kpol.read_bytes()):016x})"
     assert (out / "best_from.txt").read_text() == f"strategies: rl-rl\n{policy}\n"
     assert f"best known missions also from (best_from.txt): strategies: rl-rl; {policy}\n" in (
         out / "bounds.md").read_text()
