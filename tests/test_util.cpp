@@ -106,20 +106,23 @@ TEST(WriteAtomic, RemovesTheTemporaryNamesOfKilledWritersOfTheSameFile) {
 // The output folder's check before an evaluation's work: it passes on a folder that can be written
 // and leaves it as it was (no name of any kind: a kill during the check cannot leave one either,
 // since the file it creates is unnamed), and it fails naming the folder where no file can be made.
+// The same holds for the named probe it falls back to where the file system lacks O_TMPFILE.
 TEST(CheckWritableFolder, LeavesNothingAndNamesAFolderThatCannotBeWritten) {
   namespace fs = std::filesystem;
   const fs::path dir = fs::temp_directory_path() / "kessler_writable_folder_test";
   fs::remove_all(dir);
   fs::create_directories(dir / "ok");
-  for (int k = 0; k < 3; ++k) check_writable_folder((dir / "ok").string());
-  EXPECT_TRUE(fs::is_empty(dir / "ok"));
-  for (const fs::path& bad : {dir / "missing", dir / "file"}) {
-    if (bad.filename() == "file") std::ofstream(bad) << "not a folder";
-    try {
-      check_writable_folder(bad.string());
-      ADD_FAILURE() << bad << " was taken as writable";
-    } catch (const std::runtime_error& e) {
-      EXPECT_NE(std::string(e.what()).find(bad.string()), std::string::npos) << e.what();
+  std::ofstream(dir / "file") << "not a folder";
+  for (const bool unnamed_first : {true, false}) {  // false: the named probe, the fallback
+    for (int k = 0; k < 3; ++k) check_writable_folder((dir / "ok").string(), unnamed_first);
+    EXPECT_TRUE(fs::is_empty(dir / "ok")) << unnamed_first;
+    for (const fs::path& bad : {dir / "missing", dir / "file"}) {
+      try {
+        check_writable_folder(bad.string(), unnamed_first);
+        ADD_FAILURE() << bad << " was taken as writable (unnamed_first " << unnamed_first << ")";
+      } catch (const std::runtime_error& e) {
+        EXPECT_NE(std::string(e.what()).find(bad.string()), std::string::npos) << e.what();
+      }
     }
   }
   fs::remove_all(dir);

@@ -61,21 +61,23 @@ std::string& command_line() {
   return s;
 }
 
-void PolicyOptions::add(CLI::App* sub) {
-  sub->add_option(
-      "--policy", file,
-      "Trained policy (.kpol) for the RL strategies [default: the bundled policy trained for the "
-      "configuration: models/paper-dagger.kpol, models/tanker-gamma1.kpol or models/coplanar-depot.kpol]");
-  sub->add_flag("--rl-sample", sample,
-                "RL planners sample from the masked policy instead of taking its most likely action");
-}
-
 namespace {
 // The bundled policies, one per preset it was trained for (models/README.md); the first is the
 // default and the one a configuration that none fits is compared with.
 constexpr const char* BUNDLED[] = {"paper-dagger.kpol", "tanker-gamma1.kpol", "coplanar-depot.kpol"};
 std::string bundled_path(const char* name) { return kessler::data_path(std::string("../models/") + name); }
 }  // namespace
+
+void PolicyOptions::add(CLI::App* sub) {
+  std::vector<std::string> names;
+  for (const char* name : BUNDLED) names.push_back(fmt::format("models/{}", name));
+  sub->add_option("--policy", file,
+                  fmt::format("Trained policy (.kpol) for the RL strategies [default: the bundled policy "
+                              "trained for the configuration: {}]",
+                              fmt::join(names, ", ")));
+  sub->add_flag("--rl-sample", sample,
+                "RL planners sample from the masked policy instead of taking its most likely action");
+}
 
 std::string PolicyOptions::bundled() { return bundled_path(BUNDLED[0]); }
 

@@ -113,14 +113,16 @@ void write_atomic(const std::string& path, const std::string& text) {
   remove_stale_names(dir, p.filename().string());
 }
 
-void check_writable_folder(const std::string& dir) {
-  const int fd = ::open(dir.c_str(), O_TMPFILE | O_WRONLY | O_CLOEXEC, 0644);
-  if (fd >= 0) {
-    ::close(fd);
-    return;
+void check_writable_folder(const std::string& dir, bool unnamed_first) {
+  if (unnamed_first) {
+    const int fd = ::open(dir.c_str(), O_TMPFILE | O_WRONLY | O_CLOEXEC, 0644);
+    if (fd >= 0) {
+      ::close(fd);
+      return;
+    }
+    if (errno != EOPNOTSUPP && errno != EISDIR && errno != EINVAL)
+      throw std::runtime_error("cannot write in '" + dir + "': " + errno_text());
   }
-  if (errno != EOPNOTSUPP && errno != EISDIR && errno != EINVAL)
-    throw std::runtime_error("cannot write in '" + dir + "': " + errno_text());
   const fs::path probe = fs::path(dir) / (".write-test" + unique_suffix() + ".tmp");
   const int named = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
   if (named < 0) throw std::runtime_error("cannot write '" + probe.string() + "': " + errno_text());

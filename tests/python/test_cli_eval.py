@@ -97,40 +97,41 @@ def test_each_preset_takes_the_bundled_policy_that_fits(kessler_bin, tmp_path):
     assert p.returncode != 0 and "paper-dagger.kpol" in p.stderr and "dv_max_kms" in p.stderr, p.stderr
 
 
+def assert_replays_record(out, record, episodes, cols):
+    """The episodes.csv in out holds `episodes` rows, and each equals in cols the row of the same
+    strategy, case and trial in docs/results/<record>."""
+    root = pathlib.Path(__file__).resolve().parents[2]
+    key = lambda r: (r["strategy"], r["case"], r["trial"])
+    got = {key(r): tuple(r[c] for c in cols) for r in csv.DictReader(open(out / "episodes.csv"))}
+    want = {key(r): tuple(r[c] for c in cols) for r in csv.DictReader(open(root / "docs" / "results" / record))
+            if key(r) in got}
+    assert len(got) == episodes and got == want, (got, want)
+
+
 def test_bundled_tanker_policy_replays_its_record(kessler_bin, tmp_path):
     """The tanker default, models/tanker-gamma1.kpol, taken without --policy, fits the tanker preset, and
     its rl-rl, rl-greedy and greedy-rl episodes of cases 0-1, trial 0 repeat those of its record
     (docs/results/attention/tanker-gamma1-chain-stage3-swa14-6M-rl-greedy-test.csv, 10 trials per case,
     evaluated with --policy before it became the default)."""
-    root = pathlib.Path(__file__).resolve().parents[2]
     out = tmp_path / "g1"
     run([kessler_bin, "eval", "--preset", "tanker",
          "--strategies", "rl-rl,rl-greedy,greedy-rl", "--cases", "2", "--trials", "1", "--quiet", "--out", str(out)])
     assert "- policy: models/tanker-gamma1.kpol (bundled)" in (out / "summary.md").read_text()
-    key = lambda r: (r["strategy"], r["case"], r["trial"])
-    got = {key(r): (r["hazard_seed"], r["debris_visited"], r["refuels"]) for r in csv.DictReader(open(out / "episodes.csv"))}
-    record = root / "docs" / "results" / "attention" / "tanker-gamma1-chain-stage3-swa14-6M-rl-greedy-test.csv"
-    want = {key(r): (r["hazard_seed"], r["debris_visited"], r["refuels"]) for r in csv.DictReader(open(record))
-            if key(r) in got}
-    assert len(got) == 6 and got == want, (got, want)
+    assert_replays_record(out, "attention/tanker-gamma1-chain-stage3-swa14-6M-rl-greedy-test.csv", 6,
+                          ("hazard_seed", "debris_visited", "refuels"))
 
 
 def test_tanker_rl_mcts_defaults_replay_their_record(kessler_bin, tmp_path):
     """rl-mcts on --preset tanker with no planner option (models/tanker-gamma1.kpol, the preset's 40
     simulations) repeats case 0, trial 0 of its record (docs/results/rl-mcts-best/tanker-gamma1-test.csv,
     made with --policy and --rl-mcts-sims 40)."""
-    root = pathlib.Path(__file__).resolve().parents[2]
     out = tmp_path / "m"
     run([kessler_bin, "eval", "--preset", "tanker", "--strategies", "rl-mcts", "--cases", "1", "--trials", "1",
          "--quiet", "--out", str(out)])
     summary = (out / "summary.md").read_text()
     assert "- rl-mcts: 40 simulations" in summary and "- policy: models/tanker-gamma1.kpol (bundled)" in summary
-    key = lambda r: (r["strategy"], r["case"], r["trial"])
-    cols = ("hazard_seed", "debris_visited", "refuels", "decisions", "reason")
-    got = {key(r): tuple(r[c] for c in cols) for r in csv.DictReader(open(out / "episodes.csv"))}
-    record = root / "docs" / "results" / "rl-mcts-best" / "tanker-gamma1-test.csv"
-    want = {key(r): tuple(r[c] for c in cols) for r in csv.DictReader(open(record)) if key(r) in got}
-    assert len(got) == 1 and got == want, (got, want)
+    assert_replays_record(out, "rl-mcts-best/tanker-gamma1-test.csv", 1,
+                          ("hazard_seed", "debris_visited", "refuels", "decisions", "reason"))
 
 
 def test_tanker_preset_runs_the_protocol(kessler_bin, tmp_path):

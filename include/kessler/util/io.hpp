@@ -21,8 +21,9 @@ void write_atomic(const std::string& path, const std::string& text);
 // Throws std::runtime_error naming dir and the reason when a file cannot be created in the folder
 // dir. It creates an unnamed file (O_TMPFILE) and closes it, so a kill at any moment leaves
 // nothing behind; where the file system lacks O_TMPFILE it writes and removes a file named after
-// the process (write_atomic's temporary names).
-void check_writable_folder(const std::string& dir);
+// the process (write_atomic's temporary names). unnamed_first = false takes that named probe
+// alone (the tests exercise the fallback with it).
+void check_writable_folder(const std::string& dir, bool unnamed_first = true);
 
 // A set of result files that replaces the results of a folder as a whole: the files are written
 // into a hidden sibling folder (`.NAME.staging-PID`) which is then exchanged with the folder in
