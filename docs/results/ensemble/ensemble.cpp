@@ -96,7 +96,8 @@ int main(int argc, char** argv) {
   vars.push_back({Rule::logprob, 0, "ensemble, mean log-probability"});
   vars.push_back({Rule::prob, 0, "ensemble, mean probability"});
   const int V = static_cast<int>(vars.size());
-  std::vector<double> res(static_cast<std::size_t>(C * V), 0.0), ms(res.size(), 0.0), decisions(res.size(), 0.0);
+  std::vector<double> res(static_cast<std::size_t>(C * V), 0.0), ms(res.size(), 0.0),
+      decisions(res.size(), 0.0);
   ThreadPool pool(threads);
   pool.parallel_for(C, [&](int b, int e) {
     Env env(cfg, cat);
