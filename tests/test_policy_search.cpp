@@ -394,7 +394,7 @@ TEST(RlBeam, StrategyNeedsAPolicyAndIsNotInTheDefaultList) {
   const auto all = strategy_names(), plain = default_strategy_names();
   EXPECT_NE(std::find(all.begin(), all.end(), "rl-beam"), all.end());
   EXPECT_EQ(std::find(plain.begin(), plain.end(), "rl-beam"), plain.end());
-  EXPECT_EQ(all.size(), plain.size() + 2);  // rl-beam and rl-rollout
+  EXPECT_EQ(all.size(), plain.size() + 3);  // rl-beam, rl-rollout and rl-lookahead
   // its own width and depth ([beam] rl_width, rl_depth); beam's stay beam's
   BeamConfig bc;
   bc.rl_width = 33;
@@ -810,4 +810,148 @@ TEST(RlRollout, StrategyTakesTheRolloutTableAndNeedsAPolicy) {
   EXPECT_EQ(planner->name(), "rl-rollout");
   Env env = started(Config{}, 1000059);
   EXPECT_TRUE(env.valid(planner->choose(env)));
+}
+
+// rl-lookahead is a strategy of its own: it needs a policy with a value network (refused naming the
+// file otherwise), `kessler eval` runs it only when named, and it takes the [lookahead] table, whose
+// out-of-range values are refused naming the key.
+TEST(RlLookahead, StrategyTakesTheLookaheadTableAndNeedsAValueNetwork) {
+  StrategyParams p;
+  EXPECT_TRUE(needs_policy("rl-lookahead"));
+  EXPECT_THROW((void)make_planner("rl-lookahead", p), std::invalid_argument);
+  const auto all = strategy_names(), plain = default_strategy_names();
+  EXPECT_NE(std::find(all.begin(), all.end(), "rl-lookahead"), all.end());
+  EXPECT_EQ(std::find(plain.begin(), plain.end(), "rl-lookahead"), plain.end());
+  EXPECT_EQ(LookaheadConfig{}.top, 1);
+  EXPECT_EQ(LookaheadConfig{}.depth, 5);
+  EXPECT_EQ(LookaheadConfig{}.margin, 0.25);
+  const Config c = config_from_toml("[lookahead]\ntop = 3\ndepth = 7\nmargin = 0.5\n", "t.toml");
+  EXPECT_EQ(search_params(c).lookahead.top, 3);
+  EXPECT_EQ(search_params(c).lookahead.depth, 7);
+  EXPECT_EQ(search_params(c).lookahead.margin, 0.5);
+  for (const char* bad : {"[lookahead]\ndepth = 0\n", "[lookahead]\ntop = -1\n", "[lookahead]\nmargin = -1\n"}) {
+    try {
+      (void)config_from_toml(bad, "t.toml");
+      ADD_FAILURE() << bad << " accepted";
+    } catch (const ConfigError& e) {
+      const std::string key = std::string(bad).substr(12, std::string(bad).find(' ') - 12);
+      EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
+    }
+  }
+  EXPECT_THROW((void)config_from_toml("[lookahead]\nwidth = 2\n", "t.toml"), ConfigError);  // unknown key
+  p.policy = std::make_shared<const MlpPolicy>(random_policy(Config{}, 13, "none"));
+  p.policy_source = "novalue.kpol";
+  try {
+    (void)make_planner("rl-lookahead", p);
+    ADD_FAILURE() << "a policy without a value network was taken";
+  } catch (const PolicyError& e) {
+    EXPECT_NE(std::string(e.what()).find("novalue.kpol"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("value network"), std::string::npos) << e.what();
+  }
+  p.policy = std::make_shared<const MlpPolicy>(random_policy(Config{}, 13));
+  EXPECT_EQ(make_planner("rl-lookahead", p)->name(), "rl-lookahead");
+}
+
+// Where the depth reaches the mission's end, an action's value is the policy's hazard-free
+// completion after it: completion_values (search.cpp, rl-beam's and rl-rollout's ranking) computes
+// the same by its own code (as the mission's visits: those made so far plus the rewards to come,
+// one a visit here). Checked for every affordable Visit and Refuel at the states of a trained
+// policy's episode without a pending detour.
+TEST(RlLookahead, AtFullDepthTheValuesAreThePolicysHazardFreeCompletions) {
+  const Config c;
+  auto pol = std::make_shared<const MlpPolicy>(trained_policy());
+  LookaheadConfig lc;
+  lc.depth = 100000;
+  PolicyLookahead la(pol, lc);
+  RlPlanner rl(pol, RlRole::all);
+  Env env = started(c, 1000052);
+  std::vector<double> q;
+  int checked = 0;
+  while (!env.done()) {
+    if (!ca_decision_pending(env)) {
+      completion_values(env, pol.get(), q);
+      for (int a = 0; a <= env.actions().refuel(); ++a)
+        if (env.valid(a) && env.affordable(a)) {
+          // completion_values counts the whole mission's visits, action_value the rewards to come
+          EXPECT_DOUBLE_EQ(env.visited_count() + la.action_value(env, a), q[a])
+              << "action " << a << " at step " << env.steps();
+          ++checked;
+        }
+    }
+    (void)env.step(rl.choose(env));
+  }
+  EXPECT_GT(checked, 50);
+}
+
+// rl-lookahead plays the rule its header states, recomputed here at every state of its own
+// episodes: the policy's choice, its `top` most likely other valid affordable actions (ties in
+// action order), the best of those played where it beats the policy's choice by the margin or
+// where that choice does not fit; each value is action_value's (checked above at full depth; a
+// flight into a pending zone is valued -infinity). The episodes must contain both branches.
+TEST(RlLookahead, PlaysTheBestOfTheTopOnlyWhereItBeatsThePolicysChoiceByTheMargin) {
+  const Config c;
+  auto pol = std::make_shared<const MlpPolicy>(trained_policy());
+  LookaheadConfig lc;
+  lc.top = 2;
+  lc.depth = 3;
+  lc.margin = 0.25;
+  PolicyLookahead la(pol, lc), values(pol, lc);
+  RlPlanner own(pol, RlRole::all);
+  int moved = 0, kept = 0, zones = 0;
+  for (std::uint64_t seed = 1000050; seed < 1000054; ++seed) {
+    Env env = started(c, seed);
+    la.begin_episode(seed);
+    int moves = 0;
+    while (!env.done()) {
+      const int mine = own.choose(env);
+      std::vector<int> order;
+      for (int a = 0; a < env.n_actions(); ++a)
+        if (a != mine && env.valid(a) && env.affordable(a)) order.push_back(a);
+      const auto& lg = own.last_logits();
+      std::stable_sort(order.begin(), order.end(), [&](int x, int y) { return lg[x] > lg[y]; });
+      if (order.size() > 2) order.resize(2);
+      int want = mine, best = -1;
+      double qb = -std::numeric_limits<double>::infinity();
+      for (int a : order) {
+        const double v = values.action_value(env, a);
+        if (ends_at_once(env, a)) {
+          EXPECT_EQ(v, -std::numeric_limits<double>::infinity());
+          ++zones;
+        }
+        if (v > qb) best = a, qb = v;
+      }
+      const double qm =
+          env.affordable(mine) ? values.action_value(env, mine) : -std::numeric_limits<double>::infinity();
+      if (best >= 0 && (!std::isfinite(qm) || qb - qm >= lc.margin)) want = best;
+      const int a = la.choose(env);
+      ASSERT_EQ(a, want) << "seed " << seed << " step " << env.steps();
+      (a == mine ? kept : moved) += 1;
+      moves += a != mine;
+      (void)env.step(a);
+    }
+    EXPECT_EQ(la.moves(), moves) << "seed " << seed;
+  }
+  EXPECT_GT(moved, 0) << "the rule never moved: the test would not see a wrong move";
+  EXPECT_GT(kept, moved) << "the margin kept no choice of the policy's";
+  RecordProperty("flights_into_a_zone", zones);
+}
+
+// With no other action valued (top 0) rl-lookahead is rl-rl, episode for episode; and it is
+// deterministic: the same episode twice gives the same mission.
+TEST(RlLookahead, WithTopZeroItIsTheReactivePolicyAndItRepeatsItsEpisodes) {
+  const Config c = preset("tanker");
+  auto pol = std::make_shared<const MlpPolicy>(random_policy(c, 22));
+  LookaheadConfig none;
+  none.top = 0;
+  for (std::uint64_t seed : {1000054ULL, 1000061ULL}) {
+    PolicyLookahead la(pol, none), la1(pol, LookaheadConfig{});
+    RlPlanner rl(pol, RlRole::all);
+    Env a = started(c, seed), b = started(c, seed), x = started(c, seed), y = started(c, seed);
+    (void)play_episode(a, la, 3);
+    (void)play_episode(b, rl, 3);
+    EXPECT_EQ(a.log().mission_string(), b.log().mission_string()) << seed;
+    (void)play_episode(x, la1, 3);
+    (void)play_episode(y, la1, 3);
+    EXPECT_EQ(x.log().mission_string(), y.log().mission_string()) << seed;
+  }
 }

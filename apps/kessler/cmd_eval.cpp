@@ -168,6 +168,12 @@ int run_eval(const Config& cfg, std::vector<EvalJob> jobs, const EvalOptions& op
                     "{:g} visits{}\n",
                     opt.params.rollout.top, opt.params.rollout.hazard_seeds, opt.params.rollout.margin,
                     opt.params.rollout.detours ? ", detours valued too" : ", detours not valued"));
+  if (std::any_of(jobs.begin(), jobs.end(), [](const EvalJob& j) { return j.strategy == "rl-lookahead"; }))
+    md.insert(md.size() - 1,
+              fmt::format("- rl-lookahead: the policy's choice and its {} most likely other affordable {}, each "
+                          "flown {} steps with no new hazard, then the value network; margin {:g} visits\n",
+                          opt.params.lookahead.top, opt.params.lookahead.top == 1 ? "action" : "actions",
+                          opt.params.lookahead.depth, opt.params.lookahead.margin));
   if (opt.params.policy &&
       std::any_of(jobs.begin(), jobs.end(), [](const EvalJob& j) { return needs_policy(j.strategy); }))
     md.insert(md.size() - 1, fmt::format("- policy: {}\n", PolicyOptions::label(opt.params.policy_source)));
@@ -272,10 +278,11 @@ void add_eval_command(CLI::App& app) {
   auto* sub = app.add_subcommand("eval", "Run the evaluation protocol: strategies x test cases x trials");
   a->config.add(sub);
   a->policy.add(sub);
-  sub->add_option("--strategies", a->strategies,
-                  fmt::format("Comma-separated: {} [default: all eight when a policy is available, "
-                              "else the four non-learned ones; rl-beam and rl-rollout only when named]",
-                              fmt::join(strategy_names(), ", ")));
+  sub->add_option(
+      "--strategies", a->strategies,
+      fmt::format("Comma-separated: {} [default: all eight when a policy is available, "
+                  "else the four non-learned ones; rl-beam, rl-rollout and rl-lookahead only when named]",
+                  fmt::join(strategy_names(), ", ")));
   sub->add_option("--cases", a->cases, "Test cases (scenario seeds), at most 100 in the protocol")
       ->capture_default_str()
       ->check(CLI::Range(1, 100000));

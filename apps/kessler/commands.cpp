@@ -165,6 +165,12 @@ void PlannerOptions::add(CLI::App* sub) {
        "rl-rollout visits by which the best must beat the policy's choice ([rollout] margin)", false},
       {"--rl-rollout-detours", "rollout.detours",
        "rl-rollout also values detours: true or false ([rollout] detours)", false},
+      {"--rl-lookahead-top", "lookahead.top",
+       "rl-lookahead: other actions valued beside the policy's choice ([lookahead] top)", false},
+      {"--rl-lookahead-depth", "lookahead.depth",
+       "rl-lookahead: steps flown per valued action before the value network ([lookahead] depth)", false},
+      {"--rl-lookahead-margin", "lookahead.margin",
+       "rl-lookahead: visits by which the best must beat the policy's choice ([lookahead] margin)", false},
   };
   for (const Opt& o : opts) {
     sub->add_option_function<std::string>(

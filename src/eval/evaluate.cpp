@@ -32,6 +32,7 @@ std::vector<std::string> strategy_names() {
   auto all = default_strategy_names();
   all.emplace_back("rl-beam");
   all.emplace_back("rl-rollout");
+  all.emplace_back("rl-lookahead");
   return all;
 }
 
@@ -49,6 +50,7 @@ std::unique_ptr<Planner> make_planner(const std::string& s, const StrategyParams
     if (s == "rl-mcts") return make_rl_mcts(p.policy, p.mcts, p.policy_source);
     if (s == "rl-beam") return std::make_unique<BeamSearch>(rl_beam_params(p.beam), p.policy);
     if (s == "rl-rollout") return std::make_unique<PolicyRollout>(p.policy, p.rollout);
+    if (s == "rl-lookahead") return std::make_unique<PolicyLookahead>(p.policy, p.lookahead, p.policy_source);
     if (s == "rl-greedy")
       return std::make_unique<Mode>(s, std::make_unique<RlPlanner>(p.policy, RlRole::sequence, p.rl_sample),
                                     std::make_unique<GreedyCA>());
@@ -68,7 +70,7 @@ BeamParams rl_beam_params(const BeamConfig& c) {
 
 bool needs_policy(const std::string& s) {
   return s == "rl-rl" || s == "rl-greedy" || s == "greedy-rl" || s == "rl-mcts" || s == "rl-beam" ||
-         s == "rl-rollout";
+         s == "rl-rollout" || s == "rl-lookahead";
 }
 
 std::uint64_t test_scenario_seed(int c) { return TEST_SEED_BASE + static_cast<std::uint64_t>(c); }

@@ -25,6 +25,7 @@ std::vector<ConfigField> config_fields(Config& c) {
   auto& m = c.mcts;
   auto& bm = c.beam;
   auto& ro = c.rollout;
+  auto& la = c.lookahead;
   return {
       {"scenario",
        "source",
@@ -362,6 +363,28 @@ std::vector<ConfigField> config_fields(Config& c) {
        0,
        "rl-rollout: also value the decisions while a detour is pending (CA_Above, CA_Below, the top)",
        {}},
+      {"lookahead",
+       "top",
+       &la.top,
+       0,
+       100000,
+       "rl-lookahead: the policy's most likely other affordable actions valued beside its own choice",
+       {}},
+      {"lookahead",
+       "depth",
+       &la.depth,
+       1,
+       100000,
+       "rl-lookahead: steps flown per valued action (the action, then the policy's) before the value "
+       "network",
+       {}},
+      {"lookahead",
+       "margin",
+       &la.margin,
+       0,
+       1000,
+       "rl-lookahead: visits by which the best value must beat the policy's own choice",
+       {}},
   };
 }
 
@@ -616,7 +639,7 @@ std::string fields_to_toml(const std::vector<ConfigField>& fields, const std::ve
 
 std::string config_to_toml(const Config& cc, bool mission_only) {
   Config c = cc;
-  const std::vector<std::string> planners = {"mcts", "beam", "rollout"};
+  const std::vector<std::string> planners = {"mcts", "beam", "rollout", "lookahead"};
   return "# Kessler mission configuration (units in the key names; see docs/model.md)\n" +
          fields_to_toml(config_fields(c), mission_only ? planners : std::vector<std::string>{});
 }

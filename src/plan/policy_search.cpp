@@ -8,6 +8,19 @@
 
 namespace kessler {
 
+namespace {
+std::shared_ptr<const MlpPolicy> with_value(std::shared_ptr<const MlpPolicy> policy,
+                                            const std::string& strategy, const std::string& source) {
+  if (!policy) throw PolicyError(fmt::format("{} needs a trained policy (--policy FILE)", strategy));
+  if (!policy->has_value())
+    throw PolicyError(
+        fmt::format("{}: {} needs a policy with a value network; this one has none "
+                    "(value_target \"none\")",
+                    source, strategy));
+  return policy;
+}
+}  // namespace
+
 PolicyEvaluator::PolicyEvaluator(std::shared_ptr<const MlpPolicy> policy, const MctsConfig& c,
                                  double value_mix)
     : m_policy(std::move(policy)),
@@ -74,12 +87,7 @@ MctsParams rl_mcts_params(const MctsConfig& c) {
 
 std::unique_ptr<Mcts> make_rl_mcts(std::shared_ptr<const MlpPolicy> policy, const MctsConfig& c,
                                    const std::string& source) {
-  if (!policy) throw PolicyError("rl-mcts needs a trained policy (--policy FILE)");
-  if (!policy->has_value())
-    throw PolicyError(
-        fmt::format("{}: rl-mcts needs a policy with a value network; this one has none "
-                    "(value_target \"none\")",
-                    source));
+  policy = with_value(std::move(policy), "rl-mcts", source);
   auto m =
       std::make_unique<Mcts>(rl_mcts_params(c), std::make_unique<PolicyEvaluator>(policy, c, c.rl_value_mix));
   m->set_name("rl-mcts");
@@ -161,6 +169,58 @@ int PolicyRollout::choose(const Env& env) {
   if (best == own) return own;
   // an own choice that ends the mission (it is not valued) does worse than any valued action
   if (std::isfinite(m_q[own]) ? m_q[best] - m_q[own] < m_c.margin : !own_ends_mission()) return own;
+  ++m_moves;
+  return best;
+}
+
+PolicyLookahead::PolicyLookahead(std::shared_ptr<const MlpPolicy> policy, const LookaheadConfig& c,
+                                 const std::string& source)
+    : m_policy(with_value(std::move(policy), "rl-lookahead", source)),
+      m_c(c),
+      m_own(m_policy, RlRole::all),
+      m_value(m_policy, MctsConfig{}, 0.0),
+      m_obs(static_cast<std::size_t>(m_policy->info().obs_size)),
+      m_logits(static_cast<std::size_t>(m_policy->info().n_actions)) {
+  if (c.top < 0 || c.depth < 1 || !(c.margin >= 0.0))
+    throw std::invalid_argument(fmt::format(
+        "rl-lookahead: top {} must be >= 0, depth {} >= 1, margin {} >= 0", c.top, c.depth, c.margin));
+}
+
+void PolicyLookahead::begin_episode(std::uint64_t seed) {
+  m_moves = 0;
+  m_own.begin_episode(seed);
+}
+
+double PolicyLookahead::action_value(const Env& env, int a) {
+  Env x = env;
+  x.set_recording(false);
+  x.disable_hazards();  // no new draw: the real future ones stay unseen
+  const double first = x.step(a).reward;
+  if (x.done()) return x.reason() == Reason::collision ? -std::numeric_limits<double>::infinity() : first;
+  double ret = first;
+  if (m_c.depth > 1) ret += policy_rollout(x, *m_policy, m_obs, m_logits, m_c.depth - 1);
+  return x.done() || !any_affordable(x) ? ret : ret + m_value.network_value(x);
+}
+
+int PolicyLookahead::choose(const Env& env) {
+  const int own = m_own.choose(env);
+  if (m_c.top == 0 && env.affordable(own)) return own;  // nothing else to value
+  const std::vector<float>& logits = m_own.last_logits();
+  m_order.clear();
+  for (int a = 0; a < env.n_actions(); ++a)
+    if (a != own && env.valid(a) && env.affordable(a)) m_order.push_back(a);
+  std::stable_sort(m_order.begin(), m_order.end(), [&](int x, int y) { return logits[x] > logits[y]; });
+  if (m_order.size() > static_cast<std::size_t>(m_c.top)) m_order.resize(static_cast<std::size_t>(m_c.top));
+  const double q_own =
+      env.affordable(own) ? action_value(env, own) : -std::numeric_limits<double>::infinity();
+  int best = -1;
+  double q_best = -std::numeric_limits<double>::infinity();
+  for (int a : m_order) {
+    const double q = action_value(env, a);
+    if (q > q_best) best = a, q_best = q;
+  }
+  if (best < 0) return own;
+  if (std::isfinite(q_own) && q_best - q_own < m_c.margin) return own;
   ++m_moves;
   return best;
 }

@@ -30,6 +30,8 @@ def test_bad_planner_options_are_refused_and_write_nothing(kessler_bin, tmp_path
                          (["--rl-rollout-seeds", "0"], "[rollout] hazard_seeds"),
                          (["--rl-rollout-margin", "-1"], "[rollout] margin"),
                          (["--rl-rollout-detours", "maybe"], "--rl-rollout-detours"),
+                         (["--rl-lookahead-depth", "0"], "[lookahead] depth"),
+                         (["--rl-lookahead-margin", "-1"], "[lookahead] margin"),
                          (["--mcts-c", "nan"], "mcts"),
                          (["--mcts-sims", "5\n[ppo]\nhidden = 1"], "--mcts-sims")]:
         out = tmp_path / "x"
@@ -132,6 +134,28 @@ def test_tanker_rl_mcts_defaults_replay_their_record(kessler_bin, tmp_path):
     assert "- rl-mcts: 40 simulations" in summary and "- policy: models/tanker-gamma1.kpol (bundled)" in summary
     assert_replays_record(out, "rl-mcts-best/tanker-gamma1-test.csv", 1,
                           ("hazard_seed", "debris_visited", "refuels", "decisions", "reason"))
+
+
+def test_rl_lookahead_runs_when_named_and_its_defaults_replay_their_record(kessler_bin, tmp_path):
+    """rl-lookahead (the reactive budget's planner) is not in the default list; named on --preset tanker with
+    no planner option it runs at its defaults (top 1, depth 5, margin 0.25) with the bundled
+    models/tanker-gamma1.kpol, the summary states them, and cases 0-1, trial 0 repeat its record
+    (docs/results/rl-lookahead/tanker-test.csv). Its settings come from the command line too."""
+    out = tmp_path / "la"
+    run([kessler_bin, "eval", "--preset", "tanker", "--strategies", "rl-lookahead", "--cases", "2", "--trials", "1",
+         "--quiet", "--out", str(out)])
+    summary = (out / "summary.md").read_text()
+    assert ("- rl-lookahead: the policy's choice and its 1 most likely other affordable action, each flown 5 steps "
+            "with no new hazard, then the value network; margin 0.25 visits") in summary, summary
+    assert "- policy: models/tanker-gamma1.kpol (bundled)" in summary
+    assert_replays_record(out, "rl-lookahead/tanker-test.csv", 2,
+                          ("hazard_seed", "debris_visited", "refuels", "decisions", "reason"))
+    out2 = tmp_path / "la2"
+    run([kessler_bin, "eval", "--preset", "tanker", "--strategies", "rl-lookahead", "--rl-lookahead-top", "2",
+         "--rl-lookahead-depth", "3", "--rl-lookahead-margin", "0.5", "--cases", "1", "--trials", "1", "--quiet",
+         "--out", str(out2)])
+    assert ("its 2 most likely other affordable actions, each flown 3 steps with no new hazard, then the value "
+            "network; margin 0.5 visits") in (out2 / "summary.md").read_text()
 
 
 def test_tanker_preset_runs_the_protocol(kessler_bin, tmp_path):

@@ -10,20 +10,29 @@
 // seeds). Prints rl-rl and every (K, MARGIN) variant paired with rl-rl per case, with the time per
 // decision.
 //
-// smoke: models/tanker-attn.kpol 2 1 1 0 4 1.0
+// K may be written K@DEPTH (DEPTH >= 1; plain K is depth 1): each action is then valued by a
+// truncated rollout, the step and DEPTH - 1 more steps of the policy's most likely affordable Visit
+// or Refuel (policy_rollout, no new hazard drawn), plus the value network where it stops (0 where
+// nothing is affordable any more). K@DEPTH/P values only where the policy's largest masked
+// probability is below P (and where its choice does not fit), the policy's choice elsewhere.
+//
+// smoke: models/tanker-attn.kpol 2 1 1 0 4 1.0 2@3 0.5
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <limits>
 #include <memory>
 #include <numeric>
+#include <string>
 #include <vector>
 #include "kessler/env/env.hpp"
 #include "kessler/eval/evaluate.hpp"
 #include "kessler/mission/config.hpp"
 #include "kessler/mission/scenario.hpp"
+#include "kessler/plan/evaluator.hpp"
 #include "kessler/plan/planner.hpp"
 #include "kessler/plan/policy.hpp"
 #include "kessler/plan/policy_search.hpp"
@@ -36,6 +45,8 @@ namespace {
 struct Variant {
   int k = 0;  // 0: rl-rl
   double margin = 0.0;
+  int depth = 1;
+  double gate = 1.0;  // value only where the policy's largest masked probability is below this
 };
 
 class Lookahead {
@@ -44,6 +55,8 @@ class Lookahead {
       : m_pol(std::move(pol)),
         m_obs(static_cast<std::size_t>(m_pol->info().obs_size)),
         m_lg(static_cast<std::size_t>(m_pol->info().n_actions)),
+        m_obs2(m_obs.size()),
+        m_lg2(m_lg.size()),
         m_value(m_pol, MctsConfig{}, 0.0) {}
 
   int choose(const Env& env, const Variant& v) {
@@ -56,15 +69,20 @@ class Lookahead {
     const int own = order.front();
     if (v.k == 0) return own;
     const bool own_fits = env.affordable(own);
+    if (v.gate < 1.0 && own_fits) {
+      double z = 0.0;
+      for (int a : order) z += std::exp(static_cast<double>(m_lg[a] - m_lg[own]));
+      if (1.0 / z >= v.gate) return own;
+    }
     double q_own = -std::numeric_limits<double>::infinity();
-    if (own_fits) q_own = q(env, own);
+    if (own_fits) q_own = q(env, own, v.depth);
     int best = -1, taken = 0;
     double q_best = -std::numeric_limits<double>::infinity();
     for (std::size_t i = 1; i < order.size() && taken < v.k; ++i) {
       const int a = order[i];
       if (!env.affordable(a)) continue;
       ++taken;
-      const double x = q(env, a);
+      const double x = q(env, a, v.depth);
       if (x > q_best) best = a, q_best = x;
     }
     if (best < 0) return own;
@@ -74,19 +92,22 @@ class Lookahead {
 
  private:
   std::shared_ptr<const MlpPolicy> m_pol;
-  std::vector<float> m_obs, m_lg;
-  PolicyEvaluator m_value;  // its network_value: rl-mcts's leaf value at mix 0
+  std::vector<float> m_obs, m_lg, m_obs2, m_lg2;  // the second pair: the rollouts' scratch
+  PolicyEvaluator m_value;                        // its network_value: rl-mcts's leaf value at mix 0
 
-  // Reward of one step with no new hazard drawn, plus the value network after it (clamped as
-  // rl-mcts clamps its leaf value); -inf for a flight into a pending zone.
-  double q(const Env& env, int a) {
+  // Reward of one step with no new hazard drawn and of depth - 1 more of the policy's, plus the
+  // value network after them (clamped as rl-mcts clamps its leaf value; 0 where nothing is
+  // affordable); -inf for a flight into a pending zone.
+  double q(const Env& env, int a, int depth) {
     Env x = env;
     x.set_recording(false);
     x.disable_hazards();
     const StepResult r = x.step(a);
     if (x.done())
       return x.reason() == Reason::collision ? -std::numeric_limits<double>::infinity() : r.reward;
-    return r.reward + m_value.network_value(x);
+    double ret = r.reward;
+    if (depth > 1) ret += policy_rollout(x, *m_pol, m_obs2, m_lg2, depth - 1);
+    return x.done() || !any_affordable(x) ? ret : ret + m_value.network_value(x);
   }
 };
 }  // namespace
@@ -101,7 +122,11 @@ int main(int argc, char** argv) {
   const int C = std::atoi(argv[2]), T = std::atoi(argv[3]), threads = std::atoi(argv[4]),
             first = std::atoi(argv[5]);
   std::vector<Variant> vars = {{0, 0.0}};
-  for (int i = 6; i + 1 < argc; i += 2) vars.push_back({std::atoi(argv[i]), std::atof(argv[i + 1])});
+  for (int i = 6; i + 1 < argc; i += 2) {
+    const char *at = std::strchr(argv[i], '@'), *gate = std::strchr(argv[i], '/');
+    vars.push_back({std::atoi(argv[i]), std::atof(argv[i + 1]), at ? std::max(1, std::atoi(at + 1)) : 1,
+                    gate ? std::atof(gate + 1) : 1.0});
+  }
   const int V = static_cast<int>(vars.size());
   std::vector<double> res(static_cast<std::size_t>(C * V), 0.0), ms(static_cast<std::size_t>(C * V), 0.0),
       decisions(static_cast<std::size_t>(C * V), 0.0);
@@ -133,9 +158,12 @@ int main(int argc, char** argv) {
       m += ms[static_cast<std::size_t>(V * c + v)], d += decisions[static_cast<std::size_t>(V * c + v)];
     const records::Paired p = records::paired_with_first(res, V, C, v);
     if (v == 0) std::printf("rl-rl: %.2f, %.3f ms per decision\n", p.mean, m / d);
-    else
-      std::printf("K = %d, margin %.2f: %.2f (paired with rl-rl %+.2f, t = %.1f), %.3f ms per decision\n",
-                  vars[static_cast<std::size_t>(v)].k, vars[static_cast<std::size_t>(v)].margin, p.mean,
-                  p.diff, p.t, m / d);
+    else {
+      const Variant& x = vars[static_cast<std::size_t>(v)];
+      std::string depth = x.depth > 1 ? ", depth " + std::to_string(x.depth) : "";
+      if (x.gate < 1.0) depth += ", gate " + std::to_string(x.gate).substr(0, 4);
+      std::printf("K = %d%s, margin %.2f: %.2f (paired with rl-rl %+.2f, t = %.1f), %.3f ms per decision\n",
+                  x.k, depth.c_str(), x.margin, p.mean, p.diff, p.t, m / d);
+    }
   }
 }

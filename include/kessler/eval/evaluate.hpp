@@ -18,7 +18,8 @@ struct StrategyParams {
   MctsParams mcts;
   BeamParams beam;
   RolloutConfig rollout;
-  std::shared_ptr<const MlpPolicy> policy;  // for rl-rl, rl-greedy, greedy-rl, rl-mcts, rl-beam, rl-rollout
+  LookaheadConfig lookahead;
+  std::shared_ptr<const MlpPolicy> policy;  // for the strategies that needs_policy names
   std::string policy_source;                // its file, for messages
   bool rl_sample = false;                   // sample the policy instead of its most likely action
 };
@@ -29,16 +30,18 @@ struct StrategyParams {
   p.mcts = c.mcts;
   p.beam = c.beam;
   p.rollout = c.rollout;
+  p.lookahead = c.lookahead;
   return p;
 }
 
-// Strategy names: rl-rl, rl-greedy, greedy-rl, rl-mcts, rl-beam, rl-rollout (these need
+// Strategy names: rl-rl, rl-greedy, greedy-rl, rl-mcts, rl-beam, rl-rollout, rl-lookahead (these need
 // StrategyParams::policy), greedy-greedy, mcts, beam, random. rl-beam is beam search (the [beam] table
 // with rl_width and rl_depth) whose deepest level is ranked by the policy's own completion; it also
 // decides while a detour is pending (a detour or another target, as rl-rl may). rl-rollout is
-// PolicyRollout with the [rollout] table.
+// PolicyRollout with the [rollout] table, rl-lookahead PolicyLookahead with the [lookahead] table.
 [[nodiscard]] std::vector<std::string> strategy_names();
-// The eight that `kessler eval` runs when no list is given (all but rl-beam and rl-rollout).
+// The eight that `kessler eval` runs when no list is given (all but rl-beam, rl-rollout and
+// rl-lookahead).
 [[nodiscard]] std::vector<std::string> default_strategy_names();
 [[nodiscard]] std::unique_ptr<Planner> make_planner(const std::string& strategy, const StrategyParams& p);
 [[nodiscard]] bool needs_policy(const std::string& strategy);

@@ -147,6 +147,18 @@ struct RolloutConfig {
   bool detours = true;
 };
 
+// rl-lookahead: the reactive budget's planner (docs/learning.md, "Truncated rollouts at the
+// reactive cost"). At every decision the policy's own choice and its `top` most likely other valid
+// actions that fit the fuel and time left are each flown on a copy with no new hazard drawn: the
+// action, then `depth` - 1 steps of the policy's most likely affordable Visit or Refuel, valued by
+// their rewards plus the value network where they stop. The best is played where it beats the
+// policy's choice by at least `margin` visits, the policy's choice everywhere else.
+struct LookaheadConfig {
+  int top = 1;
+  int depth = 5;
+  double margin = 0.25;
+};
+
 struct Config {
   ScenarioConfig scenario;
   SyntheticConfig synthetic;
@@ -159,6 +171,7 @@ struct Config {
   MctsConfig mcts;
   BeamConfig beam;
   RolloutConfig rollout;
+  LookaheadConfig lookahead;
 
   [[nodiscard]] double dv_max() const { return budget.dv_max_kms; }
   [[nodiscard]] double t_max() const { return budget.t_max_days * 86400.0; }

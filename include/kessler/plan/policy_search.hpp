@@ -92,4 +92,39 @@ class PolicyRollout : public Planner {
   int safe_choice(const Env& env);
 };
 
+// rl-lookahead: policy improvement by truncated rollouts at about the reactive policy's cost
+// (LookaheadConfig; docs/learning.md, "Truncated rollouts at the reactive cost"). At every decision
+// it takes the policy's own choice (rl-rl's) and the `top` most likely other valid actions that fit
+// the fuel and time left. Each is valued on a copy with no new hazard drawn (the real future draws
+// stay unseen; a pending zone is already drawn): the action's reward, plus those of `depth` - 1
+// steps of the policy's most likely affordable Visit or Refuel (policy_rollout), plus the value
+// network's estimate where they stop (clamped as rl-mcts's leaf value; 0 where the mission has
+// ended or nothing is affordable). A flight into a pending zone is never valued. The best is played
+// where it beats the value of the policy's own choice by at least `margin` visits, or wherever the
+// policy's choice does not fit the fuel or time left or meets a pending zone; the policy's choice
+// everywhere else, and where nothing else is valued. Deterministic: it draws no random number.
+// Throws PolicyError naming `source` when the policy has no value network, std::invalid_argument
+// for an impossible setting.
+class PolicyLookahead : public Planner {
+ public:
+  PolicyLookahead(std::shared_ptr<const MlpPolicy> policy, const LookaheadConfig& c,
+                  const std::string& source = "policy");
+  [[nodiscard]] std::string name() const override { return "rl-lookahead"; }
+  void begin_episode(std::uint64_t seed) override;
+  [[nodiscard]] int choose(const Env& env) override;
+  // Decisions in the current episode at which the policy's choice was not played.
+  [[nodiscard]] int moves() const { return m_moves; }
+  // The value of action a at env as choose computes it (-infinity for a flight into a pending zone).
+  [[nodiscard]] double action_value(const Env& env, int a);
+
+ private:
+  std::shared_ptr<const MlpPolicy> m_policy;
+  LookaheadConfig m_c;
+  RlPlanner m_own;
+  PolicyEvaluator m_value;  // its network_value
+  std::vector<float> m_obs, m_logits;
+  std::vector<int> m_order;
+  int m_moves = 0;
+};
+
 }  // namespace kessler
