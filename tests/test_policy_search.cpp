@@ -41,6 +41,15 @@ MlpPolicy random_policy(const Config& c, std::uint64_t seed, const std::string& 
   return p;
 }
 
+// A strategy that needs a policy (refused without one) and that `kessler eval` runs only when named.
+void expect_policy_strategy_named_only(const std::string& name) {
+  EXPECT_TRUE(needs_policy(name));
+  EXPECT_THROW((void)make_planner(name, StrategyParams{}), std::invalid_argument) << name;
+  const auto all = strategy_names(), plain = default_strategy_names();
+  EXPECT_NE(std::find(all.begin(), all.end(), name), all.end()) << name;
+  EXPECT_EQ(std::find(plain.begin(), plain.end(), name), plain.end()) << name;
+}
+
 Env started(const Config& c, std::uint64_t seed) {
   Env env(c, catalogue());
   env.reset(seed, Env::default_hazard_seed(seed));
@@ -389,12 +398,9 @@ TEST(RlBeam, WithoutHazardsNeverVisitsFewerThanItsPolicy) {
 // rl-beam is a strategy of its own: it needs a policy, and `kessler eval` runs it only when named.
 TEST(RlBeam, StrategyNeedsAPolicyAndIsNotInTheDefaultList) {
   StrategyParams p;
-  EXPECT_TRUE(needs_policy("rl-beam"));
-  EXPECT_THROW((void)make_planner("rl-beam", p), std::invalid_argument);
-  const auto all = strategy_names(), plain = default_strategy_names();
-  EXPECT_NE(std::find(all.begin(), all.end(), "rl-beam"), all.end());
-  EXPECT_EQ(std::find(plain.begin(), plain.end(), "rl-beam"), plain.end());
-  EXPECT_EQ(all.size(), plain.size() + 3);  // rl-beam, rl-rollout and rl-lookahead
+  expect_policy_strategy_named_only("rl-beam");
+  EXPECT_EQ(strategy_names().size(),
+            default_strategy_names().size() + 3);  // rl-beam, rl-rollout, rl-lookahead
   // its own width and depth ([beam] rl_width, rl_depth); beam's stay beam's
   BeamConfig bc;
   bc.rl_width = 33;
@@ -776,11 +782,7 @@ TEST(RlRollout, DoesNotSeeTheRealHazardDrawsAndRepeats) {
 // and out-of-range values refused naming the key), and its settings are refused when impossible.
 TEST(RlRollout, StrategyTakesTheRolloutTableAndNeedsAPolicy) {
   StrategyParams p;
-  EXPECT_TRUE(needs_policy("rl-rollout"));
-  EXPECT_THROW((void)make_planner("rl-rollout", p), std::invalid_argument);
-  const auto all = strategy_names(), plain = default_strategy_names();
-  EXPECT_NE(std::find(all.begin(), all.end(), "rl-rollout"), all.end());
-  EXPECT_EQ(std::find(plain.begin(), plain.end(), "rl-rollout"), plain.end());
+  expect_policy_strategy_named_only("rl-rollout");
   EXPECT_TRUE(Config{}.rollout.detours);
   const Config c =
       config_from_toml("[rollout]\nhazard_seeds = 2\ntop = 3\nmargin = 0.25\ndetours = false\n", "t.toml");
@@ -817,11 +819,7 @@ TEST(RlRollout, StrategyTakesTheRolloutTableAndNeedsAPolicy) {
 // out-of-range values are refused naming the key.
 TEST(RlLookahead, StrategyTakesTheLookaheadTableAndNeedsAValueNetwork) {
   StrategyParams p;
-  EXPECT_TRUE(needs_policy("rl-lookahead"));
-  EXPECT_THROW((void)make_planner("rl-lookahead", p), std::invalid_argument);
-  const auto all = strategy_names(), plain = default_strategy_names();
-  EXPECT_NE(std::find(all.begin(), all.end(), "rl-lookahead"), all.end());
-  EXPECT_EQ(std::find(plain.begin(), plain.end(), "rl-lookahead"), plain.end());
+  expect_policy_strategy_named_only("rl-lookahead");
   EXPECT_EQ(LookaheadConfig{}.top, 1);
   EXPECT_EQ(LookaheadConfig{}.depth, 5);
   EXPECT_EQ(LookaheadConfig{}.margin, 0.25);
@@ -829,7 +827,8 @@ TEST(RlLookahead, StrategyTakesTheLookaheadTableAndNeedsAValueNetwork) {
   EXPECT_EQ(search_params(c).lookahead.top, 3);
   EXPECT_EQ(search_params(c).lookahead.depth, 7);
   EXPECT_EQ(search_params(c).lookahead.margin, 0.5);
-  for (const char* bad : {"[lookahead]\ndepth = 0\n", "[lookahead]\ntop = -1\n", "[lookahead]\nmargin = -1\n"}) {
+  for (const char* bad :
+       {"[lookahead]\ndepth = 0\n", "[lookahead]\ntop = -1\n", "[lookahead]\nmargin = -1\n"}) {
     try {
       (void)config_from_toml(bad, "t.toml");
       ADD_FAILURE() << bad << " accepted";

@@ -9,7 +9,6 @@
 //
 // smoke: models/tanker-gamma1.kpol 2 1 1 0 models/tanker-attn.kpol
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -20,9 +19,9 @@
 #include "kessler/env/env.hpp"
 #include "kessler/eval/evaluate.hpp"
 #include "kessler/plan/policy.hpp"
-#include "kessler/util/thread_pool.hpp"
 #include "../hazard-labels/paired.hpp"
 #include "../hazard-labels/setup.hpp"
+#include "../hazard-labels/variants.hpp"
 using namespace kessler;
 
 namespace {
@@ -96,36 +95,16 @@ int main(int argc, char** argv) {
   vars.push_back({Rule::logprob, 0, "ensemble, mean log-probability"});
   vars.push_back({Rule::prob, 0, "ensemble, mean probability"});
   const int V = static_cast<int>(vars.size());
-  std::vector<double> res(static_cast<std::size_t>(C * V), 0.0), ms(res.size(), 0.0),
-      decisions(res.size(), 0.0);
-  ThreadPool pool(threads);
-  pool.parallel_for(C, [&](int b, int e) {
-    Env env(cfg, cat);
-    env.set_recording(false);
-    Ensemble ens(pols);
-    for (int c = b; c < e; ++c)
-      for (int v = 0; v < V; ++v)
-        for (int t = 0; t < T; ++t) {
-          env.reset(test_scenario_seed(first + c), test_hazard_seed(first + c, t));
-          const std::size_t at = static_cast<std::size_t>(V * c + v);
-          while (!env.done()) {
-            const auto t0 = std::chrono::steady_clock::now();
-            const int a = ens.choose(env, vars[static_cast<std::size_t>(v)]);
-            ms[at] +=
-                std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-            decisions[at] += 1.0;
-            (void)env.step(a);
-          }
-          res[at] += env.visited_count() / static_cast<double>(T);
-        }
+  const records::VariantRuns runs = records::fly_variants(cfg, cat, C, T, threads, first, V, [&] {
+    return [ens = std::make_shared<Ensemble>(pols), &vars](const Env& env, int v) {
+      return ens->choose(env, vars[static_cast<std::size_t>(v)]);
+    };
   });
   std::printf("cases %d-%d x %d trials\n", first, first + C - 1, T);
   for (int v = 0; v < V; ++v) {
-    double m = 0.0, d = 0.0;
-    for (int c = 0; c < C; ++c)
-      m += ms[static_cast<std::size_t>(V * c + v)], d += decisions[static_cast<std::size_t>(V * c + v)];
-    const records::Paired p = records::paired_with_first(res, V, C, v);
+    const double per = runs.ms_per_decision(v);
+    const records::Paired p = records::paired_with_first(runs.visits, V, C, v);
     std::printf("%s: %.2f (paired with the first %+.2f, t = %.1f), %.3f ms per decision\n",
-                vars[static_cast<std::size_t>(v)].name.c_str(), p.mean, p.diff, p.t, m / d);
+                vars[static_cast<std::size_t>(v)].name.c_str(), p.mean, p.diff, p.t, per);
   }
 }

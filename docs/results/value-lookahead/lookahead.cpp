@@ -18,7 +18,6 @@
 //
 // smoke: models/tanker-attn.kpol 2 1 1 0 4 1.0 2@3 0.5
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -36,9 +35,9 @@
 #include "kessler/plan/planner.hpp"
 #include "kessler/plan/policy.hpp"
 #include "kessler/plan/policy_search.hpp"
-#include "kessler/util/thread_pool.hpp"
 #include "../hazard-labels/paired.hpp"
 #include "../hazard-labels/setup.hpp"
+#include "../hazard-labels/variants.hpp"
 using namespace kessler;
 
 namespace {
@@ -128,42 +127,22 @@ int main(int argc, char** argv) {
                     gate ? std::atof(gate + 1) : 1.0});
   }
   const int V = static_cast<int>(vars.size());
-  std::vector<double> res(static_cast<std::size_t>(C * V), 0.0), ms(static_cast<std::size_t>(C * V), 0.0),
-      decisions(static_cast<std::size_t>(C * V), 0.0);
-  ThreadPool pool(threads);
-  pool.parallel_for(C, [&](int b, int e) {
-    Env env(cfg, cat);
-    env.set_recording(false);
-    Lookahead la(pol);
-    for (int c = b; c < e; ++c)
-      for (int v = 0; v < V; ++v)
-        for (int t = 0; t < T; ++t) {
-          env.reset(test_scenario_seed(first + c), test_hazard_seed(first + c, t));
-          const std::size_t at = static_cast<std::size_t>(V * c + v);
-          while (!env.done()) {
-            const auto t0 = std::chrono::steady_clock::now();
-            const int a = la.choose(env, vars[static_cast<std::size_t>(v)]);
-            ms[at] +=
-                std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-            decisions[at] += 1.0;
-            (void)env.step(a);
-          }
-          res[at] += env.visited_count() / static_cast<double>(T);
-        }
+  const records::VariantRuns runs = records::fly_variants(cfg, cat, C, T, threads, first, V, [&] {
+    return [la = std::make_shared<Lookahead>(pol), &vars](const Env& env, int v) {
+      return la->choose(env, vars[static_cast<std::size_t>(v)]);
+    };
   });
   std::printf("cases %d-%d x %d trials\n", first, first + C - 1, T);
   for (int v = 0; v < V; ++v) {
-    double m = 0.0, d = 0.0;
-    for (int c = 0; c < C; ++c)
-      m += ms[static_cast<std::size_t>(V * c + v)], d += decisions[static_cast<std::size_t>(V * c + v)];
-    const records::Paired p = records::paired_with_first(res, V, C, v);
-    if (v == 0) std::printf("rl-rl: %.2f, %.3f ms per decision\n", p.mean, m / d);
+    const double per = runs.ms_per_decision(v);
+    const records::Paired p = records::paired_with_first(runs.visits, V, C, v);
+    if (v == 0) std::printf("rl-rl: %.2f, %.3f ms per decision\n", p.mean, per);
     else {
       const Variant& x = vars[static_cast<std::size_t>(v)];
       std::string depth = x.depth > 1 ? ", depth " + std::to_string(x.depth) : "";
       if (x.gate < 1.0) depth += ", gate " + std::to_string(x.gate).substr(0, 4);
       std::printf("K = %d%s, margin %.2f: %.2f (paired with rl-rl %+.2f, t = %.1f), %.3f ms per decision\n",
-                  x.k, depth.c_str(), x.margin, p.mean, p.diff, p.t, m / d);
+                  x.k, depth.c_str(), x.margin, p.mean, p.diff, p.t, per);
     }
   }
 }
