@@ -935,6 +935,58 @@ TEST(RlLookahead, PlaysTheBestOfTheTopOnlyWhereItBeatsThePolicysChoiceByTheMargi
   RecordProperty("flights_into_a_zone", zones);
 }
 
+// The own choice's completion carried over to the next decision (LookaheadConfig::reuse, on by
+// default) is exact: Env::step differs from the hazard-free copy's step only where it draws a hazard,
+// so where the episode flew the own choice and drew none, the completion from the new state is the
+// old one moved on by a step. Checked against two fresh computations at every decision of
+// rl-lookahead's own `tanker` episodes with the bundled tanker-gamma1.kpol: action_value (a flight
+// of its own) and the planner with the reuse off, which must also choose the same actions. The
+// reuse must be taken at most decisions and never right after a step that drew a hazard.
+TEST(RlLookahead, ReusingTheOwnChoicesCompletionGivesTheFreshValuesToTheBit) {
+  const Config c = preset("tanker");
+  auto pol = std::make_shared<const MlpPolicy>(
+      MlpPolicy::load(kessler_test::data_path("../models/tanker-gamma1.kpol")));
+  pol->check_compatible(c, "models/tanker-gamma1.kpol");
+  int decisions = 0, reused = 0, after_draws = 0;
+  for (int depth : {2, 5, 12}) {
+    LookaheadConfig on, off;
+    on.depth = off.depth = depth;
+    off.reuse = false;
+    PolicyLookahead la(pol, on), fresh(pol, off), values(pol, off);
+    RlPlanner own(pol, RlRole::all);
+    for (std::uint64_t seed : {1000070ULL, 1000071ULL}) {
+      Env a = started(c, seed), b = started(c, seed);
+      la.begin_episode(seed);
+      fresh.begin_episode(seed);
+      bool drew = false;
+      while (!a.done()) {
+        const int mine = own.choose(a);
+        const int before = la.reused();
+        const int x = la.choose(a), y = fresh.choose(b);
+        ASSERT_EQ(x, y) << "depth " << depth << " seed " << seed << " step " << a.steps();
+        const double q =
+            a.affordable(mine) ? values.action_value(a, mine) : -std::numeric_limits<double>::infinity();
+        EXPECT_EQ(la.last_own_value(), q) << "depth " << depth << " seed " << seed << " step " << a.steps();
+        EXPECT_EQ(fresh.last_own_value(), q)
+            << "depth " << depth << " seed " << seed << " step " << a.steps();
+        if (drew) {
+          EXPECT_EQ(la.reused(), before) << "reused after a hazard draw, step " << a.steps();
+          ++after_draws;
+        }
+        ++decisions;
+        drew = a.step(x).hazard;
+        (void)b.step(y);
+      }
+      EXPECT_EQ(a.log().mission_string(), b.log().mission_string());
+      reused += la.reused();
+      EXPECT_EQ(fresh.reused(), 0);
+    }
+  }
+  EXPECT_GT(after_draws, 10) << "no hazard drawn: the test would not see a wrong reuse";
+  EXPECT_GT(reused, decisions / 2) << reused << " of " << decisions;
+  EXPECT_LT(reused, decisions - after_draws + 1);
+}
+
 // With no other action valued (top 0) rl-lookahead is rl-rl, episode for episode; and it is
 // deterministic: the same episode twice gives the same mission.
 TEST(RlLookahead, WithTopZeroItIsTheReactivePolicyAndItRepeatsItsEpisodes) {

@@ -188,6 +188,9 @@ PolicyLookahead::PolicyLookahead(std::shared_ptr<const MlpPolicy> policy, const 
 
 void PolicyLookahead::begin_episode(std::uint64_t seed) {
   m_moves = 0;
+  m_reused = 0;
+  m_window.clear();
+  m_end.reset();
   m_own.begin_episode(seed);
 }
 
@@ -202,17 +205,96 @@ double PolicyLookahead::action_value(const Env& env, int a) {
   return x.done() || !any_affordable(x) ? ret : ret + m_value.network_value(x);
 }
 
+PolicyLookahead::StateKey PolicyLookahead::key(const Env& env) {
+  StateKey k;
+  k.time = env.time();
+  k.fuel = env.fuel();
+  k.steps = env.steps();
+  k.visited = env.visited_count();
+  k.location = env.location();
+  k.pending = env.pending_hazards().size();
+  k.hazard_seed = env.hazard_seed();
+  k.eligible = env.refuel_eligible();
+  k.done = env.done();
+  std::uint64_t h = 1469598103934665603ULL;  // FNV-1a over the visited flags
+  for (int j = 0; j < env.n_debris(); ++j) h = (h ^ (env.visited(j) ? 1U : 0U)) * 1099511628211ULL;
+  k.visited_hash = h;
+  return k;
+}
+
+// The real step from the state the window was flown from differs from the hazard-free copy's only
+// where it draws a hazard (Env::step: the Visit is then not flown, and a zone is pending). Where
+// the step played the own choice and drew none, the real state is the copy's after that step, so
+// the completion from it is the window's, moved on by one step: the same steps, the same sums.
+bool PolicyLookahead::reuse_window(const Env& env, int own, double& q) {
+  if (!m_c.reuse || m_window.size() < 2 || !m_end || m_window[1].action != own ||
+      !(key(env) == m_window[0].after))
+    return false;
+  m_window.erase(m_window.begin());
+  if (m_window.size() == 1 && m_end->done()) {  // the mission ends with the own choice's step
+    q = m_end->reason() == Reason::collision ? -std::numeric_limits<double>::infinity() : m_window[0].reward;
+    m_window.clear();
+    m_end.reset();
+    return true;
+  }
+  (void)policy_rollout(*m_end, *m_policy, m_obs, m_logits, m_c.depth - static_cast<int>(m_window.size()),
+                       [this](int a, double r, const Env& e) {
+                         m_window.push_back({a, r, key(e)});
+                       });
+  q = window_value();
+  return true;
+}
+
+double PolicyLookahead::window_value() {
+  double rest = 0.0;  // summed in policy_rollout's order, so the value is action_value's to the bit
+  for (std::size_t s = 1; s < m_window.size(); ++s) rest += m_window[s].reward;
+  double ret = m_window[0].reward;
+  ret += rest;
+  return m_end->done() || !any_affordable(*m_end) ? ret : ret + m_value.network_value(*m_end);
+}
+
+double PolicyLookahead::own_value(const Env& env, int own) {
+  double q = 0.0;
+  if (reuse_window(env, own, q)) {
+    ++m_reused;
+    return q;
+  }
+  m_window.clear();
+  m_end.reset();
+  Env x = env;
+  x.set_recording(false);
+  x.disable_hazards();
+  const double first = x.step(own).reward;
+  if (x.done()) return x.reason() == Reason::collision ? -std::numeric_limits<double>::infinity() : first;
+  m_window.push_back({own, first, key(x)});
+  if (m_c.depth > 1)
+    (void)policy_rollout(x, *m_policy, m_obs, m_logits, m_c.depth - 1, [this](int a, double r, const Env& e) {
+      m_window.push_back({a, r, key(e)});
+    });
+  m_end = std::move(x);
+  return window_value();
+}
+
 int PolicyLookahead::choose(const Env& env) {
   const int own = m_own.choose(env);
-  if (m_c.top == 0 && env.affordable(own)) return own;  // nothing else to value
+  const bool fits = env.affordable(own);
+  if (m_c.top == 0 && fits) {  // nothing else to value
+    m_q_own = std::numeric_limits<double>::quiet_NaN();
+    return own;
+  }
   const std::vector<float>& logits = m_own.last_logits();
   m_order.clear();
   for (int a = 0; a < env.n_actions(); ++a)
     if (a != own && env.valid(a) && env.affordable(a)) m_order.push_back(a);
   std::stable_sort(m_order.begin(), m_order.end(), [&](int x, int y) { return logits[x] > logits[y]; });
   if (m_order.size() > static_cast<std::size_t>(m_c.top)) m_order.resize(static_cast<std::size_t>(m_c.top));
-  const double q_own =
-      env.affordable(own) ? action_value(env, own) : -std::numeric_limits<double>::infinity();
+  if (fits) {
+    m_q_own = own_value(env, own);
+  } else {
+    m_q_own = -std::numeric_limits<double>::infinity();
+    m_window.clear();
+    m_end.reset();
+  }
   int best = -1;
   double q_best = -std::numeric_limits<double>::infinity();
   for (int a : m_order) {
@@ -220,8 +302,10 @@ int PolicyLookahead::choose(const Env& env) {
     if (q > q_best) best = a, q_best = q;
   }
   if (best < 0) return own;
-  if (std::isfinite(q_own) && q_best - q_own < m_c.margin) return own;
+  if (std::isfinite(m_q_own) && q_best - m_q_own < m_c.margin) return own;
   ++m_moves;
+  m_window.clear();  // the own choice's completion is not the one the episode flies
+  m_end.reset();
   return best;
 }
 

@@ -310,6 +310,11 @@ BeamSearch::BeamSearch(BeamParams p, std::shared_ptr<const MlpPolicy> completion
 
 double policy_rollout(Env& env, const MlpPolicy& policy, std::vector<float>& obs, std::vector<float>& logits,
                       int max_steps) {
+  return policy_rollout(env, policy, obs, logits, max_steps, nullptr);
+}
+
+double policy_rollout(Env& env, const MlpPolicy& policy, std::vector<float>& obs, std::vector<float>& logits,
+                      int max_steps, const std::function<void(int, double, const Env&)>& on_step) {
   const int refuel = env.actions().refuel();
   double ret = 0.0;
   for (int s = 0; s < max_steps && !env.done(); ++s) {
@@ -320,7 +325,9 @@ double policy_rollout(Env& env, const MlpPolicy& policy, std::vector<float>& obs
     for (int a = 0; a <= refuel; ++a)
       if (m[a] && env.affordable(a) && (best < 0 || logits[a] > logits[best])) best = a;
     if (best < 0) return ret;
-    ret += env.step(best).reward;
+    const double r = env.step(best).reward;
+    ret += r;
+    if (on_step) on_step(best, r, env);
   }
   return ret;
 }

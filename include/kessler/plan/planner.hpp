@@ -2,6 +2,7 @@
 // Planners: given the environment, choose an action. A planner may clone the environment.
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -128,6 +129,10 @@ class BeamSearch : public Planner {
 // of the steps flown.
 double policy_rollout(Env& env, const MlpPolicy& policy, std::vector<float>& obs, std::vector<float>& logits,
                       int max_steps);
+// The same, calling on_step(action, reward, env) after each step flown (env is then the state after
+// it): the same steps and the same return.
+double policy_rollout(Env& env, const MlpPolicy& policy, std::vector<float>& obs, std::vector<float>& logits,
+                      int max_steps, const std::function<void(int, double, const Env&)>& on_step);
 
 // The rollout algorithm's action values at `root` (Bertsekas, "Rollout Algorithms for Discrete
 // Optimization", 2013): for each affordable Visit or Refuel, the visits that a hazard-free copy of

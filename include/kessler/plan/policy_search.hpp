@@ -3,7 +3,9 @@
 // masked distribution is the PUCT prior and its value network the leaf value, evaluated with
 // Eigen like the RL planners, so the search runs without LibTorch.
 
+#include <cstdint>
 #include <memory>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -103,6 +105,9 @@ class PolicyRollout : public Planner {
 // where it beats the value of the policy's own choice by at least `margin` visits, or wherever the
 // policy's choice does not fit the fuel or time left or meets a pending zone; the policy's choice
 // everywhere else, and where nothing else is valued. Deterministic: it draws no random number.
+// Where the episode flew the own choice and drew no hazard, the new state is the hazard-free copy's
+// after that step, and the own choice's completion from it is the last one moved on by a step: it
+// is reused (one step flown, not `depth`; LookaheadConfig::reuse), with the same values to the bit.
 // Throws PolicyError naming `source` when the policy has no value network, std::invalid_argument
 // for an impossible setting.
 class PolicyLookahead : public Planner {
@@ -114,17 +119,49 @@ class PolicyLookahead : public Planner {
   [[nodiscard]] int choose(const Env& env) override;
   // Decisions in the current episode at which the policy's choice was not played.
   [[nodiscard]] int moves() const { return m_moves; }
-  // The value of action a at env as choose computes it (-infinity for a flight into a pending zone).
+  // The value of action a at env as choose computes it (-infinity for a flight into a pending zone),
+  // flown afresh.
   [[nodiscard]] double action_value(const Env& env, int a);
+  // The value of the policy's own choice at the last choose (-infinity where it did not fit), and
+  // the decisions in the current episode at which that value came from the previous decision's
+  // completion rather than a fresh one.
+  [[nodiscard]] double last_own_value() const { return m_q_own; }
+  [[nodiscard]] int reused() const { return m_reused; }
 
  private:
+  // The hazard-free copy's state after a step of the own choice's completion, as far as the next
+  // decision must match it to take that completion over (StateKey in policy_search.cpp).
+  struct StateKey {
+    double time = 0.0, fuel = 0.0;
+    int steps = 0, visited = 0, location = 0;
+    std::size_t pending = 0;
+    std::uint64_t visited_hash = 0, hazard_seed = 0;
+    bool eligible = false, done = false;
+    bool operator==(const StateKey&) const = default;
+  };
+  struct WindowStep {
+    int action;
+    double reward;
+    StateKey after;
+  };
+  static StateKey key(const Env& env);
+  // The own choice's value, flown afresh (filling the window) or, where env is the state after the
+  // last decision's own choice with no hazard drawn, its completion moved on by one step.
+  double own_value(const Env& env, int own);
+  bool reuse_window(const Env& env, int own, double& q);
+  double window_value();
+
   std::shared_ptr<const MlpPolicy> m_policy;
   LookaheadConfig m_c;
   RlPlanner m_own;
   PolicyEvaluator m_value;  // its network_value
   std::vector<float> m_obs, m_logits;
   std::vector<int> m_order;
-  int m_moves = 0;
+  int m_moves = 0, m_reused = 0;
+  double m_q_own = 0.0;
+  // The last own choice's completion: its steps (the choice first) and the copy where they stop.
+  std::vector<WindowStep> m_window;
+  std::optional<Env> m_end;
 };
 
 }  // namespace kessler
