@@ -39,10 +39,10 @@ PolicyEvaluator::PolicyEvaluator(std::shared_ptr<const MlpPolicy> policy, const 
   m_logits.resize(m_policy->info().n_actions);
 }
 
-double PolicyEvaluator::network_value(const Env& env) {
+double clamped_network_value(const Env& env, const MlpPolicy& policy, std::vector<float>& obs) {
   if (env.done()) return 0.0;
-  env.observe(m_obs.data(), m_policy->observation());
-  const double v = m_policy->value(m_obs.data());
+  env.observe(obs.data(), policy.observation());
+  const double v = policy.value(obs.data());
   const double cap = std::max(0.0, env.config().reward.visit) * (env.n_debris() - env.visited_count());
   return std::isfinite(v) ? std::clamp(v, 0.0, cap) : 0.0;
 }
@@ -178,7 +178,6 @@ PolicyLookahead::PolicyLookahead(std::shared_ptr<const MlpPolicy> policy, const 
     : m_policy(with_value(std::move(policy), "rl-lookahead", source)),
       m_c(c),
       m_own(m_policy, RlRole::all),
-      m_value(m_policy, MctsConfig{}, 0.0),
       m_obs(static_cast<std::size_t>(m_policy->info().obs_size)),
       m_logits(static_cast<std::size_t>(m_policy->info().n_actions)) {
   if (c.top < 0 || c.depth < 1 || !(c.margin >= 0.0))
@@ -202,7 +201,7 @@ double PolicyLookahead::action_value(const Env& env, int a) {
   if (x.done()) return x.reason() == Reason::collision ? -std::numeric_limits<double>::infinity() : first;
   double ret = first;
   if (m_c.depth > 1) ret += policy_rollout(x, *m_policy, m_obs, m_logits, m_c.depth - 1);
-  return x.done() || !any_affordable(x) ? ret : ret + m_value.network_value(x);
+  return x.done() || !any_affordable(x) ? ret : ret + clamped_network_value(x, *m_policy, m_obs);
 }
 
 PolicyLookahead::StateKey PolicyLookahead::key(const Env& env) {
@@ -250,7 +249,8 @@ double PolicyLookahead::window_value() {
   for (std::size_t s = 1; s < m_window.size(); ++s) rest += m_window[s].reward;
   double ret = m_window[0].reward;
   ret += rest;
-  return m_end->done() || !any_affordable(*m_end) ? ret : ret + m_value.network_value(*m_end);
+  return m_end->done() || !any_affordable(*m_end) ? ret
+                                                  : ret + clamped_network_value(*m_end, *m_policy, m_obs);
 }
 
 double PolicyLookahead::own_value(const Env& env, int own) {

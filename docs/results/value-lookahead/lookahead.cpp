@@ -23,6 +23,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <limits>
+#include <map>
 #include <memory>
 #include <numeric>
 #include <string>
@@ -53,10 +54,7 @@ class Lookahead {
   explicit Lookahead(std::shared_ptr<const MlpPolicy> pol)
       : m_pol(std::move(pol)),
         m_obs(static_cast<std::size_t>(m_pol->info().obs_size)),
-        m_lg(static_cast<std::size_t>(m_pol->info().n_actions)),
-        m_obs2(m_obs.size()),
-        m_lg2(m_lg.size()),
-        m_value(m_pol, MctsConfig{}, 0.0) {}
+        m_lg(static_cast<std::size_t>(m_pol->info().n_actions)) {}
 
   int choose(const Env& env, const Variant& v) {
     env.observe(m_obs.data(), m_pol->observation());
@@ -91,22 +89,21 @@ class Lookahead {
 
  private:
   std::shared_ptr<const MlpPolicy> m_pol;
-  std::vector<float> m_obs, m_lg, m_obs2, m_lg2;  // the second pair: the rollouts' scratch
-  PolicyEvaluator m_value;                        // its network_value: rl-mcts's leaf value at mix 0
+  std::vector<float> m_obs, m_lg;
+  std::map<int, PolicyLookahead> m_by_depth;  // their action_value, one per depth
 
-  // Reward of one step with no new hazard drawn and of depth - 1 more of the policy's, plus the
-  // value network after them (clamped as rl-mcts clamps its leaf value; 0 where nothing is
-  // affordable); -inf for a flight into a pending zone.
+  // rl-lookahead's value of action a at that depth (PolicyLookahead::action_value): the reward of
+  // one step with no new hazard drawn and of depth - 1 more of the policy's, plus the value network
+  // after them (clamped as rl-mcts clamps its leaf value; 0 where nothing is affordable); -inf for a
+  // flight into a pending zone.
   double q(const Env& env, int a, int depth) {
-    Env x = env;
-    x.set_recording(false);
-    x.disable_hazards();
-    const StepResult r = x.step(a);
-    if (x.done())
-      return x.reason() == Reason::collision ? -std::numeric_limits<double>::infinity() : r.reward;
-    double ret = r.reward;
-    if (depth > 1) ret += policy_rollout(x, *m_pol, m_obs2, m_lg2, depth - 1);
-    return x.done() || !any_affordable(x) ? ret : ret + m_value.network_value(x);
+    auto it = m_by_depth.find(depth);
+    if (it == m_by_depth.end()) {
+      LookaheadConfig c;
+      c.depth = depth;
+      it = m_by_depth.try_emplace(depth, m_pol, c).first;
+    }
+    return it->second.action_value(env, a);
   }
 };
 }  // namespace

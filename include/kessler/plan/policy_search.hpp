@@ -24,14 +24,20 @@ namespace kessler {
 // rl-beam's ranking), or the better of that and greedy's hazard-free completion ("best": the
 // rollout algorithm with several base heuristics, Bertsekas 2013). Throws PolicyError when the
 // policy has no value network.
+// The value network's estimate of the rewards still to come at env, clamped to [0, the visit reward
+// x the debris left] (0 where it is not finite, and where the mission has ended): rl-mcts's leaf value
+// and rl-lookahead's. obs is scratch of the policy's observation size; the policy must have a value
+// network.
+[[nodiscard]] double clamped_network_value(const Env& env, const MlpPolicy& policy, std::vector<float>& obs);
+
 class PolicyEvaluator : public Evaluator {
  public:
   PolicyEvaluator(std::shared_ptr<const MlpPolicy> policy, const MctsConfig& c, double value_mix);
   [[nodiscard]] double value(const Env& env, Rng& rng) override;
   bool prior(const Env& env, std::span<const int> actions, std::span<double> out) override;
   [[nodiscard]] bool orders_edges() const override { return true; }
-  // The network's value alone (clamped), for diagnostics.
-  [[nodiscard]] double network_value(const Env& env);
+  // The network's value alone (clamped_network_value), for diagnostics.
+  [[nodiscard]] double network_value(const Env& env) { return clamped_network_value(env, *m_policy, m_obs); }
   // The rewards of the policy's hazard-free completion of env (the "policy" rollout), or the
   // larger of those and greedy's ("best").
   [[nodiscard]] double completion(const Env& env);
@@ -154,7 +160,6 @@ class PolicyLookahead : public Planner {
   std::shared_ptr<const MlpPolicy> m_policy;
   LookaheadConfig m_c;
   RlPlanner m_own;
-  PolicyEvaluator m_value;  // its network_value
   std::vector<float> m_obs, m_logits;
   std::vector<int> m_order;
   int m_moves = 0, m_reused = 0;
