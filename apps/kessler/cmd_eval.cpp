@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <string_view>
 
 #include "commands.hpp"
 #include "kessler/eval/bounds.hpp"
@@ -151,32 +152,34 @@ int run_eval(const Config& cfg, std::vector<EvalJob> jobs, const EvalOptions& op
       "beam: width {}, depth {}\n- wall time {:.1f} s on {}\n\n",
       m.simulations, m.rollout_depth, m.c_uct, m.evaluator, m.rollout_policy, m.prior,
       m.reuse_tree ? "on" : "off", opt.params.beam.width, opt.params.beam.depth, wall, jobs_text(opt.jobs));
-  if (std::any_of(jobs.begin(), jobs.end(), [](const EvalJob& j) { return j.strategy == "rl-mcts"; }))
-    md.insert(md.size() - 1,
-              fmt::format("- rl-mcts: {} simulations, leaf value {:g} x value network + {:g} x "
-                          "{} rollout, widening {:g}, c = {:g}\n",
-                          m.rl_simulations, 1.0 - m.rl_value_mix, m.rl_value_mix, m.rl_rollout, m.rl_widening,
-                          m.rl_c_uct));
-  if (std::any_of(jobs.begin(), jobs.end(), [](const EvalJob& j) { return j.strategy == "rl-beam"; }))
-    md.insert(md.size() - 1,
-              fmt::format("- rl-beam: width {}, depth {}, ranked by the policy's completion\n",
-                          opt.params.beam.rl_width, opt.params.beam.rl_depth));
-  if (std::any_of(jobs.begin(), jobs.end(), [](const EvalJob& j) { return j.strategy == "rl-rollout"; }))
-    md.insert(
-        md.size() - 1,
+  // a line for each planner evaluated that has settings of its own, before the blank line
+  auto runs = [&](std::string_view s) {
+    return std::any_of(jobs.begin(), jobs.end(), [&](const EvalJob& j) { return j.strategy == s; });
+  };
+  auto setting = [&](const std::string& line) { md.insert(md.size() - 1, line); };
+  if (runs("rl-mcts"))
+    setting(fmt::format(
+        "- rl-mcts: {} simulations, leaf value {:g} x value network + {:g} x "
+        "{} rollout, widening {:g}, c = {:g}\n",
+        m.rl_simulations, 1.0 - m.rl_value_mix, m.rl_value_mix, m.rl_rollout, m.rl_widening, m.rl_c_uct));
+  if (runs("rl-beam"))
+    setting(fmt::format("- rl-beam: width {}, depth {}, ranked by the policy's completion\n",
+                        opt.params.beam.rl_width, opt.params.beam.rl_depth));
+  if (runs("rl-rollout"))
+    setting(
         fmt::format("- rl-rollout: the top {} actions valued by {} completions with hazards each, margin "
                     "{:g} visits{}\n",
                     opt.params.rollout.top, opt.params.rollout.hazard_seeds, opt.params.rollout.margin,
                     opt.params.rollout.detours ? ", detours valued too" : ", detours not valued"));
-  if (std::any_of(jobs.begin(), jobs.end(), [](const EvalJob& j) { return j.strategy == "rl-lookahead"; }))
-    md.insert(md.size() - 1,
-              fmt::format("- rl-lookahead: the policy's choice and its {} most likely other affordable {}, each "
-                          "flown {} steps with no new hazard, then the value network; margin {:g} visits\n",
-                          opt.params.lookahead.top, opt.params.lookahead.top == 1 ? "action" : "actions",
-                          opt.params.lookahead.depth, opt.params.lookahead.margin));
+  if (runs("rl-lookahead"))
+    setting(
+        fmt::format("- rl-lookahead: the policy's choice and its {} most likely other affordable {}, each "
+                    "flown {} steps with no new hazard, then the value network; margin {:g} visits\n",
+                    opt.params.lookahead.top, opt.params.lookahead.top == 1 ? "action" : "actions",
+                    opt.params.lookahead.depth, opt.params.lookahead.margin));
   if (opt.params.policy &&
       std::any_of(jobs.begin(), jobs.end(), [](const EvalJob& j) { return needs_policy(j.strategy); }))
-    md.insert(md.size() - 1, fmt::format("- policy: {}\n", PolicyOptions::label(opt.params.policy_source)));
+    setting(fmt::format("- policy: {}\n", PolicyOptions::label(opt.params.policy_source)));
   md += summary_markdown(summary);
   std::vector<std::string> written = {"episodes.csv", "summary.csv", "summary.md", "missions.json"};
   if (!bounds_dir.empty()) {

@@ -76,7 +76,8 @@ void PolicyOptions::add(CLI::App* sub) {
                               "trained for the configuration: {}]",
                               fmt::join(names, ", ")));
   sub->add_flag("--rl-sample", sample,
-                "RL planners sample from the masked policy instead of taking its most likely action");
+                "rl-rl, rl-greedy and greedy-rl sample from the masked policy instead of taking its most "
+                "likely action (rl-mcts, rl-beam, rl-rollout and rl-lookahead always take it)");
 }
 
 std::string PolicyOptions::bundled() { return bundled_path(BUNDLED[0]); }
