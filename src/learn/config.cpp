@@ -88,9 +88,9 @@ std::vector<ConfigField> ppo_fields(PpoConfig& p) {
        &p.bc_teacher,
        0,
        0,
-       "planner whose decisions are cloned (with the [mcts] / [beam] tables' settings; rl-beam searches "
-       "the completions of [ppo] init_policy)",
-       {"greedy-greedy", "beam", "mcts", "rl-beam"}},
+       "planner whose decisions are cloned (with the [mcts] / [beam] / [lookahead] tables' settings; rl-beam "
+       "and rl-lookahead search the completions of [ppo] init_policy)",
+       {"greedy-greedy", "beam", "mcts", "rl-beam", "rl-lookahead"}},
       {"ppo", "bc_epochs", &p.bc_epochs, 1, 1000, "passes over the demonstrations", {}},
       {"ppo", "bc_learning_rate", &p.bc_learning_rate, 0, 1, "Adam step size of the cloning phase", {}},
       {"ppo",
@@ -272,9 +272,11 @@ void validate(const PpoConfig& p, const std::string& source) {
 }
 
 std::string rl_beam_teacher_problem(const PpoConfig& p) {
-  if (p.bc_teacher == "rl-beam" && p.bc_episodes > 0 && p.init_policy.empty())
-    return "[ppo] bc_teacher = \"rl-beam\" searches the completions of a trained policy: set [ppo] "
-           "init_policy";
+  if ((p.bc_teacher == "rl-beam" || p.bc_teacher == "rl-lookahead") && p.bc_episodes > 0 &&
+      p.init_policy.empty())
+    return fmt::format(
+        "[ppo] bc_teacher = \"{}\" searches the completions of a trained policy: set [ppo] init_policy",
+        p.bc_teacher);
   if (p.bc_prior && p.bc_temperature > 0.0 && p.bc_episodes > 0 && p.init_policy.empty())
     return "[ppo] bc_prior = true weights the soft target by the initial policy's distribution: set [ppo] "
            "init_policy";

@@ -524,17 +524,19 @@ Trainer::Demonstrations Trainer::collect_demonstrations(int episodes, std::uint6
   };
   std::vector<Episode> eps(episodes);
   const auto& cat = m_catalogue;
-  // the teacher plans with the configuration's [mcts] / [beam] tables; rl-beam searches over the
-  // completions of the initial policy (a fixed teacher: one step of policy iteration)
+  // the teacher plans with the configuration's [mcts] / [beam] / [lookahead] tables; rl-beam and
+  // rl-lookahead search over the completions of the initial policy (a fixed teacher: one step of
+  // policy iteration)
   StrategyParams params = search_params(m_config);
   const int A = m_net->shape.n_actions;
   const bool soft = p.bc_temperature > 0.0;
   std::shared_ptr<const MlpPolicy> prior;
-  if (p.bc_teacher == "rl-beam" || (soft && p.bc_prior)) {
+  const bool over_policy = p.bc_teacher == "rl-beam" || p.bc_teacher == "rl-lookahead";
+  if (over_policy || (soft && p.bc_prior)) {
     auto pol = std::make_shared<const MlpPolicy>(MlpPolicy::load(p.init_policy));
     pol->check_compatible(m_config, p.init_policy);
     if (p.bc_prior) prior = pol;
-    if (p.bc_teacher == "rl-beam") {
+    if (over_policy) {
       params.policy = std::move(pol);
       params.policy_source = p.init_policy;
     }

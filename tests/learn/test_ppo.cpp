@@ -963,49 +963,56 @@ TEST(Cloning, TheTeacherPlansWithTheConfigurationsSearchTables) {
   }
 }
 
-TEST(Cloning, TheRlBeamTeacherSearchesTheInitialPolicysCompletions) {
-  // bc_teacher "rl-beam" clones rl-beam over [ppo] init_policy's completions (one step of policy
-  // iteration). Without init_policy the run is refused naming the key. Reference: rl-beam built
-  // here from the same policy file and played on the demonstrations' own seeds, as above.
-  TrainConfig c = cloning_config();
-  c.scenario.n_debris = 12;
-  c.ppo.bc_episodes = 6;
-  c.ppo.bc_epochs = 1;
-  c.ppo.bc_teacher = "rl-beam";
-  try {
-    Trainer refused(c, options(fresh_dir("rl-beam-refused"), 0));
-    FAIL() << "bc_teacher = rl-beam without init_policy was accepted";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("init_policy"), std::string::npos) << e.what();
-  }
-  TrainConfig first = c;  // a policy to start from: the untrained network of this configuration
-  first.ppo.bc_episodes = 0;
-  const std::string dir0 = fresh_dir("rl-beam-initial");
-  fs::create_directories(dir0);
-  Trainer(first, options(dir0, 0)).export_policy().save(dir0 + "/initial.kpol");
-  c.ppo.init_policy = dir0 + "/initial.kpol";
-  c.beam.rl_width = 20;
-  Trainer t(c, options(fresh_dir("rl-beam-teacher"), 0));
-  const double flown = t.clone_teacher().demo_debris;
-  StrategyParams params = search_params(c);
-  params.policy = std::make_shared<const MlpPolicy>(MlpPolicy::load(c.ppo.init_policy));
-  double visited = 0.0;
-  for (const std::string strategy : {"rl-beam", "rl-rl"}) {
-    auto planner = make_planner(strategy, params);
-    Env env(c);
-    const std::uint64_t base = derive_seed(options("", 0).seed, Stream::cloning);
-    double sum = 0.0;
-    for (int k = 0; k < c.ppo.bc_episodes; ++k) {
-      const std::uint64_t raw = base + static_cast<std::uint64_t>(k);
-      env.reset(raw % static_cast<std::uint64_t>(c.ppo.train_seeds), Env::default_hazard_seed(raw));
-      (void)play_episode(env, *planner, raw, {});
-      sum += env.visited_count();
+TEST(Cloning, TheRlBeamAndRlLookaheadTeachersSearchTheInitialPolicysCompletions) {
+  // bc_teacher "rl-beam" and "rl-lookahead" clone those planners over [ppo] init_policy's completions
+  // (one step of policy iteration). Without init_policy the run is refused naming the key.
+  // Reference: the planner built here from the same policy file and played on the demonstrations'
+  // own seeds, as above.
+  for (const std::string teacher : {"rl-beam", "rl-lookahead"}) {
+    TrainConfig c = cloning_config();
+    c.scenario.n_debris = 12;
+    c.ppo.bc_episodes = 6;
+    c.ppo.bc_epochs = 1;
+    c.ppo.bc_teacher = teacher;
+    try {
+      Trainer refused(c, options(fresh_dir(teacher + "-refused"), 0));
+      FAIL() << "bc_teacher = " << teacher << " without init_policy was accepted";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("init_policy"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(teacher), std::string::npos) << e.what();
     }
-    if (strategy == "rl-beam") {
-      visited = sum / c.ppo.bc_episodes;
-      EXPECT_DOUBLE_EQ(flown, visited);
-    } else {
-      EXPECT_GT(visited, sum / c.ppo.bc_episodes) << "the search should improve on the untrained policy";
+    TrainConfig first = c;  // a policy to start from: the untrained network of this configuration
+    first.ppo.bc_episodes = 0;
+    const std::string dir0 = fresh_dir(teacher + "-initial");
+    fs::create_directories(dir0);
+    Trainer(first, options(dir0, 0)).export_policy().save(dir0 + "/initial.kpol");
+    c.ppo.init_policy = dir0 + "/initial.kpol";
+    c.beam.rl_width = 20;
+    c.lookahead.depth = 3;
+    Trainer t(c, options(fresh_dir(teacher + "-teacher"), 0));
+    const double flown = t.clone_teacher().demo_debris;
+    StrategyParams params = search_params(c);
+    params.policy = std::make_shared<const MlpPolicy>(MlpPolicy::load(c.ppo.init_policy));
+    double visited = 0.0;
+    for (const std::string strategy : {teacher, std::string("rl-rl")}) {
+      auto planner = make_planner(strategy, params);
+      Env env(c);
+      const std::uint64_t base = derive_seed(options("", 0).seed, Stream::cloning);
+      double sum = 0.0;
+      for (int k = 0; k < c.ppo.bc_episodes; ++k) {
+        const std::uint64_t raw = base + static_cast<std::uint64_t>(k);
+        env.reset(raw % static_cast<std::uint64_t>(c.ppo.train_seeds), Env::default_hazard_seed(raw));
+        (void)play_episode(env, *planner, raw, {});
+        sum += env.visited_count();
+      }
+      if (strategy == teacher) {
+        visited = sum / c.ppo.bc_episodes;
+        EXPECT_DOUBLE_EQ(flown, visited) << teacher;
+      } else if (teacher == "rl-beam") {
+        EXPECT_GT(visited, sum / c.ppo.bc_episodes) << "the search should improve on the untrained policy";
+      } else {  // an untrained value network need not help; the teacher must still differ from rl-rl
+        EXPECT_NE(visited, sum / c.ppo.bc_episodes) << "rl-lookahead flew the untrained policy's missions";
+      }
     }
   }
 }

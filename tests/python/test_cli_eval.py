@@ -156,6 +156,23 @@ def test_rl_lookahead_runs_when_named_and_its_defaults_replay_their_record(kessl
          "--out", str(out2)])
     assert ("its 2 most likely other affordable actions, each flown 3 steps with no new hazard, then the value "
             "network; margin 0.5 visits") in (out2 / "summary.md").read_text()
+    out3 = tmp_path / "la10"  # depth 10, where most of the own choice's completions are reused
+    run([kessler_bin, "eval", "--preset", "tanker", "--strategies", "rl-lookahead", "--rl-lookahead-depth", "10",
+         "--cases", "2", "--trials", "1", "--quiet", "--out", str(out3)])
+    assert_replays_record(out3, "rl-lookahead/tanker-depth10-test.csv", 2,
+                          ("hazard_seed", "debris_visited", "refuels", "decisions", "reason"))
+
+
+def test_the_bundled_lookahead_clone_replays_its_record(kessler_bin, tmp_path):
+    """models/tanker-lookahead-clone.kpol (rl-lookahead at depth 10 cloned into tanker-gamma1.kpol's
+    weights, docs/results/lookahead-clone/) flies the rl-rl missions of its record."""
+    out = tmp_path / "clone"
+    root = pathlib.Path(__file__).resolve().parents[2]
+    run([kessler_bin, "eval", "--preset", "tanker", "--strategies", "rl-rl", "--policy",
+         str(root / "models" / "tanker-lookahead-clone.kpol"), "--cases", "3", "--trials", "1", "--quiet",
+         "--out", str(out)])
+    assert_replays_record(out, "lookahead-clone/long-rl-rl-test.csv", 3,
+                          ("hazard_seed", "debris_visited", "refuels", "decisions", "reason"))
 
 
 def test_tanker_preset_runs_the_protocol(kessler_bin, tmp_path):

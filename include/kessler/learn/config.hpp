@@ -114,7 +114,7 @@ void adopt_output_keys(PpoConfig& to, const PpoConfig& from);
 [[nodiscard]] std::vector<std::string> learning_tables();
 // Cross-field checks of [ppo]; throws ConfigError naming the source.
 void validate(const PpoConfig& p, const std::string& source = "<config>");
-// Why bc_teacher = "rl-beam" or bc_prior cannot run (they need init_policy), or "" when they can (or
+// Why bc_teacher = "rl-beam" or "rl-lookahead" or bc_prior cannot run (they need init_policy), or "" when they can (or
 // are not used).
 [[nodiscard]] std::string rl_beam_teacher_problem(const PpoConfig& p);
 // Both layers' tables from TOML text (errors name the source, line, table and key).
