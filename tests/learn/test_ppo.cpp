@@ -925,6 +925,34 @@ TEST(Cloning, TheClonedPolicyActsLikeGreedyOnNewScenarios) {
   EXPECT_GT(after, 0.8);
 }
 
+namespace {
+// The mean visits of `planner` on the first `episodes` cloning demonstrations' own seeds: the
+// cloning stream of the run seed (options' default), episode k's training scenario raw %
+// train_seeds and its default hazard seed, as Trainer::clone_teacher draws them.
+double demonstration_visits(const TrainConfig& c, std::unique_ptr<Planner> planner, int episodes) {
+  Env env(c);
+  const std::uint64_t base = derive_seed(options("", 0).seed, Stream::cloning);
+  double visited = 0.0;
+  for (int k = 0; k < episodes; ++k) {
+    const std::uint64_t raw = base + static_cast<std::uint64_t>(k);
+    env.reset(raw % static_cast<std::uint64_t>(c.ppo.train_seeds), Env::default_hazard_seed(raw));
+    (void)play_episode(env, *planner, raw, {});
+    visited += env.visited_count();
+  }
+  return visited / episodes;
+}
+
+// cloning_config with 12 debris, `episodes` demonstrations of `teacher` and one epoch.
+TrainConfig teacher_config(const std::string& teacher, int episodes) {
+  TrainConfig c = cloning_config();
+  c.scenario.n_debris = 12;
+  c.ppo.bc_episodes = episodes;
+  c.ppo.bc_epochs = 1;
+  c.ppo.bc_teacher = teacher;
+  return c;
+}
+}  // namespace
+
 TEST(Cloning, TheTeacherPlansWithTheConfigurationsSearchTables) {
   // bc_teacher "beam" and "mcts" plan with the training configuration's [beam] / [mcts] tables, not
   // the planners' defaults. Reference: the same planner built from those tables and played here on
@@ -932,24 +960,10 @@ TEST(Cloning, TheTeacherPlansWithTheConfigurationsSearchTables) {
   // scenario raw % train_seeds, its default hazard seed); a teacher with the default tables
   // visits a different number of debris on them, so the check tells the two apart.
   auto replay = [](const TrainConfig& c, const std::string& strategy, int episodes) {
-    auto planner = make_planner(strategy, search_params(c));
-    Env env(c);
-    const std::uint64_t base = derive_seed(options("", 0).seed, Stream::cloning);
-    double visited = 0.0;
-    for (int k = 0; k < episodes; ++k) {
-      const std::uint64_t raw = base + static_cast<std::uint64_t>(k);
-      env.reset(raw % static_cast<std::uint64_t>(c.ppo.train_seeds), Env::default_hazard_seed(raw));
-      (void)play_episode(env, *planner, raw, {});
-      visited += env.visited_count();
-    }
-    return visited / episodes;
+    return demonstration_visits(c, make_planner(strategy, search_params(c)), episodes);
   };
   for (const std::string teacher : {"beam", "mcts"}) {
-    TrainConfig c = cloning_config();
-    c.scenario.n_debris = 12;
-    c.ppo.bc_episodes = 12;
-    c.ppo.bc_epochs = 1;
-    c.ppo.bc_teacher = teacher;
+    TrainConfig c = teacher_config(teacher, 12);
     const TrainConfig defaults = c;
     c.beam.width = 1;
     c.beam.depth = 1;
@@ -969,11 +983,7 @@ TEST(Cloning, TheRlBeamAndRlLookaheadTeachersSearchTheInitialPolicysCompletions)
   // Reference: the planner built here from the same policy file and played on the demonstrations'
   // own seeds, as above.
   for (const std::string teacher : {"rl-beam", "rl-lookahead"}) {
-    TrainConfig c = cloning_config();
-    c.scenario.n_debris = 12;
-    c.ppo.bc_episodes = 6;
-    c.ppo.bc_epochs = 1;
-    c.ppo.bc_teacher = teacher;
+    TrainConfig c = teacher_config(teacher, 6);
     try {
       Trainer refused(c, options(fresh_dir(teacher + "-refused"), 0));
       FAIL() << "bc_teacher = " << teacher << " without init_policy was accepted";
@@ -993,27 +1003,13 @@ TEST(Cloning, TheRlBeamAndRlLookaheadTeachersSearchTheInitialPolicysCompletions)
     const double flown = t.clone_teacher().demo_debris;
     StrategyParams params = search_params(c);
     params.policy = std::make_shared<const MlpPolicy>(MlpPolicy::load(c.ppo.init_policy));
-    double visited = 0.0;
-    for (const std::string strategy : {teacher, std::string("rl-rl")}) {
-      auto planner = make_planner(strategy, params);
-      Env env(c);
-      const std::uint64_t base = derive_seed(options("", 0).seed, Stream::cloning);
-      double sum = 0.0;
-      for (int k = 0; k < c.ppo.bc_episodes; ++k) {
-        const std::uint64_t raw = base + static_cast<std::uint64_t>(k);
-        env.reset(raw % static_cast<std::uint64_t>(c.ppo.train_seeds), Env::default_hazard_seed(raw));
-        (void)play_episode(env, *planner, raw, {});
-        sum += env.visited_count();
-      }
-      if (strategy == teacher) {
-        visited = sum / c.ppo.bc_episodes;
-        EXPECT_DOUBLE_EQ(flown, visited) << teacher;
-      } else if (teacher == "rl-beam") {
-        EXPECT_GT(visited, sum / c.ppo.bc_episodes) << "the search should improve on the untrained policy";
-      } else {  // an untrained value network need not help; the teacher must still differ from rl-rl
-        EXPECT_NE(visited, sum / c.ppo.bc_episodes) << "rl-lookahead flew the untrained policy's missions";
-      }
-    }
+    const double visited = demonstration_visits(c, make_planner(teacher, params), c.ppo.bc_episodes);
+    EXPECT_DOUBLE_EQ(flown, visited) << teacher;
+    const double reactive = demonstration_visits(c, make_planner("rl-rl", params), c.ppo.bc_episodes);
+    if (teacher == "rl-beam")
+      EXPECT_GT(visited, reactive) << "the search should improve on the untrained policy";
+    else  // an untrained value network need not help; the teacher must still differ from rl-rl
+      EXPECT_NE(visited, reactive) << "rl-lookahead flew the untrained policy's missions";
   }
 }
 
