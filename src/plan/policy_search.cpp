@@ -188,20 +188,14 @@ PolicyLookahead::PolicyLookahead(std::shared_ptr<const MlpPolicy> policy, const 
 void PolicyLookahead::begin_episode(std::uint64_t seed) {
   m_moves = 0;
   m_reused = 0;
-  m_window.clear();
-  m_end.reset();
+  forget();
   m_own.begin_episode(seed);
 }
 
 double PolicyLookahead::action_value(const Env& env, int a) {
-  Env x = env;
-  x.set_recording(false);
-  x.disable_hazards();  // no new draw: the real future ones stay unseen
-  const double first = x.step(a).reward;
-  if (x.done()) return x.reason() == Reason::collision ? -std::numeric_limits<double>::infinity() : first;
-  double ret = first;
-  if (m_c.depth > 1) ret += policy_rollout(x, *m_policy, m_obs, m_logits, m_c.depth - 1);
-  return x.done() || !any_affordable(x) ? ret : ret + clamped_network_value(x, *m_policy, m_obs);
+  std::vector<WindowStep> steps;
+  std::optional<Env> end;
+  return fly(env, a, steps, end);
 }
 
 PolicyLookahead::StateKey PolicyLookahead::key(const Env& env) {
@@ -232,25 +226,41 @@ bool PolicyLookahead::reuse_window(const Env& env, int own, double& q) {
   m_window.erase(m_window.begin());
   if (m_window.size() == 1 && m_end->done()) {  // the mission ends with the own choice's step
     q = m_end->reason() == Reason::collision ? -std::numeric_limits<double>::infinity() : m_window[0].reward;
-    m_window.clear();
-    m_end.reset();
+    forget();
     return true;
   }
   (void)policy_rollout(*m_end, *m_policy, m_obs, m_logits, m_c.depth - static_cast<int>(m_window.size()),
                        [this](int a, double r, const Env& e) {
                          m_window.push_back({a, r, key(e)});
                        });
-  q = window_value();
+  q = window_value(m_window, *m_end);
   return true;
 }
 
-double PolicyLookahead::window_value() {
-  double rest = 0.0;  // summed in policy_rollout's order, so the value is action_value's to the bit
-  for (std::size_t s = 1; s < m_window.size(); ++s) rest += m_window[s].reward;
-  double ret = m_window[0].reward;
+double PolicyLookahead::window_value(const std::vector<WindowStep>& steps, const Env& end) {
+  double rest = 0.0;  // summed in policy_rollout's order, as a fresh flight's return
+  for (std::size_t s = 1; s < steps.size(); ++s) rest += steps[s].reward;
+  double ret = steps[0].reward;
   ret += rest;
-  return m_end->done() || !any_affordable(*m_end) ? ret
-                                                  : ret + clamped_network_value(*m_end, *m_policy, m_obs);
+  return end.done() || !any_affordable(end) ? ret : ret + clamped_network_value(end, *m_policy, m_obs);
+}
+
+double PolicyLookahead::fly(const Env& env, int a, std::vector<WindowStep>& steps, std::optional<Env>& end) {
+  steps.clear();
+  end.reset();
+  Env x = env;
+  x.set_recording(false);
+  x.disable_hazards();  // no new draw: the real future ones stay unseen
+  const double first = x.step(a).reward;
+  if (x.done()) return x.reason() == Reason::collision ? -std::numeric_limits<double>::infinity() : first;
+  steps.push_back({a, first, key(x)});
+  if (m_c.depth > 1)
+    (void)policy_rollout(x, *m_policy, m_obs, m_logits, m_c.depth - 1,
+                         [&steps](int b, double r, const Env& e) {
+                           steps.push_back({b, r, key(e)});
+                         });
+  end = std::move(x);
+  return window_value(steps, *end);
 }
 
 double PolicyLookahead::own_value(const Env& env, int own) {
@@ -259,20 +269,12 @@ double PolicyLookahead::own_value(const Env& env, int own) {
     ++m_reused;
     return q;
   }
+  return fly(env, own, m_window, m_end);
+}
+
+void PolicyLookahead::forget() {
   m_window.clear();
   m_end.reset();
-  Env x = env;
-  x.set_recording(false);
-  x.disable_hazards();
-  const double first = x.step(own).reward;
-  if (x.done()) return x.reason() == Reason::collision ? -std::numeric_limits<double>::infinity() : first;
-  m_window.push_back({own, first, key(x)});
-  if (m_c.depth > 1)
-    (void)policy_rollout(x, *m_policy, m_obs, m_logits, m_c.depth - 1, [this](int a, double r, const Env& e) {
-      m_window.push_back({a, r, key(e)});
-    });
-  m_end = std::move(x);
-  return window_value();
 }
 
 int PolicyLookahead::choose(const Env& env) {
@@ -292,8 +294,7 @@ int PolicyLookahead::choose(const Env& env) {
     m_q_own = own_value(env, own);
   } else {
     m_q_own = -std::numeric_limits<double>::infinity();
-    m_window.clear();
-    m_end.reset();
+    forget();
   }
   int best = -1;
   double q_best = -std::numeric_limits<double>::infinity();
@@ -304,8 +305,7 @@ int PolicyLookahead::choose(const Env& env) {
   if (best < 0) return own;
   if (std::isfinite(m_q_own) && q_best - m_q_own < m_c.margin) return own;
   ++m_moves;
-  m_window.clear();  // the own choice's completion is not the one the episode flies
-  m_end.reset();
+  forget();  // the own choice's completion is not the one the episode flies
   return best;
 }
 

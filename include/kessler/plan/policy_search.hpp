@@ -151,11 +151,16 @@ class PolicyLookahead : public Planner {
     StateKey after;
   };
   static StateKey key(const Env& env);
-  // The own choice's value, flown afresh (filling the window) or, where env is the state after the
+  // Flies action a and its completion on a hazard-free copy of env, keeping the steps and the copy
+  // where they stop (both empty where the action ends the mission); returns its value.
+  double fly(const Env& env, int a, std::vector<WindowStep>& steps, std::optional<Env>& end);
+  // The value of a completion's steps (the action first) ending at `end`.
+  double window_value(const std::vector<WindowStep>& steps, const Env& end);
+  // The own choice's value, flown afresh into the window or, where env is the state after the
   // last decision's own choice with no hazard drawn, its completion moved on by one step.
   double own_value(const Env& env, int own);
   bool reuse_window(const Env& env, int own, double& q);
-  double window_value();
+  void forget();  // drops the window
 
   std::shared_ptr<const MlpPolicy> m_policy;
   LookaheadConfig m_c;
