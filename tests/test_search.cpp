@@ -136,6 +136,15 @@ TEST(SearchConfig, TablesRoundTripAndBadValuesAreRefused) {
   EXPECT_EQ(back.beam.time_weight, 0.75);
   // planner settings are not part of the mission a policy file records
   EXPECT_EQ(config_to_toml(c, true), config_to_toml(Config{}, true));
+  {  // every table is either the mission's (in the recorded text) or a planner's (left out of it)
+    Config all;
+    const std::string mission = config_to_toml(all, true);
+    std::vector<std::string> left_out;
+    for (const auto& t : config_tables())
+      if (mission.find("\n[" + t + "]\n") == std::string::npos) left_out.push_back(t);
+    EXPECT_EQ(left_out, (std::vector<std::string>{"mcts", "beam", "rollout", "lookahead"}));
+    EXPECT_NE(config_to_toml(all).find("\n[lookahead]\n"), std::string::npos);
+  }
   auto refused = [](const std::string& text, const std::string& needle) {
     try {
       (void)config_from_toml(text, "bad.toml");

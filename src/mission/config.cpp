@@ -12,8 +12,12 @@
 
 namespace kessler {
 
-std::vector<ConfigField> config_fields(Config& c) {
-  constexpr double INF = 1e300;
+namespace {
+constexpr double INF = 1e300;
+
+// The mission model's tables: what a policy file records and checks (config_to_toml with
+// mission_only). A planner's settings go in planner_fields below, never here.
+std::vector<ConfigField> mission_fields(Config& c) {
   auto& s = c.scenario;
   auto& y = c.synthetic;
   auto& d = c.depot;
@@ -22,10 +26,6 @@ std::vector<ConfigField> config_fields(Config& c) {
   auto& h = c.hazard;
   auto& e = c.env;
   auto& r = c.reward;
-  auto& m = c.mcts;
-  auto& bm = c.beam;
-  auto& ro = c.rollout;
-  auto& la = c.lookahead;
   return {
       {"scenario",
        "source",
@@ -214,6 +214,16 @@ std::vector<ConfigField> config_fields(Config& c) {
       {"reward", "visit", &r.visit, -INF, INF, "reward per rendezvous", {}},
       {"reward", "collision", &r.collision, -INF, INF, "cost of a collision", {}},
       {"reward", "penalty", &r.penalty, -INF, INF, "cost of an infeasible or masked action", {}},
+  };
+}
+
+// The search planners' tables: settings of how a mission is planned, not of the mission.
+std::vector<ConfigField> planner_fields(Config& c) {
+  auto& m = c.mcts;
+  auto& bm = c.beam;
+  auto& ro = c.rollout;
+  auto& la = c.lookahead;
+  return {
       {"mcts", "simulations", &m.simulations, 1, 10000000, "simulations per decision (paper 200)", {}},
       {"mcts",
        "rollout_depth",
@@ -386,6 +396,13 @@ std::vector<ConfigField> config_fields(Config& c) {
        "rl-lookahead: visits by which the best value must beat the policy's own choice",
        {}},
   };
+}
+}  // namespace
+
+std::vector<ConfigField> config_fields(Config& c) {
+  std::vector<ConfigField> f = mission_fields(c);
+  for (auto& p : planner_fields(c)) f.push_back(std::move(p));
+  return f;
 }
 
 std::vector<std::string> preset_names() { return {"paper", "coplanar-depot", "tanker"}; }
@@ -639,9 +656,8 @@ std::string fields_to_toml(const std::vector<ConfigField>& fields, const std::ve
 
 std::string config_to_toml(const Config& cc, bool mission_only) {
   Config c = cc;
-  const std::vector<std::string> planners = {"mcts", "beam", "rollout", "lookahead"};
   return "# Kessler mission configuration (units in the key names; see docs/model.md)\n" +
-         fields_to_toml(config_fields(c), mission_only ? planners : std::vector<std::string>{});
+         fields_to_toml(mission_only ? mission_fields(c) : config_fields(c));
 }
 
 }  // namespace kessler

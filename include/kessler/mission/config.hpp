@@ -221,10 +221,11 @@ void read_fields(const std::string& text, const std::string& source, const std::
 // The fields as TOML tables with their help as comments, leaving out the tables in `skip`.
 [[nodiscard]] std::string fields_to_toml(const std::vector<ConfigField>& fields,
                                          const std::vector<std::string>& skip = {});
-// The tables of the mission configuration ([scenario] ... [beam]).
+// The tables of the configuration ([scenario] ... [lookahead]): the mission's, then the planners'.
 [[nodiscard]] std::vector<std::string> config_tables();
-// The whole configuration as TOML; mission_only leaves out [mcts] and [beam] (the mission model
-// alone, which a policy file records: planner settings do not change the mission).
+// The whole configuration as TOML; mission_only writes the mission model's tables alone, without
+// the search planners' ([mcts], [beam], [rollout], [lookahead]): what a policy file records,
+// since planner settings do not change the mission.
 [[nodiscard]] std::string config_to_toml(const Config& c, bool mission_only = false);
 // Cross-field checks (list lengths, min < max); throws ConfigError.
 void validate(const Config& c, const std::string& source = "<config>");
