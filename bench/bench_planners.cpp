@@ -1,12 +1,14 @@
 // Decision time of the learned planners at the reactive budget on `tanker` (the 1 ms a
 // decision): rl-rl (the policy alone) and rl-lookahead at depths 5 (its default), 10 and 12, with and
-// without the reuse of the own choice's completion, over the decision states of test case 0's rl-rl
-// episode with the bundled models/tanker-gamma1.kpol. Run them in one invocation to compare them
-// on the same machine state:
+// without the reuse of the played action's completion, over the decision states of the planner's
+// own episodes on test cases 0-2 with the bundled models/tanker-gamma1.kpol, taken in order (so the
+// reuse is taken where it is in an evaluation). Run them in one invocation to compare them on the
+// same machine state:
 //   ./build/kessler_bench --benchmark_filter=ReactiveDecision
 #include <benchmark/benchmark.h>
 #include <fmt/core.h>
 
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -19,48 +21,54 @@
 using namespace kessler;
 
 namespace {
-struct TankerStates {
-  Config config = preset("tanker");
-  StrategyParams params = search_params(config);
-  std::vector<Env> states;
-};
+StrategyParams tanker_params() {
+  const Config config = preset("tanker");
+  StrategyParams p = search_params(config);
+  p.policy = std::make_shared<const MlpPolicy>(MlpPolicy::load(data_path("../models/tanker-gamma1.kpol")));
+  p.policy->check_compatible(config, "models/tanker-gamma1.kpol");
+  return p;
+}
 
-const TankerStates& tanker_states() {
-  static const TankerStates s = [] {
-    TankerStates t;
-    t.params.policy = std::make_shared<const MlpPolicy>(MlpPolicy::load(data_path("../models/tanker-gamma1.kpol")));
-    t.params.policy->check_compatible(t.config, "models/tanker-gamma1.kpol");
-    Env env(t.config, load_catalogue(t.config));
-    env.set_recording(false);
-    env.reset(test_scenario_seed(0), test_hazard_seed(0, 0));
-    auto rl = make_planner("rl-rl", t.params);
-    rl->begin_episode(1);
+// The decision states of `name`'s own episodes at rl-lookahead depth `depth` on test cases 0-2.
+const std::vector<Env>& own_states(const std::string& name, int depth) {
+  static std::map<std::pair<std::string, int>, std::vector<Env>> cache;
+  auto [it, fresh] = cache.try_emplace({name, depth});
+  if (!fresh) return it->second;
+  const Config config = preset("tanker");
+  StrategyParams p = tanker_params();
+  p.lookahead.depth = depth;
+  auto planner = make_planner(name, p);
+  Env env(config, load_catalogue(config));
+  env.set_recording(false);
+  for (int c = 0; c < 3; ++c) {
+    env.reset(test_scenario_seed(c), test_hazard_seed(c, 0));
+    planner->begin_episode(test_hazard_seed(c, 0));
     while (!env.done()) {
-      t.states.push_back(env);
-      (void)env.step(rl->choose(env));
+      it->second.push_back(env);
+      (void)env.step(planner->choose(env));
     }
-    return t;
-  }();
-  return s;
+  }
+  return it->second;
 }
 }  // namespace
 
 // Args (planner, depth): planner 0 rl-rl, 1 rl-lookahead, 2 rl-lookahead flying every completion
 // afresh ([lookahead] reuse off: the same choices, the baseline of the reuse); depth its
-// [lookahead] depth (5 the default). One iteration is one decision; the states are taken in turn.
+// [lookahead] depth (5 the default). One iteration is one decision; the states of the planner's own
+// episodes are taken in turn.
 static void BM_ReactiveDecision(benchmark::State& st) {
-  const TankerStates& t = tanker_states();
   const int kind = static_cast<int>(st.range(0));
-  StrategyParams p = t.params;
+  StrategyParams p = tanker_params();
   p.lookahead.depth = static_cast<int>(st.range(1));
   p.lookahead.reuse = kind != 2;
   const std::string name = kind == 0 ? "rl-rl" : "rl-lookahead";
+  const std::vector<Env>& states = own_states(name, p.lookahead.depth);
   auto planner = make_planner(name, p);
   planner->begin_episode(1);
   std::size_t k = 0;
   for (auto _ : st) {
-    benchmark::DoNotOptimize(planner->choose(t.states[k]));
-    k = (k + 1) % t.states.size();
+    benchmark::DoNotOptimize(planner->choose(states[k]));
+    k = (k + 1) % states.size();
   }
   st.SetLabel(kind == 0   ? name
               : kind == 1 ? fmt::format("{} depth {}", name, p.lookahead.depth)

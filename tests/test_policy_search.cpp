@@ -935,19 +935,20 @@ TEST(RlLookahead, PlaysTheBestOfTheTopOnlyWhereItBeatsThePolicysChoiceByTheMargi
   RecordProperty("flights_into_a_zone", zones);
 }
 
-// The own choice's completion carried over to the next decision (LookaheadConfig::reuse, on by
+// The played action's completion carried over to the next decision (LookaheadConfig::reuse, on by
 // default) is exact: Env::step differs from the hazard-free copy's step only where it draws a hazard,
-// so where the episode flew the own choice and drew none, the completion from the new state is the
-// old one moved on by a step. Checked against two fresh computations at every decision of
-// rl-lookahead's own `tanker` episodes with the bundled tanker-gamma1.kpol: action_value (a flight
-// of its own) and the planner with the reuse off, which must also choose the same actions. The
-// reuse must be taken at most decisions and never right after a step that drew a hazard.
-TEST(RlLookahead, ReusingTheOwnChoicesCompletionGivesTheFreshValuesToTheBit) {
+// so where the episode flew the valued action (the own choice or the best other) and drew none, the
+// completion from the new state is the old one moved on by a step. Checked against two fresh
+// computations at every decision of rl-lookahead's own `tanker` episodes with the bundled
+// tanker-gamma1.kpol: action_value (a flight of its own) and the planner with the reuse off, which
+// must also choose the same actions. The reuse must be taken at most decisions, after decisions
+// that played the other action too, and never right after a step that drew a hazard.
+TEST(RlLookahead, ReusingThePlayedCompletionGivesTheFreshValuesToTheBit) {
   const Config c = preset("tanker");
   auto pol = std::make_shared<const MlpPolicy>(
       MlpPolicy::load(kessler_test::data_path("../models/tanker-gamma1.kpol")));
   pol->check_compatible(c, "models/tanker-gamma1.kpol");
-  int decisions = 0, reused = 0, after_draws = 0;
+  int decisions = 0, reused = 0, after_draws = 0, after_moves = 0;
   for (int depth : {2, 5, 12}) {
     LookaheadConfig on, off;
     on.depth = off.depth = depth;
@@ -958,10 +959,10 @@ TEST(RlLookahead, ReusingTheOwnChoicesCompletionGivesTheFreshValuesToTheBit) {
       Env a = started(c, seed), b = started(c, seed);
       la.begin_episode(seed);
       fresh.begin_episode(seed);
-      bool drew = false;
+      bool drew = false, moved = false;
       while (!a.done()) {
         const int mine = own.choose(a);
-        const int before = la.reused();
+        const int before = la.reused(), moves = la.moves();
         const int x = la.choose(a), y = fresh.choose(b);
         ASSERT_EQ(x, y) << "depth " << depth << " seed " << seed << " step " << a.steps();
         const double q =
@@ -972,7 +973,10 @@ TEST(RlLookahead, ReusingTheOwnChoicesCompletionGivesTheFreshValuesToTheBit) {
         if (drew) {
           EXPECT_EQ(la.reused(), before) << "reused after a hazard draw, step " << a.steps();
           ++after_draws;
+        } else if (moved && la.reused() > before) {
+          ++after_moves;  // the other action's completion, played at the last decision
         }
+        moved = la.moves() > moves;
         ++decisions;
         drew = a.step(x).hazard;
         (void)b.step(y);
@@ -983,6 +987,7 @@ TEST(RlLookahead, ReusingTheOwnChoicesCompletionGivesTheFreshValuesToTheBit) {
     }
   }
   EXPECT_GT(after_draws, 10) << "no hazard drawn: the test would not see a wrong reuse";
+  EXPECT_GT(after_moves, 10) << "no other action's completion reused: the test would not see it wrong";
   EXPECT_GT(reused, decisions / 2) << reused << " of " << decisions;
   EXPECT_LT(reused, decisions - after_draws + 1);
 }

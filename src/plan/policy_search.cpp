@@ -299,13 +299,19 @@ int PolicyLookahead::choose(const Env& env) {
   int best = -1;
   double q_best = -std::numeric_limits<double>::infinity();
   for (int a : m_order) {
-    const double q = action_value(env, a);
-    if (q > q_best) best = a, q_best = q;
+    const double q = fly(env, a, m_try, m_try_end);
+    if (q > q_best) {
+      best = a, q_best = q;
+      std::swap(m_try, m_best);
+      std::swap(m_try_end, m_best_end);
+    }
   }
   if (best < 0) return own;
   if (std::isfinite(m_q_own) && q_best - m_q_own < m_c.margin) return own;
   ++m_moves;
-  forget();  // the own choice's completion is not the one the episode flies
+  // the episode flies the best other action: its completion is the one the next decision may take
+  std::swap(m_window, m_best);
+  std::swap(m_end, m_best_end);
   return best;
 }
 

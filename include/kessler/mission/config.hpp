@@ -157,7 +157,7 @@ struct LookaheadConfig {
   int top = 1;
   int depth = 5;
   double margin = 0.25;
-  // Carry the own choice's completion over to the next decision where the episode flew it (the
+  // Carry the played action's completion over to the next decision where the episode flew it (the
   // same values to the bit, fewer steps flown; false flies every completion afresh). Not a model
   // setting and not a TOML key: for the tests and the benchmark that compare the two.
   bool reuse = true;

@@ -111,9 +111,11 @@ class PolicyRollout : public Planner {
 // where it beats the value of the policy's own choice by at least `margin` visits, or wherever the
 // policy's choice does not fit the fuel or time left or meets a pending zone; the policy's choice
 // everywhere else, and where nothing else is valued. Deterministic: it draws no random number.
-// Where the episode flew the own choice and drew no hazard, the new state is the hazard-free copy's
-// after that step, and the own choice's completion from it is the last one moved on by a step: it
-// is reused (one step flown, not `depth`; LookaheadConfig::reuse), with the same values to the bit.
+// Where the episode flew the played action's valued step and drew no hazard, the new state is the
+// hazard-free copy's after that step, and the completion from it is the played action's (the own
+// choice's or the best other's) moved on by a step: it is reused for the next own choice where that
+// is the completion's next action (one step flown, not `depth`; LookaheadConfig::reuse), with the
+// same values to the bit.
 // Throws PolicyError naming `source` when the policy has no value network, std::invalid_argument
 // for an impossible setting.
 class PolicyLookahead : public Planner {
@@ -157,7 +159,7 @@ class PolicyLookahead : public Planner {
   // The value of a completion's steps (the action first) ending at `end`.
   double window_value(const std::vector<WindowStep>& steps, const Env& end);
   // The own choice's value, flown afresh into the window or, where env is the state after the
-  // last decision's own choice with no hazard drawn, its completion moved on by one step.
+  // last decision's played action with no hazard drawn, its completion moved on by one step.
   double own_value(const Env& env, int own);
   bool reuse_window(const Env& env, int own, double& q);
   void forget();  // drops the window
@@ -169,9 +171,12 @@ class PolicyLookahead : public Planner {
   std::vector<int> m_order;
   int m_moves = 0, m_reused = 0;
   double m_q_own = 0.0;
-  // The last own choice's completion: its steps (the choice first) and the copy where they stop.
+  // The played action's completion: its steps (the action first) and the copy where they stop.
   std::vector<WindowStep> m_window;
   std::optional<Env> m_end;
+  // The other actions' flights: the one being valued and the best so far.
+  std::vector<WindowStep> m_try, m_best;
+  std::optional<Env> m_try_end, m_best_end;
 };
 
 }  // namespace kessler
