@@ -224,13 +224,14 @@ int run_eval(const Config& cfg, std::vector<EvalJob> jobs, const EvalOptions& op
                         g.above_bound_cases));
   }
   set.add("summary.md", md);
-  // one example mission per strategy (case 0, trial 0) for the report's timeline and 3-D view
+  // one example mission per strategy (the first evaluated case, trial 0) for the report's timeline
+  // and 3-D view
   const auto cat = load_catalogue(cfg);
   nlohmann::json ex = nlohmann::json::array();
   for (const auto& j : jobs) {
     Env proto(cfg, cat), fin(cfg, cat);
     auto pl = make_planner(j.strategy, opt.params);
-    const auto r = run_episode(proto, *pl, j.strategy, 0, 0, &fin);
+    const auto r = run_episode(proto, *pl, j.strategy, j.first_case, 0, &fin);
     ex.push_back(mission_json(fin, r));
   }
   set.add("missions.json", ex.dump());

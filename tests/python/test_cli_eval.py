@@ -1,6 +1,7 @@
 """kessler eval / plan / report through the command line: planner options, --first-case, and a report
 folder whose name a shell would misread."""
 import csv
+import json
 import pathlib
 import subprocess
 
@@ -21,6 +22,13 @@ def test_first_case_and_planner_options(kessler_bin, tmp_path):
     assert {r["scenario_seed"] for r in rows} == {"1000150", "1000151"}
     md = (out / "summary.md").read_text()
     assert "MCTS: 20 simulations" in md and "beam: width 4, depth 2" in md
+    # the example missions are the first evaluated case's trial 0, as its episodes row says
+    examples = json.loads((out / "missions.json").read_text())
+    assert [m["strategy"] for m in examples] == ["greedy-greedy", "beam", "mcts"]
+    for m in examples:
+        row = next(r for r in rows if r["strategy"] == m["strategy"] and r["case"] == "150" and r["trial"] == "0")
+        assert (m["case"], m["trial"], m["scenario_seed"]) == (150, 0, 1000150)
+        assert m["hazard_seed"] == int(row["hazard_seed"]) and m["reason"] == row["reason"]
 
 
 def test_bad_planner_options_are_refused_and_write_nothing(kessler_bin, tmp_path):
