@@ -63,7 +63,7 @@ TEST(Config, ErrorsNameFileLineAndKey) {
   EXPECT_THROW((void)load_config("/nonexistent/k.toml"), ConfigError);
   // a folder where a file is expected is refused, not read as an empty file
   try {
-    (void)load_config("/tmp");
+    (void)load_config(std::filesystem::temp_directory_path().string());
     ADD_FAILURE() << "a folder was accepted as a config file";
   } catch (const ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("is a folder"), std::string::npos) << e.what();
