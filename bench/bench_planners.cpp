@@ -21,11 +21,15 @@
 using namespace kessler;
 
 namespace {
-StrategyParams tanker_params() {
-  const Config config = preset("tanker");
-  StrategyParams p = search_params(config);
-  p.policy = std::make_shared<const MlpPolicy>(MlpPolicy::load(data_path("../models/tanker-gamma1.kpol")));
-  p.policy->check_compatible(config, "models/tanker-gamma1.kpol");
+// The preset's planner settings with the bundled policy, loaded once for every benchmark.
+const StrategyParams& tanker_params() {
+  static const StrategyParams p = [] {
+    const Config config = preset("tanker");
+    StrategyParams q = search_params(config);
+    q.policy = std::make_shared<const MlpPolicy>(MlpPolicy::load(data_path("../models/tanker-gamma1.kpol")));
+    q.policy->check_compatible(config, "models/tanker-gamma1.kpol");
+    return q;
+  }();
   return p;
 }
 

@@ -622,10 +622,9 @@ std::string toml_string(const std::string& v) {
 }
 }  // namespace
 
-std::string fields_to_toml(const std::vector<ConfigField>& fields, const std::vector<std::string>& skip) {
+std::string fields_to_toml(const std::vector<ConfigField>& fields) {
   std::string out, section;
   for (const auto& f : fields) {
-    if (std::find(skip.begin(), skip.end(), f.section) != skip.end()) continue;
     if (f.section != section) {
       section = f.section;
       out += "\n[" + section + "]\n";

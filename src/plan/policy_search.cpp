@@ -217,8 +217,9 @@ PolicyLookahead::StateKey PolicyLookahead::key(const Env& env) {
 
 // The real step from the state the window was flown from differs from the hazard-free copy's only
 // where it draws a hazard (Env::step: the Visit is then not flown, and a zone is pending). Where
-// the step played the own choice and drew none, the real state is the copy's after that step, so
-// the completion from it is the window's, moved on by one step: the same steps, the same sums.
+// the step played the window's action (the own choice or the best other) and drew none, the real
+// state is the copy's after that step, so the completion from it is the window's, moved on by one
+// step: the same steps, the same sums. It is taken where the new own choice is its next action.
 bool PolicyLookahead::reuse_window(const Env& env, int own, double& q) {
   if (!m_c.reuse || m_window.size() < 2 || !m_end || m_window[1].action != own ||
       !(key(env) == m_window[0].after))

@@ -218,9 +218,8 @@ std::vector<ConfigField> config_fields(Config& c);
 // `other_tables`.
 void read_fields(const std::string& text, const std::string& source, const std::vector<ConfigField>& fields,
                  const std::vector<std::string>& other_tables);
-// The fields as TOML tables with their help as comments, leaving out the tables in `skip`.
-[[nodiscard]] std::string fields_to_toml(const std::vector<ConfigField>& fields,
-                                         const std::vector<std::string>& skip = {});
+// The fields as TOML tables with their help as comments.
+[[nodiscard]] std::string fields_to_toml(const std::vector<ConfigField>& fields);
 // The tables of the configuration ([scenario] ... [lookahead]): the mission's, then the planners'.
 [[nodiscard]] std::vector<std::string> config_tables();
 // The whole configuration as TOML; mission_only writes the mission model's tables alone, without
